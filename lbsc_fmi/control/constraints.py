@@ -1,0 +1,153 @@
+"""Robust control barrier functions (relative degree 1 and 2) and the robust ES-CLF.
+
+The controller's belief at a state is control affine with a learned error:
+``x' = f(x) + g(x) u + B d(x)``, ``d`` in the box ``mu +- c_delta sigma`` per learned channel
+(paper eq. 5 and 8). Each constraint becomes one QP row ``A u + b <= slack``:
+
+* barrier, relative degree 1 (paper eq. 12): ``L_f h + L_g h u + L_mu h - c_delta |L_sigma h|
+  + alpha1 h >= 0``;
+* barrier, relative degree 2 (SPEC reading 3, exponential/high-order CBF): with
+  ``psi = L_f h + alpha1 h``, enforce ``psi' + alpha2 psi >= 0``, where the model error and u
+  enter ``psi'`` through ``grad(L_f h) = J_f^T grad h + Hess h f``;
+* ES-CLF (paper eq. 15): ``L_f V + L_g V u + L_mu V + c_delta |L_sigma V| + c V <= 0``.
+
+The worst case of ``coef . d`` over the box is ``coef . mu -+ c_delta sum_j |coef_j| sigma_j``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lbsc_fmi.errors import ConfigError
+
+__all__ = ["AffineModel", "Barrier", "ControlLyapunovFunction", "ErrorBound", "Row"]
+
+FloatArray = NDArray[np.float64]
+StateFunction = Callable[[FloatArray], float]
+StateGradient = Callable[[FloatArray], FloatArray]
+
+
+@dataclass(frozen=True)
+class AffineModel:
+    """The nominal model evaluated at one state: ``x' = f + g u + B d``."""
+
+    f: FloatArray  # (n,)
+    g: FloatArray  # (n, m)
+    B: FloatArray  # (n, q) how each learned channel enters the state derivative
+    f_jacobian: FloatArray | None = None  # (n, n); needed by relative-degree-2 barriers
+
+
+@dataclass(frozen=True)
+class ErrorBound:
+    """The learned model error per channel: ``mu +- c_delta sigma`` (paper eq. 8)."""
+
+    mu: FloatArray  # (q,)
+    sigma: FloatArray  # (q,)
+    c_delta: float
+
+    @classmethod
+    def zero(cls, q: int) -> ErrorBound:
+        return cls(np.zeros(q), np.zeros(q), 0.0)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One QP row ``A u + b <= slack`` and the function value it came from."""
+
+    A: FloatArray  # (m,)
+    b: float
+    value: float  # h(x) for a barrier, V(x) for a CLF
+
+
+class Barrier:
+    """A safe set ``{x : h(x) >= 0}`` with a robust (GP-bounded) barrier condition.
+
+    ``alpha1``/``alpha2`` are the gains of linear class-K functions. For relative degree 2,
+    ``h`` must not depend on u or d directly (``grad h . g = 0``, ``grad h . B = 0``);
+    :meth:`check_relative_degree` verifies that at a state.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        h: StateFunction,
+        gradient: StateGradient,
+        *,
+        relative_degree: int = 1,
+        alpha1: float = 1.0,
+        alpha2: float = 1.0,
+        hessian: Callable[[FloatArray], FloatArray] | None = None,
+    ) -> None:
+        if relative_degree not in (1, 2):
+            raise ConfigError(f"relative_degree: must be 1 or 2, got {relative_degree!r}")
+        for label, gain in (("alpha1", alpha1), ("alpha2", alpha2)):
+            if not (np.isfinite(gain) and gain > 0):
+                raise ConfigError(f"{label}: class-K gain must be finite and > 0, got {gain!r}")
+        self.name = name
+        self.h = h
+        self.gradient = gradient
+        self.relative_degree = relative_degree
+        self.alpha1 = float(alpha1)
+        self.alpha2 = float(alpha2)
+        self.hessian = hessian
+
+    def row(self, x: FloatArray, model: AffineModel, bound: ErrorBound) -> Row:
+        h = self.h(x)
+        grad = self.gradient(x)
+        if self.relative_degree == 1:
+            drift, lg, coef = grad @ model.f, grad @ model.g, grad @ model.B
+            extra = self.alpha1 * h
+        else:
+            if model.f_jacobian is None:
+                raise ConfigError(f"barrier {self.name!r}: relative degree 2 needs the model's f_jacobian")
+            lf_h = float(grad @ model.f)
+            grad_lf_h = model.f_jacobian.T @ grad
+            if self.hessian is not None:
+                grad_lf_h = grad_lf_h + self.hessian(x) @ model.f
+            drift, lg, coef = grad_lf_h @ model.f, grad_lf_h @ model.g, grad_lf_h @ model.B
+            extra = self.alpha1 * lf_h + self.alpha2 * (lf_h + self.alpha1 * h)
+        worst = float(coef @ bound.mu) - bound.c_delta * float(np.abs(coef) @ bound.sigma)
+        # -(drift + lg u + worst + extra) <= slack
+        return Row(A=-np.asarray(lg, dtype=float), b=-(float(drift) + worst + extra), value=float(h))
+
+    def psi(self, x: FloatArray, model: AffineModel) -> float:
+        """The relative-degree-2 auxiliary barrier ``L_f h + alpha1 h`` (h itself for degree 1)."""
+        h = self.h(x)
+        if self.relative_degree == 1:
+            return float(h)
+        return float(self.gradient(x) @ model.f) + self.alpha1 * float(h)
+
+    def check_relative_degree(self, x: FloatArray, model: AffineModel, tol: float = 1e-12) -> None:
+        if self.relative_degree == 1:
+            return
+        grad = self.gradient(x)
+        leak = max(float(np.max(np.abs(grad @ model.g), initial=0.0)), float(np.max(np.abs(grad @ model.B), initial=0.0)))
+        if leak > tol * max(1.0, float(np.max(np.abs(grad)))):
+            raise ConfigError(
+                f"barrier {self.name!r}: declared relative degree 2 but grad h . g or grad h . B "
+                f"is {leak:g} at x={x.tolist()} (u or the model error enters h' directly)"
+            )
+
+
+class ControlLyapunovFunction:
+    """An exponentially stabilizing CLF: ``V' + rate V <= slack`` made robust to the GP box."""
+
+    def __init__(self, name: str, V: StateFunction, gradient: StateGradient, *, rate: float) -> None:
+        if not (np.isfinite(rate) and rate > 0):
+            raise ConfigError(f"rate: ES-CLF decay rate must be finite and > 0, got {rate!r}")
+        self.name = name
+        self.V = V
+        self.gradient = gradient
+        self.rate = float(rate)
+
+    def row(self, x: FloatArray, model: AffineModel, bound: ErrorBound) -> Row:
+        V = self.V(x)
+        grad = self.gradient(x)
+        coef = grad @ model.B
+        worst = float(coef @ bound.mu) + bound.c_delta * float(np.abs(coef) @ bound.sigma)
+        b = float(grad @ model.f) + worst + self.rate * V
+        return Row(A=np.asarray(grad @ model.g, dtype=float), b=b, value=float(V))

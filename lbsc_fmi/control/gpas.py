@@ -1,0 +1,100 @@
+"""GPAS: GP-based adaptive-sampling MPC with the cross-entropy method (paper baseline [3]).
+
+Each step it samples input sequences from a Gaussian, rolls them out (vectorized) on the
+nominal model plus the GP mean, scores them by a cost that trades tracking (sum of V) against
+barrier violation (sum of squared negative h_i) and input smoothness, refits the Gaussian to
+the elite fraction, and applies the first input of the final mean. The plan is warm-started
+by shifting it one control period.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lbsc_fmi.control.base import QP_STATUS, Decision
+from lbsc_fmi.control.learning import ChannelLearners
+from lbsc_fmi.control.problem import ControlProblem
+from lbsc_fmi.scenario.model import GpasDesign, GpDesign
+
+__all__ = ["GpasController"]
+
+FloatArray = NDArray[np.float64]
+
+
+class GpasController:
+    name = "gpas"
+
+    def __init__(self, *, design: GpasDesign | None = None, gp: GpDesign | None = None, period: float = 0.02) -> None:
+        self.design = design
+        self.gp = gp
+        self.period = period
+
+    def start(self, problem: ControlProblem) -> GpasController:
+        d = self.design or GpasDesign()
+        self.problem_ = problem
+        self.design_ = d
+        m = len(problem.u_min)
+        self.rng_ = np.random.default_rng(d.seed)
+        self.plan_ = np.zeros((d.horizon, m))
+        self.spread0_ = (problem.u_max - problem.u_min) / 4.0
+        self.u_prev_ = np.zeros(m)
+        self.learners_: ChannelLearners | None = None
+        self.n_elite_ = max(2, int(round(d.elite_fraction * d.samples)))
+        self._elapsed_in_plan = 0.0
+        return self
+
+    def _cost(self, states: FloatArray, controls: FloatArray) -> FloatArray:
+        problem, d = self.problem_, self.design_
+        future = states[:, 1:]
+        cost = d.tracking_weight * problem.clf.V(future).sum(axis=1)
+        for barrier in problem.barriers:
+            violation = np.minimum(barrier.h(future), 0.0)
+            cost += d.headway_weight * (violation**2).sum(axis=1)
+        scale = 1.0 / (problem.u_max - problem.u_min)
+        previous = np.broadcast_to(self.u_prev_, (len(controls), 1, len(scale)))
+        steps = np.diff(np.concatenate([previous, controls], axis=1), axis=1)
+        cost += d.smoothness_weight * ((steps * scale) ** 2).sum(axis=(1, 2))
+        return cost
+
+    def step(self, t: float, y: FloatArray) -> Decision:
+        problem, d = self.problem_, self.design_
+        if self.learners_ is None:
+            self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y)
+        learners = self.learners_
+        learners.observe_and_predict(t, y, self.u_prev_)
+        t0 = time.perf_counter()
+        lo, hi = problem.u_min, problem.u_max
+        mean = self.plan_.copy()
+        spread = np.broadcast_to(self.spread0_, mean.shape).copy()
+        for _ in range(d.iterations):
+            samples = mean + spread * self.rng_.standard_normal((d.samples, *mean.shape))
+            samples[0] = mean  # keep the incumbent
+            samples = np.clip(samples, lo, hi)
+            states = problem.rollout(t, y, samples, d.step, learners.mean)
+            elite = samples[np.argsort(self._cost(states, samples))[: self.n_elite_]]
+            mean = elite.mean(axis=0)
+            spread = elite.std(axis=0) + 1e-3 * self.spread0_
+        u = np.clip(mean[0], lo, hi)
+        solve_time = time.perf_counter() - t0
+        # Warm start: advance the plan by one control period (whole prediction steps only).
+        self._elapsed_in_plan += self.period
+        if self._elapsed_in_plan >= d.step - 1e-12:
+            self._elapsed_in_plan = 0.0
+            mean = np.concatenate([mean[1:], mean[-1:]])
+        self.plan_ = mean
+        self.u_prev_ = u
+        x = problem.state(y)
+        return Decision(
+            u=u,
+            barrier_values=np.array([float(b.h(x)) for b in problem.barriers]),
+            clf_value=float(problem.clf.V(x)),
+            slack_safety=float("nan"),
+            slack_stability=float("nan"),
+            mu=learners.mu.copy(),
+            sigma=learners.sigma.copy(),
+            qp_status=QP_STATUS["no-qp"],
+            qp_time=solve_time,
+        )

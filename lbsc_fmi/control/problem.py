@@ -1,0 +1,56 @@
+"""What a controller needs to know about a plant: the interface every control problem offers.
+
+The library's controllers (LBSC, CBF-CLF-QP, GPAS) are written against this protocol only;
+the connected-cruise-control benchmark (:mod:`lbsc_fmi.control.ccc`) is one instance.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lbsc_fmi.control.constraints import AffineModel, Barrier, ControlLyapunovFunction
+
+__all__ = ["ControlProblem", "ErrorModel"]
+
+FloatArray = NDArray[np.float64]
+
+#: ``error_model(channel, features (N, k)) -> mean (N,)``: a learned model error for rollouts.
+ErrorModel = Callable[[int, FloatArray], FloatArray]
+
+
+class ControlProblem(Protocol):
+    """A control-affine plant seen through its measured outputs ``y`` (a flat array)."""
+
+    input_names: tuple[str, ...]
+    channel_names: tuple[str, ...]  # learned model-error channels
+    barriers: tuple[Barrier, ...]
+    clf: ControlLyapunovFunction
+    u_min: FloatArray  # (m,)
+    u_max: FloatArray  # (m,)
+    H: FloatArray  # (m, m) input cost of the QP
+
+    def state(self, y: FloatArray) -> FloatArray:
+        """The controller's state x from the measured outputs."""
+        ...
+
+    def model(self, y: FloatArray) -> AffineModel:
+        """The nominal model (f, g, B, J_f) at the measured outputs."""
+        ...
+
+    def features(self, t: float, y: FloatArray) -> list[FloatArray]:
+        """The GP input of each learned channel at time t."""
+        ...
+
+    def observed_error(self, y: FloatArray, u_applied: FloatArray) -> FloatArray:
+        """Measured minus nominal-model acceleration per channel, given the input in force."""
+        ...
+
+    def rollout(
+        self, t: float, y: FloatArray, controls: FloatArray, dt: float, error_model: ErrorModel | None
+    ) -> FloatArray:
+        """Predicted states (N, steps + 1, n) for control sequences (N, steps, m)."""
+        ...

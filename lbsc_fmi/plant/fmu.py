@@ -1,0 +1,376 @@
+"""The FMU layer: open an FMU, check it, and run it as a co-simulation slave through fmpy's
+low-level API (``FMU2Slave`` / ``FMU3Slave``).
+
+Named variables are resolved once into value-reference arrays (:class:`RealPort`), whose values
+live in a ctypes buffer seen as a NumPy array: the per-step hot path sets and gets values with
+one FMI call per port and builds no lists. Every FMI call that can fail goes through
+:meth:`FmuSlave._check`, which turns fmpy's ``FMICallException`` into :class:`FmuStepError`
+with the FMU's own last log messages.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import hashlib
+import itertools
+import math
+import shutil
+import tempfile
+import weakref
+import zipfile
+from xml.etree import ElementTree
+from collections import deque
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import fmpy
+import numpy as np
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+from fmpy.model_description import ModelDescription, ScalarVariable
+from numpy.typing import NDArray
+
+from lbsc_fmi.errors import FmuFileError, FmuStepError, FmuVariableError, NonFiniteOutputError
+
+__all__ = ["FmuFile", "FmuSlave", "RealPort", "open_fmu"]
+
+_SUPPORTED = ("2.0", "3.0")
+_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
+
+
+@dataclass(frozen=True)
+class FmuFile:
+    """A checked FMU on disk: its model description and what identifies it."""
+
+    path: Path
+    model_description: ModelDescription
+    fmi_version: str
+    model_identifier: str
+    token: str  # FMI 2 guid / FMI 3 instantiationToken
+    sha256: str
+
+    @property
+    def variables(self) -> dict[str, ScalarVariable]:
+        return {v.name: v for v in self.model_description.modelVariables}
+
+
+def open_fmu(path: str | Path) -> FmuFile:
+    """Check that ``path`` is a co-simulation FMU fmpy can run here; FmuFileError says why not."""
+    path = Path(path)
+    if not path.is_file():
+        raise FmuFileError(f"{path}: no such FMU file")
+    if not zipfile.is_zipfile(path):
+        raise FmuFileError(f"{path}: not a zip archive, so not an FMU")
+    with zipfile.ZipFile(path) as archive:
+        names = set(archive.namelist())
+        if "modelDescription.xml" not in names:
+            raise FmuFileError(f"{path}: not an FMU: no modelDescription.xml at the archive's root")
+        try:
+            root = ElementTree.fromstring(archive.read("modelDescription.xml"))
+        except ElementTree.ParseError as exc:
+            raise FmuFileError(f"{path}: modelDescription.xml is broken: not well-formed XML ({exc})") from exc
+        version = root.get("fmiVersion")
+        if version not in _SUPPORTED:
+            raise FmuFileError(
+                f"{path}: FMI version {version!r} is not supported (supported: {', '.join(_SUPPORTED)})"
+            )
+        try:
+            md = fmpy.read_model_description(path, validate=True)
+        except Exception as exc:  # fmpy raises lxml errors, ValidationError or plain Exception
+            raise FmuFileError(f"{path}: modelDescription.xml is broken: {exc}") from exc
+        if md.coSimulation is None:
+            raise FmuFileError(f"{path}: the FMU has no co-simulation interface")
+        identifier = md.coSimulation.modelIdentifier
+        platform = fmpy.platform if md.fmiVersion == "2.0" else fmpy.platform_tuple
+        binary = f"binaries/{platform}/{identifier}{fmpy.sharedLibraryExtension}"
+        if binary not in names:
+            present = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+            raise FmuFileError(
+                f"{path}: no binary for this platform ({binary} is missing; binaries present: "
+                f"{present or 'none'}); compile it from its sources, e.g. `fmpy compile {path.name}`"
+            )
+    token = md.guid if md.fmiVersion == "2.0" else md.instantiationToken
+    return FmuFile(
+        path=path,
+        model_description=md,
+        fmi_version=md.fmiVersion,
+        model_identifier=identifier,
+        token=str(token),
+        sha256=hashlib.sha256(path.read_bytes()).hexdigest(),
+    )
+
+
+class RealPort:
+    """A fixed list of real variables read or written together with one FMI call.
+
+    ``values`` is a NumPy view of the ctypes buffer passed to the FMU: write into it, then
+    :meth:`write`; or :meth:`read` and use it. Do not rebind it.
+    """
+
+    def __init__(self, slave: FmuSlave, names: Sequence[str], refs: Sequence[int]) -> None:
+        self.names = tuple(names)
+        n = len(refs)
+        self._slave = slave
+        self._n = n
+        self._refs = (ctypes.c_uint32 * n)(*refs)
+        self._buffer = (ctypes.c_double * n)()
+        self.values: NDArray[np.float64] = np.ctypeslib.as_array(self._buffer)
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+    def read(self) -> NDArray[np.float64]:
+        try:
+            self._slave._get_real(self._refs, self._n, self._buffer)
+        except FMICallException as exc:
+            raise self._slave._call_error(exc, f"reading {', '.join(self.names)}") from None
+        if not np.isfinite(self.values).all():
+            bad = [n for n, v in zip(self.names, self.values, strict=True) if not math.isfinite(v)]
+            raise NonFiniteOutputError(
+                f"{self._slave.file.path.name}: non-finite output at t={self._slave.time:g} s: "
+                + ", ".join(f"{n}={self.values[self.names.index(n)]}" for n in bad)
+            )
+        return self.values
+
+    def write(self) -> None:
+        try:
+            self._slave._set_real(self._refs, self._n, self._buffer)
+        except FMICallException as exc:
+            values = ", ".join(f"{n}={float(v)!r}" for n, v in zip(self.names, self.values, strict=True))
+            raise self._slave._call_error(exc, f"setting {values}") from None
+
+
+class FmuSlave:
+    """One co-simulation instance of an FMU, with a clean life cycle.
+
+    ``FmuSlave(path)`` unpacks and instantiates; :meth:`initialize` sets parameters and start
+    time and leaves initialization mode; :meth:`step` advances one communication step;
+    :meth:`reset` returns to the instantiated state; :meth:`close` terminates, frees the
+    instance and deletes the unpacked files (also on errors, also when garbage collected).
+    """
+
+    def __init__(self, path: str | Path, *, instance_name: str = "plant", log_capacity: int = 20) -> None:
+        self.file = open_fmu(path)
+        self.time = 0.0
+        self._start_time = 0.0
+        self._step_size = 0.0
+        self._n_steps = 0
+        self._initialized = False
+        self._log = _LogBuffer(maxlen=log_capacity)
+        self._unzipdir = tempfile.mkdtemp(prefix="lbsc-fmi-")
+        self._finalizer = weakref.finalize(self, shutil.rmtree, self._unzipdir, True)
+        self._fmu: Any = None
+        try:
+            fmpy.extract(str(self.file.path), self._unzipdir)
+            self._instantiate(instance_name)
+        except BaseException:
+            self.close()
+            raise
+
+    # -- life cycle -------------------------------------------------------------------------
+
+    def _instantiate(self, instance_name: str) -> None:
+        md = self.file.model_description
+        kwargs = {
+            "guid": self.file.token,
+            "unzipDirectory": self._unzipdir,
+            "modelIdentifier": self.file.model_identifier,
+            "instanceName": instance_name,
+        }
+        if self.file.fmi_version == "2.0":
+            self._fmu = FMU2Slave(**kwargs)
+            self._callbacks = _fmi2_callbacks(self._log)
+            self._check(lambda: self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False), "instantiate")
+            c = self._fmu.component
+            self._get_real = _bind(self._fmu.fmi2GetReal, c)
+            self._set_real = _bind(self._fmu.fmi2SetReal, c)
+            self._do_step = lambda t, h: self._fmu.fmi2DoStep(c, t, h, 1)
+        else:
+            from fmpy.fmi3 import FMU3Slave
+
+            self._fmu = FMU3Slave(**kwargs)
+            self._check(lambda: self._fmu.instantiate(logMessage=self._log_fmi3), "instantiate")
+            c = self._fmu.component
+            get64, set64 = self._fmu.fmi3GetFloat64, self._fmu.fmi3SetFloat64
+            self._get_real = lambda refs, n, buf: get64(c, refs, n, buf, n)
+            self._set_real = lambda refs, n, buf: set64(c, refs, n, buf, n)
+            flags = [ctypes.c_bool(False) for _ in range(3)]
+            last = ctypes.c_double(0.0)
+            refs_out = [ctypes.byref(f) for f in flags] + [ctypes.byref(last)]
+            self._do_step = lambda t, h: self._fmu.fmi3DoStep(c, t, h, True, *refs_out)
+        self._variables = {v.name: v for v in md.modelVariables}
+
+    def initialize(self, parameters: Mapping[str, float] | None = None, *, start_time: float = 0.0) -> None:
+        """Set parameters (by name), enter and exit initialization mode at ``start_time``."""
+        if parameters:
+            port = self.port(list(parameters), causality=("parameter", "input"))
+            port.values[:] = list(parameters.values())
+            self._check(port.write, "setting parameters")
+        if self.file.fmi_version == "2.0":
+            self._check(lambda: self._fmu.setupExperiment(startTime=start_time), "setupExperiment")
+            self._check(self._fmu.enterInitializationMode, "enterInitializationMode")
+        else:
+            self._check(lambda: self._fmu.enterInitializationMode(startTime=start_time), "enterInitializationMode")
+        self._check(self._fmu.exitInitializationMode, "exitInitializationMode")
+        self.time = self._start_time = start_time
+        self._step_size, self._n_steps = 0.0, 0
+        self._initialized = True
+
+    def step(self, h: float) -> None:
+        """One communication step of size ``h`` from the current time.
+
+        Time is kept as anchor + n*h for a constant h, so it does not drift over many steps.
+        """
+        if h != self._step_size:
+            self._start_time, self._step_size, self._n_steps = self.time, h, 0
+        try:
+            self._do_step(self.time, h)
+        except FMICallException as exc:
+            raise self._call_error(exc, f"doStep at t={self.time!r} s, h={h!r} s") from None
+        self._n_steps += 1
+        self.time = self._start_time + self._n_steps * h
+
+    @property
+    def initialized(self) -> bool:
+        return self._initialized
+
+    def reset(self) -> None:
+        """Back to the instantiated state: start values apply again; call initialize next."""
+        self._check(self._fmu.reset, "reset")
+        self._initialized = False
+        self.time = 0.0
+
+    def close(self) -> None:
+        """Terminate (if initialized), free the instance, delete the unpacked files. Idempotent."""
+        fmu, self._fmu = self._fmu, None
+        if fmu is not None and getattr(fmu, "component", None):
+            with contextlib.suppress(Exception):
+                if self._initialized:
+                    fmu.terminate()
+            with contextlib.suppress(Exception):
+                fmu.freeInstance()
+        self._initialized = False
+        self._finalizer()
+
+    def __enter__(self) -> FmuSlave:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- variables ----------------------------------------------------------------------------
+
+    def port(self, names: Sequence[str], *, causality: tuple[str, ...] | None = None) -> RealPort:
+        """Resolve ``names`` once; FmuVariableError names every variable the FMU lacks."""
+        missing = [n for n in names if n not in self._variables]
+        if missing:
+            raise FmuVariableError(
+                f"{self.file.path.name}: no variable named {', '.join(map(repr, missing))} "
+                f"(the FMU has {len(self._variables)} variables; see `lbsc-fmi fmu info`)"
+            )
+        variables = [self._variables[n] for n in names]
+        if causality is not None:
+            wrong = [v for v in variables if v.causality not in causality]
+            if wrong:
+                raise FmuVariableError(
+                    f"{self.file.path.name}: cannot set "
+                    + ", ".join(f"{v.name!r} (causality {v.causality})" for v in wrong)
+                    + f"; settable causalities here: {', '.join(causality)}"
+                )
+        not_real = [v.name for v in variables if v.type not in ("Real", "Float64")]
+        if not_real:
+            raise FmuVariableError(f"{self.file.path.name}: not real-valued: {', '.join(not_real)}")
+        return RealPort(self, names, [v.valueReference for v in variables])
+
+    def inputs(self, names: Sequence[str]) -> RealPort:
+        return self.port(names, causality=("input",))
+
+    def outputs(self, names: Sequence[str]) -> RealPort:
+        return self.port(names)
+
+    # -- FMU state -------------------------------------------------------------------------
+
+    def get_state(self) -> tuple[object, float, float, float, int]:
+        state = self._check(self._fmu.getFMUState if self._is3 else self._fmu.getFMUstate, "getFMUstate")
+        return (state, self.time, self._start_time, self._step_size, self._n_steps)
+
+    def set_state(self, saved: tuple[object, float, float, float, int]) -> None:
+        state, *clock = saved
+        self._check(lambda: (self._fmu.setFMUState if self._is3 else self._fmu.setFMUstate)(state), "setFMUstate")
+        self.time, self._start_time, self._step_size, self._n_steps = clock  # type: ignore[assignment]
+
+    def free_state(self, saved: tuple[object, float, float, float, int]) -> None:
+        free = self._fmu.freeFMUState if self._is3 else self._fmu.freeFMUstate
+        self._check(lambda: free(saved[0]), "freeFMUstate")
+
+    @property
+    def _is3(self) -> bool:
+        return self.file.fmi_version == "3.0"
+
+    # -- status checking: the one path -------------------------------------------------------
+
+    def _check(self, call: Callable[[], Any], what: str) -> Any:
+        try:
+            return call()
+        except FMICallException as exc:
+            raise self._call_error(exc, what) from None
+        except Exception as exc:  # fmpy raises plain Exception when instantiation returns NULL
+            if isinstance(exc, FmuStepError | FmuVariableError | NonFiniteOutputError):
+                raise
+            raise FmuStepError(f"{self.file.path.name}: {what} failed: {exc}{self._log_tail()}") from None
+
+    def _call_error(self, exc: FMICallException, what: str) -> FmuStepError:
+        status = exc.status
+        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
+        return FmuStepError(f"{self.file.path.name}: {exc.function} returned {label} ({what}){self._log_tail()}")
+
+    def _log_tail(self) -> str:
+        return ("; FMU log: " + " | ".join(self._log)) if self._log else ""
+
+    def log_messages(self) -> Iterator[str]:
+        return iter(self._log)
+
+    def _log_fmi3(self, _env: object, status: int, category: bytes, message: bytes) -> None:
+        self._log.append(f"[{_STATUS[status] if status < 6 else status}] {message.decode(errors='replace')}")
+
+
+# FMI 2.0 loggers are variadic: fmpy's native proxy formats the message and forwards it to ONE
+# process-wide Python callback. So there is exactly one, alive for the whole process, and it
+# dispatches on the componentEnvironment pointer that each instance's callbacks carry.
+_FMI2_LOGS: weakref.WeakValueDictionary[int, _LogBuffer] = weakref.WeakValueDictionary()
+_fmi2_env_ids = itertools.count(1)
+
+
+class _LogBuffer(deque[str]):
+    """A bounded list of an instance's last log messages (weak-referenceable)."""
+
+
+def _dispatch_fmi2(env: int | None, _name: bytes, status: int, _category: bytes, message: bytes) -> None:
+    log = _FMI2_LOGS.get(env or 0)
+    if log is not None:
+        log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode(errors='replace')}")
+
+
+_FMI2_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_fmi2)
+
+
+def _fmi2_callbacks(log: _LogBuffer) -> fmi2CallbackFunctions:
+    env = next(_fmi2_env_ids)
+    _FMI2_LOGS[env] = log
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = _FMI2_LOGGER
+    callbacks.allocateMemory = fmpy.fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
+    callbacks.freeMemory = fmpy.fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
+    callbacks.componentEnvironment = env
+    with contextlib.suppress(Exception):  # without the proxy, messages arrive unformatted
+        from fmpy.logging import addLoggerProxy
+
+        addLoggerProxy(ctypes.byref(callbacks))
+    return callbacks
+
+
+def _bind(function: Callable[..., Any], component: object) -> Callable[[Any, int, Any], Any]:
+    return lambda refs, n, buf: function(component, refs, n, buf)

@@ -1,0 +1,185 @@
+"""lbsc_fmi.plant.build: cached, concurrent-safe, source-keyed compilation of the plant FMUs."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+import textwrap
+import zipfile
+from pathlib import Path
+
+import pytest
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+
+import lbsc_fmi.plant.build as build
+from lbsc_fmi._resources import fmu_sources_dir
+from lbsc_fmi.errors import BuildError, ConfigError
+from lbsc_fmi.plant.parameters import PlantParameters
+
+
+@pytest.fixture
+def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    root = tmp_path / "cache"
+    monkeypatch.setenv("LBSC_FMI_CACHE", str(root))
+    return root
+
+
+@pytest.fixture
+def sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A private copy of fmus/ that the build reads instead of the real one."""
+    copy = Path(shutil.copytree(fmu_sources_dir(), tmp_path / "fmus"))
+    monkeypatch.setattr(build, "fmu_sources_dir", lambda: copy)
+    return copy
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_rejects_unknown_fmi_versions() -> None:
+    for bad in (1, 4, True, "2"):
+        with pytest.raises(ConfigError, match="fmi_version"):
+            build.fmu_path(bad)  # type: ignore[arg-type]
+
+
+def test_cache_location(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    monkeypatch.setenv("LBSC_FMI_CACHE", str(tmp_path / "explicit"))
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert build.cache_dir() == tmp_path / "explicit"
+    monkeypatch.delenv("LBSC_FMI_CACHE")
+    assert build.cache_dir() == tmp_path / "xdg" / "lbsc-fmi"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert build.cache_dir() == tmp_path / "home" / ".cache" / "lbsc-fmi"
+
+
+def test_platform_names_match_fmpy() -> None:
+    import fmpy
+
+    assert build.binary_platform(2) == fmpy.platform
+    assert build.binary_platform(3) == fmpy.platform_tuple
+
+
+def test_builds_both_versions_into_the_cache(cache: Path) -> None:
+    paths = build.build_fmus()
+    assert sorted(paths) == [2, 3]
+    for version, path in paths.items():
+        assert path.is_file() and cache in path.parents
+        assert f"fmi{version}" in path.parent.name
+        assert validate_fmu(str(path)) == []
+        assert build.fmu_path(version) == path
+    # Nothing half-built or temporary is left behind.
+    leftovers = [p.name for p in cache.rglob("*") if p.name.startswith(".build-")]
+    assert leftovers == []
+
+
+def test_build_is_reproducible(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("LBSC_FMI_CACHE", str(tmp_path / "one"))
+    first = build.build_fmus()
+    monkeypatch.setenv("LBSC_FMI_CACHE", str(tmp_path / "two"))
+    second = build.build_fmus()
+    for version in (2, 3):
+        assert first[version] != second[version]
+        assert _sha256(first[version]) == _sha256(second[version])
+
+
+def test_force_rebuilds_atomically(cache: Path) -> None:
+    path = build.fmu_path(2)
+    inode = path.stat().st_ino
+    again = build.build_fmus(force=True)[2]
+    assert again == path
+    assert path.stat().st_ino != inode  # replaced by rename, not rewritten in place
+    assert validate_fmu(str(path)) == []
+
+
+def test_changed_sources_rebuild_with_a_new_token(cache: Path, sources: Path) -> None:
+    old_token = build.instantiation_token()
+    old = build.build_fmus()
+    model_c = sources / "CCCPlant" / "sources" / "model.c"
+    model_c.write_text(model_c.read_text() + "\n/* a harmless change */\n")
+    new_token = build.instantiation_token()
+    assert new_token != old_token
+    new = build.build_fmus()
+    for version in (2, 3):
+        assert new[version] != old[version]
+        md = read_model_description(str(new[version]))
+        assert md.guid == new_token
+        with zipfile.ZipFile(new[version]) as zf:
+            assert f'"{new_token}"' in zf.read("sources/CCCPlant_token.h").decode()
+            assert "a harmless change" in zf.read("sources/model.c").decode()
+        assert validate_fmu(str(new[version])) == []
+        # The old FMU is still intact in its own cache entry.
+        assert read_model_description(str(old[version])).guid == old_token
+
+
+def test_missing_compiler_is_a_build_error(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("CC", "/nonexistent/bin/cc-that-is-not-there")
+    with pytest.raises(BuildError, match=r"no C compiler found.*cc-that-is-not-there"):
+        build.fmu_path(2)
+
+
+def test_compile_error_names_command_and_stderr(
+    cache: Path, sources: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    model_c = sources / "CCCPlant" / "sources" / "model.c"
+    model_c.write_text(model_c.read_text() + "\nthis is not C;\n")
+    with pytest.raises(BuildError) as info:
+        build.fmu_path(3)
+    message = str(info.value)
+    assert "-std=c99" in message and "model.c" in message  # the command
+    assert "error" in message  # the compiler's stderr
+    assert not list(cache.rglob("*.fmu"))  # no half-written FMU
+    assert not [p for p in cache.iterdir() if p.is_dir()]  # nor an empty cache entry
+
+
+def test_incomplete_sources_are_a_build_error(cache: Path, sources: Path) -> None:
+    (sources / "include" / "fmi3Functions.h").unlink()
+    with pytest.raises(BuildError, match=r"fmi3Functions\.h"):
+        build.build_fmus()
+
+
+def test_concurrent_builds_share_one_result(cache: Path) -> None:
+    script = textwrap.dedent(
+        """
+        from lbsc_fmi.plant.build import build_fmus
+        paths = build_fmus()
+        print(paths[2], paths[3])
+        """
+    )
+    env = dict(os.environ, LBSC_FMI_CACHE=str(cache))
+    procs = [
+        subprocess.Popen([sys.executable, "-c", script], env=env, stdout=subprocess.PIPE, text=True)
+        for _ in range(4)
+    ]
+    outputs = [p.communicate(timeout=300)[0].split() for p in procs]
+    assert all(p.returncode == 0 for p in procs)
+    assert all(out == outputs[0] for out in outputs)
+    for path in outputs[0]:
+        assert validate_fmu(path) == []
+    assert len(list(cache.rglob("*.fmu"))) == 2
+    assert not [p for p in cache.rglob("*") if p.name.startswith(".build-")]
+
+
+def test_variable_table(cache: Path) -> None:
+    rows = {row.name: row for row in build.fmu_variables(fmi_version=3)}
+    assert rows["M"].causality == "parameter" and rows["M"].variability == "fixed"
+    assert rows["M"].unit == "kg" and rows["M"].start == PlantParameters().M
+    assert rows["M"].description
+    assert rows["u4"].causality == "input" and rows["u4"].unit == "N"
+    assert rows["headway"].causality == "output" and rows["headway"].start is None
+    assert rows["time"].causality == "independent"
+    names2 = [row.name for row in build.fmu_variables(build.fmu_path(2))]
+    assert "time" not in names2 and "der(v4)" in names2
+
+
+def test_variable_table_of_a_non_fmu_is_an_fmu_file_error(tmp_path: Path) -> None:
+    from lbsc_fmi.errors import FmuFileError
+
+    junk = tmp_path / "junk.fmu"
+    junk.write_text("not a zip")
+    with pytest.raises(FmuFileError):
+        build.fmu_variables(junk)
