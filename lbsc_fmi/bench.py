@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import statistics
 import time
 from collections.abc import Callable
@@ -21,13 +22,27 @@ def _median_time(fn: Callable[[], Any], repeats: int) -> float:
     return statistics.median(times)
 
 
+def _episode(
+    slave: Any, u_port: Any, y_port: Any, params: dict[str, float], inputs: Any, h: float
+) -> None:
+    if slave.initialized:
+        slave.reset()
+    slave.initialize(params)
+    values = u_port.values
+    for row in inputs:
+        values[:] = row
+        u_port.write()
+        slave.step(h)
+        y_port.read()
+
+
 def bench_plant(repeats: int = 5) -> dict[str, float]:
     """100 s of plant co-simulation at 20 ms (5000 steps, all inputs set and all outputs read
     every step) through the Python FMU layer; median wall time per FMI version."""
-    from lbsc_fmi.scenario.model import paper_scenario
     from lbsc_fmi.plant.build import fmu_path
     from lbsc_fmi.plant.fmu import FmuSlave
     from lbsc_fmi.plant.parameters import INPUTS, OUTPUTS
+    from lbsc_fmi.scenario.model import paper_scenario
     from lbsc_fmi.scenario.signals import exogenous_inputs
 
     scenario = paper_scenario()
@@ -40,18 +55,7 @@ def bench_plant(repeats: int = 5) -> dict[str, float]:
         with FmuSlave(fmu_path(version)) as slave:
             u_port, y_port = slave.inputs(INPUTS), slave.outputs(OUTPUTS)
             params = scenario.plant.start_values()
-
-            def episode() -> None:
-                if slave.initialized:
-                    slave.reset()
-                slave.initialize(params)
-                values = u_port.values
-                for row in inputs:
-                    values[:] = row
-                    u_port.write()
-                    slave.step(h)
-                    y_port.read()
-
+            episode = functools.partial(_episode, slave, u_port, y_port, params, inputs, h)
             episode()  # warm-up
             figures[f"fmi{version}_s_median"] = _median_time(episode, repeats)
     return figures

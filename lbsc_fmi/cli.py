@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -14,8 +15,7 @@ __all__ = ["main"]
 
 
 def _scenario(path: str | None):  # type: ignore[no-untyped-def]
-    from lbsc_fmi.scenario.model import paper_scenario
-    from lbsc_fmi.scenario.model import load_scenario
+    from lbsc_fmi.scenario.model import load_scenario, paper_scenario
 
     return paper_scenario() if path is None else load_scenario(path)
 
@@ -43,18 +43,26 @@ def _cmd_fmu_info(args: argparse.Namespace) -> int:
     info = open_fmu(path)
     print(f"{path}\nFMI {info.fmi_version}, model {info.model_identifier}, token {info.token}")
     print(f"SHA-256 {info.sha256}\n")
-    print(f"{'name':<14} {'causality':<10} {'variability':<11} {'unit':<8} {'start':>20}  description")
+    print(
+        f"{'name':<14} {'causality':<10} {'variability':<11} {'unit':<8} {'start':>20}  description"
+    )
     for v in fmu_variables(path):
         start = "" if v.start is None else v.start
-        print(f"{v.name:<14} {v.causality:<10} {v.variability:<11} {v.unit or '':<8} {start:>20}  {v.description or ''}")
+        print(
+            f"{v.name:<14} {v.causality:<10} {v.variability:<11} {v.unit or '':<8} {start:>20}  {v.description or ''}"
+        )
     return 0
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from lbsc_fmi.experiments import simulate
 
-    result, summary = simulate(_scenario(args.scenario), args.controller, args.out, fmi_version=args.fmi_version)
-    print(json.dumps({k: summary[k] for k in ("controller", "status", "min_headway", "max_headway")}))
+    result, summary = simulate(
+        _scenario(args.scenario), args.controller, args.out, fmi_version=args.fmi_version
+    )
+    print(
+        json.dumps({k: summary[k] for k in ("controller", "status", "min_headway", "max_headway")})
+    )
     print(f"wrote {Path(args.out) / 'trajectory.csv'} and {Path(args.out) / 'summary.json'}")
     if not result.completed:
         print(f"run ended early at step {result.failed_step}: {result.reason}", file=sys.stderr)
@@ -69,6 +77,109 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     print(format_phase_table({name: summary for name, (_, summary) in results.items()}))
     print(f"\nwrote {Path(args.out) / 'summary.json'}")
     return 0 if all(r.completed for r, _ in results.values()) else 1
+
+
+def _cmd_verify(args: argparse.Namespace) -> int:
+    from lbsc_fmi.report import write_campaign_report
+    from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
+
+    options = CampaignOptions(
+        controller=args.controller,
+        out=Path(args.out),
+        mode=args.mode,
+        examples=args.examples,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        campaign=Path(args.campaign) if args.campaign else None,
+        catalogue=Path(args.catalogue) if args.catalogue else None,
+        seed=args.seed,
+        duration=args.duration,
+        database=Path(args.database) if args.database else None,
+        compare=not args.no_compare,
+        fresh=args.fresh,
+        progress=False if args.no_progress else None,
+        fmi_version=args.fmi_version,
+    )
+    report = run_campaign(options)
+    files = write_campaign_report(report, args.out)
+    counts = report.counts()
+    print(f"{report.title}")
+    print(", ".join(f"{k} {v}" for k, v in counts.items()))
+    print(
+        f"{'requirement':<12} {'verdict':<13} {'violations':>10} {'n':>5} {'upper bound':>12} {'worst margin':>14}"
+    )
+    for r in report.requirements:
+        upper = "n/a" if r.upper_bound is None else f"{r.upper_bound:.4f}"
+        worst = "n/a" if r.worst_margin is None else f"{r.worst_margin:.4g} {r.margin_unit}"
+        print(f"{r.id:<12} {r.verdict:<13} {r.violations:>10} {r.n:>5} {upper:>12} {worst:>14}")
+    shrunk = [t for t in report.traced if t.reason.startswith("counterexample (shrunk")]
+    for case in shrunk:
+        o = case.outcome
+        failing = ", ".join(
+            f"{k} {v:.4g}"
+            for k, v in o.margins.items()
+            if o.verdicts.get(k) == "fail" and v is not None
+        )
+        print(f"\nshrunk counterexample {o.name} ({failing}):\n  {o.replay_command}")
+    failed = [o for o in report.scenarios if o.status == "failed" and o.replay_command]
+    if failed and not shrunk:
+        print(
+            f"\n{len(failed)} failing scenario(s); replay the first with:\n  {failed[0].replay_command}"
+        )
+    for note in report.notes:
+        print(f"note: {note}")
+    print(f"\nwrote {files['html']}, {files['summary']}, {files['junit']}")
+    return 1 if report.failed else 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from lbsc_fmi.verification.campaign import load_replay
+    from lbsc_fmi.verification.catalogue import load_catalogue
+    from lbsc_fmi.verification.evaluate import evaluate
+
+    scenario, controller, failing = load_replay(args.file)
+    catalogue = load_catalogue(args.catalogue)
+    outcome, _ = evaluate(
+        scenario, args.controller or controller, catalogue, fmi_version=args.fmi_version
+    )
+    print(f"{scenario.name}: controller {args.controller or controller}, status {outcome.status}")
+    if outcome.error:
+        print(f"error: {outcome.error}")
+    for violated in outcome.envelope_violations:
+        print(f"outside envelope: {violated}")
+    units = {r.id: r.unit for r in catalogue.requirement}
+    for rid, m in outcome.margins.items():
+        value = "n/a" if m is None else f"{m:.6g} {units[rid]}"
+        mark = " (failed in the campaign)" if rid in failing else ""
+        print(f"  {rid:<12} {outcome.verdicts[rid]:<8} margin {value}{mark}")
+    reproduced = all(outcome.verdicts.get(rid) == "fail" for rid in failing)
+    if failing:
+        print(
+            "reproduced"
+            if reproduced
+            else "NOT reproduced: "
+            + ", ".join(r for r in failing if outcome.verdicts.get(r) != "fail")
+        )
+    return 1 if outcome.status in ("failed", "error") else 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from lbsc_fmi.experiments import format_phase_table, paper_report
+
+    if not args.paper:
+        print(
+            "lbsc-fmi report: only --paper is available (campaign reports come from `lbsc-fmi verify`)",
+            file=sys.stderr,
+        )
+        return 2
+    result = paper_report(args.out, scenario=_scenario(args.scenario), fmi_version=args.fmi_version)
+    print(format_phase_table(result["summaries"]))
+    print()
+    for claim in result["claims"]:
+        mark = {True: "reproduced", False: "NOT reproduced", None: "figures"}[claim["reproduced"]]
+        print(f"[{mark}] {claim['claim']}: {claim['evidence']}")
+    print(f"\nwrote {result['files']['html']}")
+    return 0
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -89,7 +200,9 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lbsc-fmi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    fmu = sub.add_parser("fmu", help="build and inspect the plant FMU").add_subparsers(dest="fmu_command", required=True)
+    fmu = sub.add_parser("fmu", help="build and inspect the plant FMU").add_subparsers(
+        dest="fmu_command", required=True
+    )
     p = fmu.add_parser("build", help="build both FMUs (cached) and print their paths")
     p.add_argument("--force", action="store_true", help="rebuild even if cached")
     p.set_defaults(func=_cmd_fmu_build)
@@ -113,6 +226,50 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("compare", help="all four controllers on the same scenario")
     scenario_args(p)
     p.set_defaults(func=_cmd_compare)
+
+    p = sub.add_parser("verify", help="a verification campaign with an HTML compliance report")
+    p.add_argument("--controller", choices=CONTROLLERS, required=True)
+    p.add_argument("--mode", choices=("search", "statistical"), default="statistical")
+    p.add_argument(
+        "--examples",
+        type=int,
+        help="scenarios (statistical) or examples (search); default: campaign file",
+    )
+    p.add_argument(
+        "--workers", type=int, default=os.cpu_count() or 1, help="local worker processes"
+    )
+    p.add_argument("--scheduler", help="address of a Dask scheduler to run on instead")
+    p.add_argument(
+        "--campaign", help="campaign file (default: verification/campaigns/default.toml)"
+    )
+    p.add_argument(
+        "--catalogue", help="requirement catalogue (default: verification/requirements.toml)"
+    )
+    p.add_argument("--seed", type=int, help="override the campaign's seed")
+    p.add_argument("--duration", type=float, help="override the episode length [s] (quick runs)")
+    p.add_argument("--database", help="hypothesis example database (default: .lbsc-fmi/hypothesis)")
+    p.add_argument("--no-compare", action="store_true", help="skip the four-controller comparison")
+    p.add_argument("--fresh", action="store_true", help="discard stored results in --out first")
+    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
+    p.add_argument("--out", required=True, help="output directory")
+    p.set_defaults(func=_cmd_verify)
+
+    p = sub.add_parser("replay", help="re-run one counterexample and print its margins")
+    p.add_argument("file", help="a replay file written by `lbsc-fmi verify`")
+    p.add_argument("--controller", choices=CONTROLLERS, help="override the file's controller")
+    p.add_argument(
+        "--catalogue", help="requirement catalogue (default: verification/requirements.toml)"
+    )
+    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
+    p.set_defaults(func=_cmd_replay)
+
+    p = sub.add_parser("report", help="the paper-reproduction report")
+    p.add_argument(
+        "--paper", action="store_true", help="run the four controllers on the paper scenario"
+    )
+    scenario_args(p)
+    p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("bench", help="speed figures (run on demand)")
     p.add_argument("target", choices=("plant", "controller", "campaign"))

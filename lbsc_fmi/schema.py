@@ -155,7 +155,10 @@ def _load_value(tp: Any, data: Any, path: str, meta: Mapping[str, Any]) -> Any:
             return tuple(_load_value(args[0], v, f"{path}[{i}]", meta) for i, v in enumerate(data))
         if len(data) != len(args):
             raise _fail(path, f"expected {len(args)} items, got {len(data)}")
-        return tuple(_load_value(a, v, f"{path}[{i}]", meta) for i, (a, v) in enumerate(zip(args, data, strict=True)))
+        return tuple(
+            _load_value(a, v, f"{path}[{i}]", meta)
+            for i, (a, v) in enumerate(zip(args, data, strict=True))
+        )
     if dataclasses.is_dataclass(tp):
         return _load_dataclass(tp, data, path)  # type: ignore[arg-type]
     if tp is float:
@@ -203,7 +206,9 @@ def _parse_quantity(text: str, unit: str | None, path: str) -> float:
         raise _fail(path, f"this value takes no unit, got {given!r}")
     factors = _UNIT_FACTORS.get(unit, {unit: 1.0})
     if given not in factors:
-        raise _fail(path, f"unit {given!r} does not fit; expected {unit!r} (accepted: {', '.join(factors)})")
+        raise _fail(
+            path, f"unit {given!r} does not fit; expected {unit!r} (accepted: {', '.join(factors)})"
+        )
     return number * factors[given]
 
 

@@ -39,7 +39,9 @@ def clean_tmp():
     assert multiprocessing.active_children() == []
 
 
-def _rewrite(src: Path, dst: Path, *, drop: str | None = None, replace: dict[str, bytes] | None = None) -> Path:
+def _rewrite(
+    src: Path, dst: Path, *, drop: str | None = None, replace: dict[str, bytes] | None = None
+) -> Path:
     with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
         for item in zin.infolist():
             if drop and item.filename.startswith(drop):
@@ -71,7 +73,7 @@ def test_ports_step_and_reset(version, clean_tmp):
 def test_not_a_zip(tmp_path, clean_tmp):
     bad = tmp_path / "plant.fmu"
     bad.write_text("this is not an FMU")
-    with pytest.raises(FmuFileError, match="not a zip archive"):
+    with pytest.raises(FmuFileError, match=r"not a zip archive"):
         FmuSlave(bad)
 
 
@@ -82,22 +84,28 @@ def test_missing_file(tmp_path, clean_tmp):
 
 def test_zip_without_model_description(tmp_path, clean_tmp):
     bad = _rewrite(fmu_path(2), tmp_path / "nomd.fmu", drop="modelDescription.xml")
-    with pytest.raises(FmuFileError, match="no modelDescription.xml"):
+    with pytest.raises(FmuFileError, match=r"no\ modelDescription\.xml"):
         FmuSlave(bad)
 
 
 def test_broken_model_description(tmp_path, clean_tmp):
-    bad = _rewrite(fmu_path(2), tmp_path / "broken.fmu", replace={"modelDescription.xml": b"<fmiModelDescription"})
-    with pytest.raises(FmuFileError, match="modelDescription.xml is broken"):
+    bad = _rewrite(
+        fmu_path(2),
+        tmp_path / "broken.fmu",
+        replace={"modelDescription.xml": b"<fmiModelDescription"},
+    )
+    with pytest.raises(FmuFileError, match=r"modelDescription\.xml\ is\ broken"):
         FmuSlave(bad)
 
 
 def test_invalid_model_description(tmp_path, clean_tmp):
     """Well-formed XML that violates the FMI schema is reported by fmpy's validation."""
     with zipfile.ZipFile(fmu_path(2)) as z:
-        md = z.read("modelDescription.xml").replace(b"<ModelVariables>", b"<ModelVariables><Bogus/>", 1)
+        md = z.read("modelDescription.xml").replace(
+            b"<ModelVariables>", b"<ModelVariables><Bogus/>", 1
+        )
     bad = _rewrite(fmu_path(2), tmp_path / "invalid.fmu", replace={"modelDescription.xml": md})
-    with pytest.raises(FmuFileError, match="modelDescription.xml is broken"):
+    with pytest.raises(FmuFileError, match=r"modelDescription\.xml\ is\ broken"):
         FmuSlave(bad)
 
 
@@ -111,7 +119,7 @@ def test_unsupported_fmi_version(tmp_path, clean_tmp):
     with zipfile.ZipFile(fmu_path(2)) as z:
         md = z.read("modelDescription.xml").replace(b'fmiVersion="2.0"', b'fmiVersion="1.0"', 1)
     bad = _rewrite(fmu_path(2), tmp_path / "fmi1.fmu", replace={"modelDescription.xml": md})
-    with pytest.raises(FmuFileError, match="FMI version '1.0' is not supported"):
+    with pytest.raises(FmuFileError, match=r"FMI\ version\ '1\.0'\ is\ not\ supported"):
         FmuSlave(bad)
 
 
@@ -134,7 +142,9 @@ def test_non_finite_input_is_refused(version, clean_tmp):
         slave.initialize()
         slave.step(0.02)
         u.values[0] = np.nan
-        with pytest.raises(FmuStepError, match=r"(SetReal|SetFloat64) returned Error \(setting u4=nan\).*FMU log"):
+        with pytest.raises(
+            FmuStepError, match=r"(SetReal|SetFloat64) returned Error \(setting u4=nan\).*FMU log"
+        ):
             u.write()
 
 
@@ -145,7 +155,9 @@ def test_do_step_error_is_reported(version, clean_tmp):
         slave.initialize()
         slave.step(0.02)
         slave.time = 0.5  # the master's clock disagrees with the FMU's
-        with pytest.raises(FmuStepError, match=r"DoStep returned Error \(doStep at t=0.5 s.*FMU log"):
+        with pytest.raises(
+            FmuStepError, match=r"DoStep returned Error \(doStep at t=0.5 s.*FMU log"
+        ):
             slave.step(0.02)
 
 
@@ -164,7 +176,9 @@ def test_non_finite_outputs_are_refused(version, clean_tmp):
             buf[OUTPUTS.index("F2")] = float("inf")
 
         slave._get_real = corrupt
-        with pytest.raises(NonFiniteOutputError, match=r"non-finite output at t=0 s: a5=nan, F2=inf"):
+        with pytest.raises(
+            NonFiniteOutputError, match=r"non-finite output at t=0 s: a5=nan, F2=inf"
+        ):
             y.read()
 
 

@@ -10,7 +10,6 @@ checked here against what the FMU actually received.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,8 +17,8 @@ from fmpy import simulate_fmu
 from fmpy.util import read_csv
 
 from lbsc_fmi._resources import fmu_sources_dir
-from lbsc_fmi.plant.crosscheck import input_rule, read_opt, reference_table
 from lbsc_fmi.plant.build import fmu_path
+from lbsc_fmi.plant.crosscheck import input_rule, read_opt, reference_table
 from lbsc_fmi.plant.parameters import INPUTS, OUTPUTS, PlantParameters
 
 CASE = fmu_sources_dir() / "CCCPlant"
@@ -164,4 +163,6 @@ def test_reference_file_is_what_the_reference_model_gives() -> None:
     fresh = reference_table()
     assert fresh.shape == (len(committed), len(committed.dtype.names))
     for j, name in enumerate(committed.dtype.names):
-        np.testing.assert_allclose(fresh[:, j], committed[name], rtol=1e-13, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(
+            fresh[:, j], committed[name], rtol=1e-13, atol=1e-12, err_msg=name
+        )

@@ -64,5 +64,7 @@ def test_fmu_matches_independent_model(version, inputs, reference):
 
 def test_reference_is_sensitive_to_the_model(inputs, reference):
     """The comparison can fail: a 1 % heavier plant moves the cars by far more than 1e-6 m."""
-    heavier = simulate_reference(SCENARIO.plant.replace(M=1666.5), inputs[:1000], SCENARIO.control_period)
+    heavier = simulate_reference(
+        SCENARIO.plant.replace(M=1666.5), inputs[:1000], SCENARIO.control_period
+    )
     assert np.max(np.abs(heavier.outputs[:, :5] - reference.outputs[:1001, :5])) > 1e-3

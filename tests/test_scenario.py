@@ -44,7 +44,9 @@ def test_paper_scenario_reads_as_the_spec_says():
     sc = paper_scenario()
     assert sc.n_steps == 5000 and sc.control_period == 0.02
     assert (sc.plant.p0_1, sc.plant.p0_4, sc.plant.p0_5) == (240.0, 60.0, 0.0)
-    assert sc.plant.ov_slope == pytest.approx(sc.plant.v_max / (sc.plant.B_go - sc.plant.B_st), rel=1e-15)
+    assert sc.plant.ov_slope == pytest.approx(
+        sc.plant.v_max / (sc.plant.B_go - sc.plant.B_st), rel=1e-15
+    )
     exo = exogenous_inputs(sc)
     v1 = exo.lead_velocity
     t = exo.time
@@ -54,7 +56,7 @@ def test_paper_scenario_reads_as_the_spec_says():
     assert np.all(exo.g_dtheta[t[:-1] < 70.0] == 0.0)
     k = int(np.argmax(t >= 80.0))
     assert exo.g_dtheta[k] == pytest.approx(2.5 * math.sin(0.5 * 80.0))
-    assert exo.f_roll[int(round(9.98 / 0.02))] == 0.015 and exo.f_roll[int(round(10.0 / 0.02))] == 0.025
+    assert exo.f_roll[round(9.98 / 0.02)] == 0.015 and exo.f_roll[round(10.0 / 0.02)] == 0.025
     # the lead car's motion stays within its force bounds
     f_start, f_end = lead_force(sc.plant, exo)
     assert max(f_start.max(), f_end.max()) <= sc.plant.u_max
@@ -72,16 +74,40 @@ def test_round_trip_is_exact(tmp_path):
 @pytest.mark.parametrize(
     ("path", "value", "message"),
     [
-        ("lead[1].acceleraton", 2.0, r"lead\[1\]\.acceleraton: unknown key \(did you mean 'acceleration'\?\)"),
+        (
+            "lead[1].acceleraton",
+            2.0,
+            r"lead\[1\]\.acceleraton: unknown key \(did you mean 'acceleration'\?\)",
+        ),
         ("durationn", 10.0, r"durationn: unknown key \(did you mean 'duration'\?\)"),
         ("design.gp.window", 2.5, r"design\.gp\.window: expected an integer, got 2\.5"),
         ("duration", "long", r"duration: expected a number or '<number> <unit>', got 'long'"),
-        ("design.desired_velocity", "20 m", r"design\.desired_velocity: unit 'm' does not fit; expected 'm/s'"),
-        ("sensors.velocity_noise", -0.1, r"sensors\.velocity_noise: -0\.1 m/s is below the minimum 0"),
-        ("lead[0].kind", "accelerat", r"lead\[0\]\.kind: 'accelerat' is not one of .* \(did you mean 'accelerate'\?\)"),
+        (
+            "design.desired_velocity",
+            "20 m",
+            r"design\.desired_velocity: unit 'm' does not fit; expected 'm/s'",
+        ),
+        (
+            "sensors.velocity_noise",
+            -0.1,
+            r"sensors\.velocity_noise: -0\.1 m/s is below the minimum 0",
+        ),
+        (
+            "lead[0].kind",
+            "accelerat",
+            r"lead\[0\]\.kind: 'accelerat' is not one of .* \(did you mean 'accelerate'\?\)",
+        ),
         ("plant.M", True, r"plant\.M: expected a number, got True"),
-        ("road.rolling_resistance", [[0.0, 0.015], [5.0, 1.5]], r"road: rolling_resistance\[1\] = \(5\.0, 1\.5\)"),
-        ("safety.headway_max", 20.0, r"safety: headway_max \(20\.0\) must exceed headway_min \(25\.0\)"),
+        (
+            "road.rolling_resistance",
+            [[0.0, 0.015], [5.0, 1.5]],
+            r"road: rolling_resistance\[1\] = \(5\.0, 1\.5\)",
+        ),
+        (
+            "safety.headway_max",
+            20.0,
+            r"safety: headway_max \(20\.0\) must exceed headway_min \(25\.0\)",
+        ),
     ],
 )
 def test_bad_values_name_their_key(path, value, message):
@@ -92,19 +118,25 @@ def test_bad_values_name_their_key(path, value, message):
 def test_missing_required_field_is_named():
     data = _paper_dict()
     del data["lead"][1]["target_velocity"]
-    with pytest.raises(ConfigError, match=r"lead\[1\]: target_velocity is required for kind 'accelerate'"):
+    with pytest.raises(
+        ConfigError, match=r"lead\[1\]: target_velocity is required for kind 'accelerate'"
+    ):
         scenario_from_dict(data)
 
 
 def test_units_are_converted():
     sc = scenario_from_dict(_with("design.desired_velocity", "72 km/h"))
     assert sc.design.desired_velocity == pytest.approx(20.0)
-    assert scenario_from_dict(_with("control_period", "20 ms")).control_period == pytest.approx(0.02)
+    assert scenario_from_dict(_with("control_period", "20 ms")).control_period == pytest.approx(
+        0.02
+    )
 
 
 def test_lead_car_beyond_its_bounds_is_refused():
     """Braking at 5 m/s2 needs more than c_d M g = 4856 N: the message names the segment."""
-    with pytest.raises(ConfigError, match=r"lead\[2\] \(brake from 40\.0 s\): at t=40\.00 s .* beyond its bounds"):
+    with pytest.raises(
+        ConfigError, match=r"lead\[2\] \(brake from 40\.0 s\): at t=40\.00 s .* beyond its bounds"
+    ):
         scenario_from_dict(_with("lead[2].acceleration", 5.0))
 
 

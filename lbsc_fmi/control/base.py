@@ -35,6 +35,7 @@ class Decision:
     clf_value: float  # V(x)
     slack_safety: float  # NaN where the controller has no such slack
     slack_stability: float
+    safety_residual: float  # max_i (A_i u + b_i) of the safety rows at u: >= -tol means active
     mu: FloatArray  # learned model error per channel (NaN if not learned)
     sigma: FloatArray
     qp_status: int  # a QP_STATUS code

@@ -14,7 +14,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lbsc_fmi.control.constraints import AffineModel, Barrier, ControlLyapunovFunction
+from lbsc_fmi.control.constraints import (
+    AffineModel,
+    Barrier,
+    ControlLyapunovFunction,
+    StateFunction,
+)
 from lbsc_fmi.control.problem import ErrorModel
 from lbsc_fmi.plant.parameters import OUTPUTS
 from lbsc_fmi.scenario.model import Scenario
@@ -25,14 +30,16 @@ FloatArray = NDArray[np.float64]
 
 _I = {name: OUTPUTS.index(name) for name in OUTPUTS}
 _STATE_IDX = np.array([_I["p3"], _I["v3"], _I["p4"], _I["v4"]])
+_DERIVATIVE_IDX = np.array([_I["v3"], _I["a3"], _I["v4"], _I["a4"]])  # measured x'
+_MODEL_IDX = tuple(_I[k] for k in ("p2", "v2", "p3", "v3", "v4"))
 P3, V3, P4, V4 = range(4)
 
 
 class CccProblem:
     """Car 4's view of the five-car platoon, built from a scenario's nominal model and design."""
 
-    input_names = ("u4",)
-    channel_names = ("car4", "car3")
+    input_names: tuple[str, ...] = ("u4",)
+    channel_names: tuple[str, ...] = ("car4", "car3")
 
     def __init__(self, scenario: Scenario) -> None:
         plant, nominal, design = scenario.plant, scenario.nominal, scenario.design
@@ -54,10 +61,14 @@ class CccProblem:
         length = plant.car_length
         lo, hi = scenario.safety.headway_min, scenario.safety.headway_max
         up, down = np.array([1.0, 0.0, -1.0, 0.0]), np.array([-1.0, 0.0, 1.0, 0.0])
-        gains = {"relative_degree": 2, "alpha1": design.cbf_alpha1, "alpha2": design.cbf_alpha2}
-        self.barriers = (
-            Barrier("h1", lambda x: x[..., P3] - x[..., P4] - length - lo, lambda x: up, **gains),
-            Barrier("h2", lambda x: hi - (x[..., P3] - x[..., P4] - length), lambda x: down, **gains),
+        a1, a2 = design.cbf_alpha1, design.cbf_alpha2
+
+        def headway_barrier(name: str, h: StateFunction, gradient: FloatArray) -> Barrier:
+            return Barrier(name, h, lambda x: gradient, relative_degree=2, alpha1=a1, alpha2=a2)
+
+        self.barriers: tuple[Barrier, ...] = (
+            headway_barrier("h1", lambda x: x[..., P3] - x[..., P4] - length - lo, up),
+            headway_barrier("h2", lambda x: hi - (x[..., P3] - x[..., P4] - length), down),
         )
         vd = design.desired_velocity
         self.clf = ControlLyapunovFunction(
@@ -67,7 +78,12 @@ class CccProblem:
             rate=design.clf_rate,
         )
         self._B = np.array([[0.0, 0.0], [0.0, 1.0], [0.0, 0.0], [1.0, 0.0]])
+        self.error_map = self._B.T.copy()
         self._g = np.array([[0.0], [0.0], [0.0], [1.0 / plant.M]])
+        self._fgB = np.column_stack([np.zeros(4), self._g, self._B])
+        self._jacobian = np.zeros((4, 4))
+        self._jacobian[P3, V3] = 1.0
+        self._jacobian[P4, V4] = 1.0
 
     # -- believed dynamics, array-polymorphic (scalars for control, batches for rollouts) ----
 
@@ -88,42 +104,41 @@ class CccProblem:
         return y[_STATE_IDX]
 
     def model(self, y: FloatArray) -> AffineModel:
-        v3, v4 = float(y[_I["v3"]]), float(y[_I["v4"]])
-        a3 = float(self._human_acceleration(y[_I["p2"]], y[_I["v2"]], y[_I["p3"]], v3))
-        c0, c1, c2 = self._drag
-        f = np.array([v3, a3, v4, -self._resistance(v4)])
-        jac = np.zeros((4, 4))
-        jac[P3, V3] = 1.0
-        jac[P4, V4] = 1.0
-        jac[V3] = self._human_jacobian(y)
-        jac[V4, V4] = -(c1 + 2.0 * c2 * v4)
-        return AffineModel(f=f, g=self._g, B=self._B, f_jacobian=jac)
-
-    def _human_jacobian(self, y: FloatArray) -> FloatArray:
-        """d(a3_nominal)/d(p3, v3, p4, v4), away from the law's kinks."""
+        # Scalar arithmetic on Python floats: this runs every control step, where NumPy's
+        # per-call overhead on 0-d values would dominate. _human_acceleration is the same law
+        # for batches (rollouts); tests/test_control_ccc.py checks that the two agree.
+        p2, v2, p3, v3, v4 = (y[k] for k in _MODEL_IDX)
         b_st, b_go, v_max, slope, length = self._ov
-        p2, v2, p3, v3 = (float(y[_I[k]]) for k in ("p2", "v2", "p3", "v3"))
+        lo, hi = self._acc_bounds
+        c0, c1, c2 = self._drag
         gap = p2 - p3 - length
         in_ramp = b_st < gap < b_go
-        v_opt = 0.0 if gap <= b_st else (v_max if gap >= b_go else slope * (gap - b_st))
+        v_opt = slope * (gap - b_st) if in_ramp else (0.0 if gap <= b_st else v_max)
         raw = self._kb * (v_opt - v3) + self._kp * (v2 - v3)
-        saturated = not (self._acc_bounds[0] < raw < self._acc_bounds[1])
-        _, c1, c2 = self._drag
-        d_p3 = 0.0 if saturated or not in_ramp else -self._kb * slope
-        d_v3 = (0.0 if saturated else -(self._kb + self._kp)) - (c1 + 2.0 * c2 * v3)
-        return np.array([d_p3, d_v3, 0.0, 0.0])
+        saturated = not lo < raw < hi
+        a3 = min(max(raw, lo), hi) - (self._rolling + c0 + c1 * v3 + c2 * v3 * v3)
+        fgB = self._fgB.copy()
+        fgB[:, 0] = (v3, a3, v4, -(self._rolling + c0 + c1 * v4 + c2 * v4 * v4))
+        jac = self._jacobian.copy()
+        jac[V3, P3] = 0.0 if saturated or not in_ramp else -self._kb * slope
+        jac[V3, V3] = (0.0 if saturated else -(self._kb + self._kp)) - (c1 + 2.0 * c2 * v3)
+        jac[V4, V4] = -(c1 + 2.0 * c2 * v4)
+        return AffineModel(fgB, 1, jac)
+
+    def measured_derivative(self, y: FloatArray) -> FloatArray:
+        return y[_DERIVATIVE_IDX]
 
     def features(self, t: float, y: FloatArray) -> list[FloatArray]:
         v2, v3, v4 = y[_I["v2"]], y[_I["v3"]], y[_I["v4"]]
         return [np.array([t, v4]), np.array([t, v3, v2 - v3])]
 
-    def observed_error(self, y: FloatArray, u_applied: FloatArray) -> FloatArray:
-        a4_nominal = u_applied[0] / self.mass - self._resistance(y[_I["v4"]])
-        a3_nominal = self._human_acceleration(y[_I["p2"]], y[_I["v2"]], y[_I["p3"]], y[_I["v3"]])
-        return np.array([y[_I["a4"]] - a4_nominal, y[_I["a3"]] - a3_nominal])
-
     def rollout(
-        self, t: float, y: FloatArray, controls: FloatArray, dt: float, error_model: ErrorModel | None
+        self,
+        t: float,
+        y: FloatArray,
+        controls: FloatArray,
+        dt: float,
+        error_model: ErrorModel | None,
     ) -> FloatArray:
         """Semi-implicit Euler on the nominal model (+ the learned mean); car 2 keeps its speed."""
         n, steps, _ = controls.shape
@@ -137,8 +152,8 @@ class CccProblem:
             a4 = controls[:, k, 0] / self.mass - self._resistance(x[:, V4])
             if error_model is not None:
                 times = np.full(n, tk)
-                a4 = a4 + error_model(0, np.column_stack([times, x[:, V4]]))
-                a3 = a3 + error_model(1, np.column_stack([times, x[:, V3], v2 - x[:, V3]]))
+                a4 = a4 + error_model(0, k, np.column_stack([times, x[:, V4]]))
+                a3 = a3 + error_model(1, k, np.column_stack([times, x[:, V3], v2 - x[:, V3]]))
             x[:, V3] += a3 * dt
             x[:, V4] += a4 * dt
             x[:, P3] += x[:, V3] * dt

@@ -16,49 +16,81 @@ The worst case of ``coef . d`` over the box is ``coef . mu -+ c_delta sum_j |coe
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.errors import ConfigError
 
-__all__ = ["AffineModel", "Barrier", "ControlLyapunovFunction", "ErrorBound", "Row"]
+__all__ = [
+    "AffineModel",
+    "Barrier",
+    "ControlLyapunovFunction",
+    "ErrorBound",
+    "Row",
+    "StateFunction",
+]
 
 FloatArray = NDArray[np.float64]
-StateFunction = Callable[[FloatArray], float]
+#: h(x) or V(x): a float for one state, an array for a batch of states (x[..., i] indexing).
+StateFunction = Callable[[FloatArray], Any]
 StateGradient = Callable[[FloatArray], FloatArray]
 
 
-@dataclass(frozen=True)
 class AffineModel:
-    """The nominal model evaluated at one state: ``x' = f + g u + B d``."""
+    """The nominal model evaluated at one state: ``x' = f + g u + B d``.
 
-    f: FloatArray  # (n,)
-    g: FloatArray  # (n, m)
-    B: FloatArray  # (n, q) how each learned channel enters the state derivative
-    f_jacobian: FloatArray | None = None  # (n, n); needed by relative-degree-2 barriers
+    Kept as one matrix ``[f | g | B]`` (n x (1 + m + q)) so that a row vector's Lie
+    derivatives along all three come from one product (this runs every control step).
+    """
+
+    __slots__ = ("B", "f", "f_jacobian", "fgB", "g", "m")
+
+    def __init__(self, fgB: FloatArray, m: int, f_jacobian: FloatArray | None = None) -> None:
+        self.fgB = fgB
+        self.m = m
+        self.f = fgB[:, 0]
+        self.g = fgB[:, 1 : 1 + m]
+        self.B = fgB[:, 1 + m :]
+        self.f_jacobian = f_jacobian  # (n, n); needed by relative-degree-2 barriers
+
+    @classmethod
+    def from_parts(
+        cls, f: FloatArray, g: FloatArray, B: FloatArray, f_jacobian: FloatArray | None = None
+    ) -> AffineModel:
+        return cls(np.column_stack([f, g, B]), np.shape(g)[1], f_jacobian)
 
 
 @dataclass(frozen=True)
 class ErrorBound:
     """The learned model error per channel: ``mu +- c_delta sigma`` (paper eq. 8)."""
 
-    mu: FloatArray  # (q,)
-    sigma: FloatArray  # (q,)
+    mu: Sequence[float]  # (q,)
+    sigma: Sequence[float]
     c_delta: float
 
     @classmethod
     def zero(cls, q: int) -> ErrorBound:
-        return cls(np.zeros(q), np.zeros(q), 0.0)
+        return cls([0.0] * q, [0.0] * q, 0.0)
+
+    def worst(self, coef: Sequence[float], sign: float) -> float:
+        """``coef . mu + sign * c_delta * sum_j |coef_j| sigma_j``: the extreme of coef . d."""
+        total = 0.0
+        spread = 0.0
+        for c, mu, sigma in zip(coef, self.mu, self.sigma, strict=True):
+            total += c * mu
+            spread += abs(c) * sigma
+        return total + sign * self.c_delta * spread
 
 
 @dataclass(frozen=True)
 class Row:
     """One QP row ``A u + b <= slack`` and the function value it came from."""
 
-    A: FloatArray  # (m,)
+    A: list[float]  # (m,)
     b: float
     value: float  # h(x) for a barrier, V(x) for a CLF
 
@@ -96,23 +128,26 @@ class Barrier:
         self.hessian = hessian
 
     def row(self, x: FloatArray, model: AffineModel, bound: ErrorBound) -> Row:
-        h = self.h(x)
+        h = float(self.h(x))
         grad = self.gradient(x)
+        m = model.m
         if self.relative_degree == 1:
-            drift, lg, coef = grad @ model.f, grad @ model.g, grad @ model.B
+            terms = (grad @ model.fgB).tolist()
             extra = self.alpha1 * h
         else:
             if model.f_jacobian is None:
-                raise ConfigError(f"barrier {self.name!r}: relative degree 2 needs the model's f_jacobian")
+                raise ConfigError(
+                    f"barrier {self.name!r}: relative degree 2 needs the model's f_jacobian"
+                )
             lf_h = float(grad @ model.f)
-            grad_lf_h = model.f_jacobian.T @ grad
+            grad_lf_h = grad @ model.f_jacobian  # = J_f^T grad h
             if self.hessian is not None:
                 grad_lf_h = grad_lf_h + self.hessian(x) @ model.f
-            drift, lg, coef = grad_lf_h @ model.f, grad_lf_h @ model.g, grad_lf_h @ model.B
+            terms = (grad_lf_h @ model.fgB).tolist()
             extra = self.alpha1 * lf_h + self.alpha2 * (lf_h + self.alpha1 * h)
-        worst = float(coef @ bound.mu) - bound.c_delta * float(np.abs(coef) @ bound.sigma)
-        # -(drift + lg u + worst + extra) <= slack
-        return Row(A=-np.asarray(lg, dtype=float), b=-(float(drift) + worst + extra), value=float(h))
+        # -(drift + lg u + worst case of coef . d + extra) <= slack
+        worst = bound.worst(terms[1 + m :], -1.0)
+        return Row(A=[-a for a in terms[1 : 1 + m]], b=-(terms[0] + worst + extra), value=h)
 
     def psi(self, x: FloatArray, model: AffineModel) -> float:
         """The relative-degree-2 auxiliary barrier ``L_f h + alpha1 h`` (h itself for degree 1)."""
@@ -125,7 +160,7 @@ class Barrier:
         if self.relative_degree == 1:
             return
         grad = self.gradient(x)
-        leak = max(float(np.max(np.abs(grad @ model.g), initial=0.0)), float(np.max(np.abs(grad @ model.B), initial=0.0)))
+        leak = float(np.max(np.abs((grad @ model.fgB)[1:]), initial=0.0))
         if leak > tol * max(1.0, float(np.max(np.abs(grad)))):
             raise ConfigError(
                 f"barrier {self.name!r}: declared relative degree 2 but grad h . g or grad h . B "
@@ -136,7 +171,9 @@ class Barrier:
 class ControlLyapunovFunction:
     """An exponentially stabilizing CLF: ``V' + rate V <= slack`` made robust to the GP box."""
 
-    def __init__(self, name: str, V: StateFunction, gradient: StateGradient, *, rate: float) -> None:
+    def __init__(
+        self, name: str, V: StateFunction, gradient: StateGradient, *, rate: float
+    ) -> None:
         if not (np.isfinite(rate) and rate > 0):
             raise ConfigError(f"rate: ES-CLF decay rate must be finite and > 0, got {rate!r}")
         self.name = name
@@ -145,9 +182,8 @@ class ControlLyapunovFunction:
         self.rate = float(rate)
 
     def row(self, x: FloatArray, model: AffineModel, bound: ErrorBound) -> Row:
-        V = self.V(x)
-        grad = self.gradient(x)
-        coef = grad @ model.B
-        worst = float(coef @ bound.mu) + bound.c_delta * float(np.abs(coef) @ bound.sigma)
-        b = float(grad @ model.f) + worst + self.rate * V
-        return Row(A=np.asarray(grad @ model.g, dtype=float), b=b, value=float(V))
+        V = float(self.V(x))
+        terms = (self.gradient(x) @ model.fgB).tolist()
+        m = model.m
+        b = terms[0] + bound.worst(terms[1 + m :], 1.0) + self.rate * V
+        return Row(A=terms[1 : 1 + m], b=b, value=V)

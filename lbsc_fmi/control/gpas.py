@@ -1,10 +1,14 @@
 """GPAS: GP-based adaptive-sampling MPC with the cross-entropy method (paper baseline [3]).
 
-Each step it samples input sequences from a Gaussian, rolls them out (vectorized) on the
-nominal model plus the GP mean, scores them by a cost that trades tracking (sum of V) against
-barrier violation (sum of squared negative h_i) and input smoothness, refits the Gaussian to
-the elite fraction, and applies the first input of the final mean. The plan is warm-started
-by shifting it one control period.
+Every ``replan_every`` control steps it samples input sequences (one input per prediction
+step) from a Gaussian, rolls them out (vectorized) on the nominal model plus the GP mean,
+scores them by a cost that trades tracking (sum of V) against barrier violation (sum of
+squared negative h_i) and input smoothness, refits the Gaussian to the elite fraction, and
+applies the first input of the final mean until the next replan; the plan is warm-started by
+shifting it one prediction step. The GP mean along the horizon is predicted once per replan,
+along the incumbent plan's rollout, and added to every sample's rollout: the samples differ
+little from the incumbent, and predicting 64 x horizon points per iteration would cost ten
+times the whole step. The GPs learn from every control step.
 """
 
 from __future__ import annotations
@@ -27,7 +31,9 @@ FloatArray = NDArray[np.float64]
 class GpasController:
     name = "gpas"
 
-    def __init__(self, *, design: GpasDesign | None = None, gp: GpDesign | None = None, period: float = 0.02) -> None:
+    def __init__(
+        self, *, design: GpasDesign | None = None, gp: GpDesign | None = None, period: float = 0.02
+    ) -> None:
         self.design = design
         self.gp = gp
         self.period = period
@@ -42,8 +48,10 @@ class GpasController:
         self.spread0_ = (problem.u_max - problem.u_min) / 4.0
         self.u_prev_ = np.zeros(m)
         self.learners_: ChannelLearners | None = None
-        self.n_elite_ = max(2, int(round(d.elite_fraction * d.samples)))
-        self._elapsed_in_plan = 0.0
+        self.n_elite_ = max(2, round(d.elite_fraction * d.samples))
+        self.replan_every_ = max(1, round(d.step / self.period))
+        self._since_plan = -1
+        self._planned = False
         return self
 
     def _cost(self, states: FloatArray, controls: FloatArray) -> FloatArray:
@@ -60,31 +68,18 @@ class GpasController:
         return cost
 
     def step(self, t: float, y: FloatArray) -> Decision:
-        problem, d = self.problem_, self.design_
+        problem = self.problem_
         if self.learners_ is None:
             self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y)
         learners = self.learners_
-        learners.observe_and_predict(t, y, self.u_prev_)
+        learners.observe_and_predict(t, y, self.u_prev_, problem.model(y))
         t0 = time.perf_counter()
-        lo, hi = problem.u_min, problem.u_max
-        mean = self.plan_.copy()
-        spread = np.broadcast_to(self.spread0_, mean.shape).copy()
-        for _ in range(d.iterations):
-            samples = mean + spread * self.rng_.standard_normal((d.samples, *mean.shape))
-            samples[0] = mean  # keep the incumbent
-            samples = np.clip(samples, lo, hi)
-            states = problem.rollout(t, y, samples, d.step, learners.mean)
-            elite = samples[np.argsort(self._cost(states, samples))[: self.n_elite_]]
-            mean = elite.mean(axis=0)
-            spread = elite.std(axis=0) + 1e-3 * self.spread0_
-        u = np.clip(mean[0], lo, hi)
+        if self._since_plan >= self.replan_every_ or self._since_plan < 0:
+            self._replan(t, y)
+            self._since_plan = 0
+        self._since_plan += 1
+        u = np.clip(self.plan_[0], problem.u_min, problem.u_max)
         solve_time = time.perf_counter() - t0
-        # Warm start: advance the plan by one control period (whole prediction steps only).
-        self._elapsed_in_plan += self.period
-        if self._elapsed_in_plan >= d.step - 1e-12:
-            self._elapsed_in_plan = 0.0
-            mean = np.concatenate([mean[1:], mean[-1:]])
-        self.plan_ = mean
         self.u_prev_ = u
         x = problem.state(y)
         return Decision(
@@ -93,8 +88,39 @@ class GpasController:
             clf_value=float(problem.clf.V(x)),
             slack_safety=float("nan"),
             slack_stability=float("nan"),
+            safety_residual=float("nan"),
             mu=learners.mu.copy(),
             sigma=learners.sigma.copy(),
             qp_status=QP_STATUS["no-qp"],
             qp_time=solve_time,
         )
+
+    def _replan(self, t: float, y: FloatArray) -> None:
+        problem, d = self.problem_, self.design_
+        learners = self.learners_
+        assert learners is not None
+        lo, hi = problem.u_min, problem.u_max
+        mean = np.concatenate([self.plan_[1:], self.plan_[-1:]]) if self._planned else self.plan_
+        self._planned = True
+        # the learned error along the incumbent's rollout, one value per channel and step
+        learned = np.zeros((len(learners.gps), d.horizon))
+
+        def along_incumbent(channel: int, step: int, features: FloatArray) -> FloatArray:
+            learned[channel, step] = learners.mean(channel, step, features)[0]
+            return learned[channel, step : step + 1]
+
+        problem.rollout(t, y, mean[None], d.step, along_incumbent)
+
+        def from_incumbent(channel: int, step: int, features: FloatArray) -> FloatArray:
+            return learned[channel, step : step + 1]
+
+        spread = np.broadcast_to(self.spread0_, mean.shape).copy()
+        for _ in range(d.iterations):
+            samples = mean + spread * self.rng_.standard_normal((d.samples, *mean.shape))
+            samples[0] = mean  # keep the incumbent
+            samples = np.clip(samples, lo, hi)
+            states = problem.rollout(t, y, samples, d.step, from_incumbent)
+            elite = samples[np.argsort(self._cost(states, samples))[: self.n_elite_]]
+            mean = elite.mean(axis=0)
+            spread = elite.std(axis=0) + 1e-3 * self.spread0_
+        self.plan_ = mean

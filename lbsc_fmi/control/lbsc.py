@@ -17,7 +17,7 @@ from lbsc_fmi.control.base import QP_STATUS, Decision
 from lbsc_fmi.control.constraints import ErrorBound
 from lbsc_fmi.control.learning import ChannelLearners
 from lbsc_fmi.control.problem import ControlProblem
-from lbsc_fmi.control.qp import PrioritizedQP
+from lbsc_fmi.control.qp import PriorityQP
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.model import GpDesign
 
@@ -55,11 +55,8 @@ class LbscController:
         self.problem_ = problem
         design = self.gp or GpDesign()
         self.c_delta_ = design.c_delta if self.learn else 0.0
-        self.qp_ = PrioritizedQP.from_weights(
-            H=problem.H,
-            u_min=problem.u_min,
-            u_max=problem.u_max,
-            weights={"safety": self.K_eps, "stability": self.K_eta},
+        self.qp_ = PriorityQP.from_weights(
+            self.K_eps, self.K_eta, problem.H, problem.u_min, problem.u_max
         )
         self.u_prev_ = np.zeros(len(problem.u_min))
         self.learners_: ChannelLearners | None = None
@@ -69,35 +66,33 @@ class LbscController:
 
     def step(self, t: float, y: FloatArray) -> Decision:
         problem = self.problem_
+        model = problem.model(y)
         if self.learn:
             if self.learners_ is None:
                 self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y)
             learners = self.learners_
-            learners.observe_and_predict(t, y, self.u_prev_)
-            bound = ErrorBound(learners.mu, learners.sigma, self.c_delta_)
+            learners.observe_and_predict(t, y, self.u_prev_, model)
             mu, sigma = learners.mu.copy(), learners.sigma.copy()
+            bound = ErrorBound(mu.tolist(), sigma.tolist(), self.c_delta_)
         else:
             bound, mu, sigma = self._zero_bound, self._nan, self._nan
         x = problem.state(y)
-        model = problem.model(y)
         safety = [b.row(x, model, bound) for b in problem.barriers]
         stability = problem.clf.row(x, model, bound)
         t0 = time.perf_counter()
-        solution = self.qp_.solve(
-            {
-                "safety": (np.array([r.A for r in safety]), np.array([r.b for r in safety])),
-                "stability": (stability.A[None, :], np.array([stability.b])),
-            },
-            fallback=self.u_prev_,
-        )
+        A_s, b_s = np.array([r.A for r in safety]), np.array([r.b for r in safety])
+        A_c, b_c = np.array([stability.A]), np.array([stability.b])
+        solution = self.qp_.solve([(A_s, b_s), (A_c, b_c)], fallback=self.u_prev_)
         qp_time = time.perf_counter() - t0
-        self.u_prev_ = solution.u
+        u = solution.u
+        self.u_prev_ = u
         return Decision(
-            u=solution.u,
+            u=u,
             barrier_values=np.array([r.value for r in safety]),
             clf_value=stability.value,
-            slack_safety=solution.slacks["safety"],
-            slack_stability=solution.slacks["stability"],
+            slack_safety=solution.slacks[0],
+            slack_stability=solution.slacks[1],
+            safety_residual=float(np.max(A_s @ u + b_s)),
             mu=mu,
             sigma=sigma,
             qp_status=QP_STATUS.get(solution.status, QP_STATUS["fallback"]),

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
+from lbsc_fmi.control.constraints import AffineModel
 from lbsc_fmi.control.gp import SlidingWindowGP
-from lbsc_fmi.control.problem import ControlProblem
+from lbsc_fmi.control.problem import ControlProblem, model_error
 from lbsc_fmi.scenario.model import GpDesign
 
 __all__ = ["ChannelLearners"]
@@ -35,6 +38,7 @@ class ChannelLearners:
                     signal_variance=design.signal_variance,
                     length_scales=scales,
                     noise_variance=design.noise_variance,
+                    noise_variance_bounds=(design.noise_variance_min, 1e3),
                     refit_every=design.refit_every,
                     refit_max_iter=design.refit_max_iter,
                 ).reset()
@@ -42,14 +46,30 @@ class ChannelLearners:
         q = len(self.gps)
         self.mu = np.zeros(q)
         self.sigma = np.zeros(q)
+        self.n_surprises = 0
 
-    def observe_and_predict(self, t: float, y: FloatArray, u_applied: FloatArray) -> None:
-        """Add the observation at (t, y) to every channel, then predict there (into mu, sigma)."""
-        errors = self.problem.observed_error(y, u_applied)
+    def observe_and_predict(
+        self, t: float, y: FloatArray, u_applied: FloatArray, model: AffineModel
+    ) -> None:
+        """Add the observation at (t, y) to every channel, then predict there (into mu, sigma).
+
+        sigma is the predictive standard deviation sqrt(latent variance + noise variance).
+        If the new observation lies outside mu +- c_delta sigma, the hyper-parameters are
+        refitted at once (the model error changed) and the prediction is made again.
+        """
+        errors = model_error(self.problem, model, y, u_applied)
+        band = self.design.c_delta
         for j, (gp, x) in enumerate(zip(self.gps, self.problem.features(t, y), strict=True)):
-            gp.update(x, float(errors[j]))
-            self.mu[j], self.sigma[j] = gp.predict(x)
+            observed = float(errors[j])
+            mu, latent = gp.update_predict(x, observed)
+            sigma = math.sqrt(latent * latent + gp.noise_variance_)
+            if self.design.surprise_refit and abs(observed - mu) > band * sigma and gp.n_obs_ >= 3:
+                gp.refit()
+                mu, latent = gp.predict(x)
+                sigma = math.sqrt(latent * latent + gp.noise_variance_)
+                self.n_surprises += 1
+            self.mu[j], self.sigma[j] = mu, sigma
 
-    def mean(self, channel: int, features: FloatArray) -> FloatArray:
-        """Batch GP mean of one channel (the ErrorModel of rollouts)."""
+    def mean(self, channel: int, step: int, features: FloatArray) -> FloatArray:
+        """Batch GP mean of one channel (an ErrorModel for rollouts)."""
         return self.gps[channel].predict_batch(features)[0]

@@ -14,12 +14,13 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.control.constraints import AffineModel, Barrier, ControlLyapunovFunction
 
-__all__ = ["ControlProblem", "ErrorModel"]
+__all__ = ["ControlProblem", "ErrorModel", "model_error"]
 
 FloatArray = NDArray[np.float64]
 
-#: ``error_model(channel, features (N, k)) -> mean (N,)``: a learned model error for rollouts.
-ErrorModel = Callable[[int, FloatArray], FloatArray]
+#: ``error_model(channel, step, features (N, k)) -> mean (N,)``: the learned model error that
+#: a rollout adds at prediction step ``step``.
+ErrorModel = Callable[[int, int, FloatArray], FloatArray]
 
 
 class ControlProblem(Protocol):
@@ -29,6 +30,7 @@ class ControlProblem(Protocol):
     channel_names: tuple[str, ...]  # learned model-error channels
     barriers: tuple[Barrier, ...]
     clf: ControlLyapunovFunction
+    error_map: FloatArray  # (q, n) a left inverse of B: channel errors from x' residuals
     u_min: FloatArray  # (m,)
     u_max: FloatArray  # (m,)
     H: FloatArray  # (m, m) input cost of the QP
@@ -45,12 +47,25 @@ class ControlProblem(Protocol):
         """The GP input of each learned channel at time t."""
         ...
 
-    def observed_error(self, y: FloatArray, u_applied: FloatArray) -> FloatArray:
-        """Measured minus nominal-model acceleration per channel, given the input in force."""
+    def measured_derivative(self, y: FloatArray) -> FloatArray:
+        """The state derivative x' as measured (e.g. accelerations from the sensors)."""
         ...
 
     def rollout(
-        self, t: float, y: FloatArray, controls: FloatArray, dt: float, error_model: ErrorModel | None
+        self,
+        t: float,
+        y: FloatArray,
+        controls: FloatArray,
+        dt: float,
+        error_model: ErrorModel | None,
     ) -> FloatArray:
         """Predicted states (N, steps + 1, n) for control sequences (N, steps, m)."""
         ...
+
+
+def model_error(
+    problem: ControlProblem, model: AffineModel, y: FloatArray, u: FloatArray
+) -> FloatArray:
+    """The model error per learned channel: ``B^+ (x'_measured - f - g u)``."""
+    error: FloatArray = problem.error_map @ (problem.measured_derivative(y) - model.f - model.g @ u)
+    return error

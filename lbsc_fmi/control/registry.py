@@ -18,7 +18,9 @@ def make_controller(name: str, scenario: Scenario) -> Controller:
     if name == "lbsc-n":
         return LbscController(name=name, K_eps=design.K_equal, K_eta=design.K_equal, gp=design.gp)
     if name == "cbf-clf-qp":
-        return LbscController(name=name, K_eps=design.K_eps, K_eta=design.K_eta, learn=False, gp=design.gp)
+        return LbscController(
+            name=name, K_eps=design.K_eps, K_eta=design.K_eta, learn=False, gp=design.gp
+        )
     if name == "gpas":
         return GpasController(design=design.gpas, gp=design.gp, period=scenario.control_period)
     raise ConfigError(f"controller: {name!r} is not one of {', '.join(CONTROLLERS)}")

@@ -19,9 +19,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from lbsc_fmi.control.base import Controller
 from lbsc_fmi.control.ccc import CccProblem
+from lbsc_fmi.control.problem import model_error
 from lbsc_fmi.errors import FmuError, NonFiniteOutputError
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.sensors import SensorModel
@@ -57,7 +59,7 @@ class RunResult:
 def record_columns(problem: CccProblem) -> list[str]:
     cols = ["time", *OUTPUTS, *EXOGENOUS_INPUTS, *problem.input_names]
     cols += [b.name for b in problem.barriers]
-    cols += [problem.clf.name, "slack_safety", "slack_stability"]
+    cols += [problem.clf.name, "slack_safety", "slack_stability", "safety_residual"]
     for ch in problem.channel_names:
         cols += [f"mu_{ch}", f"sigma_{ch}", f"error_{ch}"]
     cols += ["qp_status", "step_time_us", "qp_time_us"]
@@ -102,7 +104,7 @@ def run_episode(
     c_h = c_u + n_u
     nb, nq = len(problem.barriers), len(problem.channel_names)
     c_v = c_h + nb
-    c_ch = c_v + 3
+    c_ch = c_v + 4
     c_end = c_ch + 3 * nq
     history = data[:, c_out : c_out + n_out]  # true outputs per step, for the sensor model
     sensors = SensorModel(scenario.sensors, n, h)
@@ -117,6 +119,9 @@ def run_episode(
     u_port = slave.inputs(problem.input_names)
     y_port = slave.outputs(OUTPUTS)
     k = 0
+    # Single-threaded BLAS: the controller's matrices are tiny, and BLAS worker threads stall
+    # (hundreds of ms) whenever the other cores are busy, e.g. with parallel campaign workers.
+    blas = threadpool_limits(limits=1, user_api="blas")
     try:
         controller.start(problem)
         clock = _time.perf_counter
@@ -126,9 +131,11 @@ def run_episode(
             y_true = y_port.read()
             row = data[k]
             row[0] = exo.time[k]
-            row[c_out : c_exo] = y_true
-            row[c_exo : c_u] = exo_values[k]
-            row[c_ch + 2 : c_end : 3] = problem.observed_error(y_true, y_true[i_force])
+            row[c_out:c_exo] = y_true
+            row[c_exo:c_u] = exo_values[k]
+            row[c_ch + 2 : c_end : 3] = model_error(
+                problem, problem.model(y_true), y_true, y_true[i_force]
+            )
             y = sensors.measure(k, history)
             t0 = clock()
             try:
@@ -143,12 +150,13 @@ def run_episode(
                 break
             u_port.values[:] = u
             u_port.write()
-            row[c_u : c_h] = u
-            row[c_h : c_v] = d.barrier_values
+            row[c_u:c_h] = u
+            row[c_h:c_v] = d.barrier_values
             row[c_v] = d.clf_value
             row[c_v + 1] = d.slack_safety
             row[c_v + 2] = d.slack_stability
-            row[c_ch : c_end : 3] = d.mu
+            row[c_v + 3] = d.safety_residual
+            row[c_ch:c_end:3] = d.mu
             row[c_ch + 1 : c_end : 3] = d.sigma
             row[c_end] = d.qp_status
             row[c_end + 1] = (t1 - t0) * 1e6
@@ -159,6 +167,8 @@ def run_episode(
         status, reason, failed = "non-finite", str(exc), k
     except FmuError as exc:
         status, reason, failed = "fmu-error", str(exc), k
+    finally:
+        blas.restore_original_limits()
     return RunResult(
         scenario=scenario,
         controller=getattr(controller, "name", type(controller).__name__),

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from lbsc_fmi.plant.parameters import OUTPUTS
 from lbsc_fmi.scenario.model import Sensors
 
-__all__ = ["SensorModel", "V2V_SIGNALS"]
+__all__ = ["V2V_SIGNALS", "SensorModel"]
 
 FloatArray = NDArray[np.float64]
 
@@ -32,8 +32,8 @@ class SensorModel:
         self.ideal = not sensors.faults and all(getattr(sensors, f) == 0.0 for f in _NOISY.values())
         source = np.repeat(np.arange(n_steps)[:, None], n_out, axis=1)
         for fault in sensors.faults:
-            k0 = min(n_steps, int(round(fault.start / period)))
-            k1 = min(n_steps, int(round((fault.start + fault.duration) / period)))
+            k0 = min(n_steps, round(fault.start / period))
+            k1 = min(n_steps, round((fault.start + fault.duration) / period))
             if fault.kind == "stuck":
                 assert fault.signal is not None
                 cols = [OUTPUTS.index(fault.signal)]
@@ -44,12 +44,19 @@ class SensorModel:
                     source[k0:k1, cols] = max(k0 - 1, 0)
                 else:
                     assert fault.delay is not None
-                    lag = int(round(fault.delay / period))
+                    lag = round(fault.delay / period)
                     source[k0:k1, cols] = np.maximum(source[k0:k1, cols] - lag, 0)
         self._source = source
         self._cols = np.arange(n_out)
         rng = np.random.default_rng(sensors.seed)
-        scale = np.array([getattr(sensors, _NOISY[name[0]]) if name[0] in _NOISY and name[1:].isdigit() else 0.0 for name in OUTPUTS])
+        scale = np.array(
+            [
+                getattr(sensors, _NOISY[name[0]])
+                if name[0] in _NOISY and name[1:].isdigit()
+                else 0.0
+                for name in OUTPUTS
+            ]
+        )
         self._noise = rng.standard_normal((n_steps, n_out)) * scale if np.any(scale) else None
 
     def measure(self, k: int, history: FloatArray) -> FloatArray:

@@ -20,7 +20,7 @@ def _quantiles(values: np.ndarray) -> dict[str, float | None]:
     return {"median": float(np.median(values)), "p99": float(np.percentile(values, 99))}
 
 
-def _finite(x: float) -> float | None:
+def _finite(x: Any) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
@@ -40,7 +40,9 @@ def summarize(result: RunResult) -> dict[str, Any]:
                 "t_start": phase.start,
                 "t_end": phase.end,
                 "samples": int(mask.sum()),
-                "mae": _finite(np.mean(np.abs(v4[mask] - sc.design.desired_velocity))) if mask.any() else None,
+                "mae": _finite(np.mean(np.abs(v4[mask] - sc.design.desired_velocity)))
+                if mask.any()
+                else None,
                 "min_headway": _finite(headway[mask].min()) if mask.any() else None,
                 "max_headway": _finite(headway[mask].max()) if mask.any() else None,
                 "safety_violation_steps": int(np.sum((headway[mask] < lo) | (headway[mask] > hi))),
@@ -51,7 +53,9 @@ def summarize(result: RunResult) -> dict[str, Any]:
     for ch in (c[3:] for c in traj.columns if c.startswith("mu_")):
         mu, sigma, err = traj[f"mu_{ch}"], traj[f"sigma_{ch}"], traj[f"error_{ch}"]
         ok = np.isfinite(mu) & np.isfinite(sigma)
-        coverage[ch] = float(np.mean(np.abs(err[ok] - mu[ok]) <= c_delta * sigma[ok])) if ok.any() else None
+        coverage[ch] = (
+            float(np.mean(np.abs(err[ok] - mu[ok]) <= c_delta * sigma[ok])) if ok.any() else None
+        )
     status_codes = traj["qp_status"]
     return {
         "scenario": sc.name,

@@ -20,7 +20,14 @@ from lbsc_fmi._resources import fmu_sources_dir
 from lbsc_fmi.plant.parameters import INPUTS, OUTPUTS, PlantParameters
 from lbsc_fmi.plant.reference import simulate_reference
 
-__all__ = ["REFERENCE_COLUMNS", "case_dir", "input_rule", "read_opt", "reference_table", "write_reference"]
+__all__ = [
+    "REFERENCE_COLUMNS",
+    "case_dir",
+    "input_rule",
+    "read_opt",
+    "reference_table",
+    "write_reference",
+]
 
 REFERENCE_COLUMNS = (*(f"p{i}" for i in range(1, 6)), *(f"v{i}" for i in range(1, 6)), "headway")
 REFERENCE_EVERY = 25  # communication steps between reference rows (0.5 s)
@@ -73,14 +80,17 @@ def reference_table() -> NDArray[np.float64]:
     inputs = np.array([input_rule(table, k * h) for k in range(n)])
     ref = simulate_reference(PlantParameters(), inputs, h)
     rows = np.arange(0, n + 1, REFERENCE_EVERY)
-    cols = [OUTPUTS.index(c) for c in REFERENCE_COLUMNS]
+    cols = np.array([OUTPUTS.index(c) for c in REFERENCE_COLUMNS])
     return np.column_stack([ref.time[rows], ref.outputs[np.ix_(rows, cols)]])
 
 
 def write_reference(path: Path | None = None) -> Path:
     path = path or case_dir() / "CCCPlant_ref.csv"
     lines = ["time," + ",".join(REFERENCE_COLUMNS)]
-    lines += [",".join(f"{v:.12g}" if i == 0 else f"{v:.15g}" for i, v in enumerate(row)) for row in reference_table()]
+    lines += [
+        ",".join(f"{v:.12g}" if i == 0 else f"{v:.15g}" for i, v in enumerate(row))
+        for row in reference_table()
+    ]
     atomic_write_text(path, "\n".join(lines) + "\n")
     return path
 

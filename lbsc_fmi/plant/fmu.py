@@ -19,12 +19,12 @@ import shutil
 import tempfile
 import weakref
 import zipfile
-from xml.etree import ElementTree
 from collections import deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import fmpy
 import numpy as np
@@ -71,7 +71,9 @@ def open_fmu(path: str | Path) -> FmuFile:
         try:
             root = ElementTree.fromstring(archive.read("modelDescription.xml"))
         except ElementTree.ParseError as exc:
-            raise FmuFileError(f"{path}: modelDescription.xml is broken: not well-formed XML ({exc})") from exc
+            raise FmuFileError(
+                f"{path}: modelDescription.xml is broken: not well-formed XML ({exc})"
+            ) from exc
         version = root.get("fmiVersion")
         if version not in _SUPPORTED:
             raise FmuFileError(
@@ -87,7 +89,9 @@ def open_fmu(path: str | Path) -> FmuFile:
         platform = fmpy.platform if md.fmiVersion == "2.0" else fmpy.platform_tuple
         binary = f"binaries/{platform}/{identifier}{fmpy.sharedLibraryExtension}"
         if binary not in names:
-            present = sorted({n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2})
+            present = sorted(
+                {n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2}
+            )
             raise FmuFileError(
                 f"{path}: no binary for this platform ({binary} is missing; binaries present: "
                 f"{present or 'none'}); compile it from its sources, e.g. `fmpy compile {path.name}`"
@@ -139,7 +143,9 @@ class RealPort:
         try:
             self._slave._set_real(self._refs, self._n, self._buffer)
         except FMICallException as exc:
-            values = ", ".join(f"{n}={float(v)!r}" for n, v in zip(self.names, self.values, strict=True))
+            values = ", ".join(
+                f"{n}={float(v)!r}" for n, v in zip(self.names, self.values, strict=True)
+            )
             raise self._slave._call_error(exc, f"setting {values}") from None
 
 
@@ -152,7 +158,9 @@ class FmuSlave:
     instance and deletes the unpacked files (also on errors, also when garbage collected).
     """
 
-    def __init__(self, path: str | Path, *, instance_name: str = "plant", log_capacity: int = 20) -> None:
+    def __init__(
+        self, path: str | Path, *, instance_name: str = "plant", log_capacity: int = 20
+    ) -> None:
         self.file = open_fmu(path)
         self.time = 0.0
         self._start_time = 0.0
@@ -183,7 +191,10 @@ class FmuSlave:
         if self.file.fmi_version == "2.0":
             self._fmu = FMU2Slave(**kwargs)
             self._callbacks = _fmi2_callbacks(self._log)
-            self._check(lambda: self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False), "instantiate")
+            self._check(
+                lambda: self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False),
+                "instantiate",
+            )
             c = self._fmu.component
             self._get_real = _bind(self._fmu.fmi2GetReal, c)
             self._set_real = _bind(self._fmu.fmi2SetReal, c)
@@ -203,7 +214,9 @@ class FmuSlave:
             self._do_step = lambda t, h: self._fmu.fmi3DoStep(c, t, h, True, *refs_out)
         self._variables = {v.name: v for v in md.modelVariables}
 
-    def initialize(self, parameters: Mapping[str, float] | None = None, *, start_time: float = 0.0) -> None:
+    def initialize(
+        self, parameters: Mapping[str, float] | None = None, *, start_time: float = 0.0
+    ) -> None:
         """Set parameters (by name), enter and exit initialization mode at ``start_time``."""
         if parameters:
             port = self.port(list(parameters), causality=("parameter", "input"))
@@ -213,7 +226,10 @@ class FmuSlave:
             self._check(lambda: self._fmu.setupExperiment(startTime=start_time), "setupExperiment")
             self._check(self._fmu.enterInitializationMode, "enterInitializationMode")
         else:
-            self._check(lambda: self._fmu.enterInitializationMode(startTime=start_time), "enterInitializationMode")
+            self._check(
+                lambda: self._fmu.enterInitializationMode(startTime=start_time),
+                "enterInitializationMode",
+            )
         self._check(self._fmu.exitInitializationMode, "exitInitializationMode")
         self.time = self._start_time = start_time
         self._step_size, self._n_steps = 0.0, 0
@@ -294,12 +310,17 @@ class FmuSlave:
     # -- FMU state -------------------------------------------------------------------------
 
     def get_state(self) -> tuple[object, float, float, float, int]:
-        state = self._check(self._fmu.getFMUState if self._is3 else self._fmu.getFMUstate, "getFMUstate")
+        state = self._check(
+            self._fmu.getFMUState if self._is3 else self._fmu.getFMUstate, "getFMUstate"
+        )
         return (state, self.time, self._start_time, self._step_size, self._n_steps)
 
     def set_state(self, saved: tuple[object, float, float, float, int]) -> None:
         state, *clock = saved
-        self._check(lambda: (self._fmu.setFMUState if self._is3 else self._fmu.setFMUstate)(state), "setFMUstate")
+        self._check(
+            lambda: (self._fmu.setFMUState if self._is3 else self._fmu.setFMUstate)(state),
+            "setFMUstate",
+        )
         self.time, self._start_time, self._step_size, self._n_steps = clock  # type: ignore[assignment]
 
     def free_state(self, saved: tuple[object, float, float, float, int]) -> None:
@@ -320,12 +341,16 @@ class FmuSlave:
         except Exception as exc:  # fmpy raises plain Exception when instantiation returns NULL
             if isinstance(exc, FmuStepError | FmuVariableError | NonFiniteOutputError):
                 raise
-            raise FmuStepError(f"{self.file.path.name}: {what} failed: {exc}{self._log_tail()}") from None
+            raise FmuStepError(
+                f"{self.file.path.name}: {what} failed: {exc}{self._log_tail()}"
+            ) from None
 
     def _call_error(self, exc: FMICallException, what: str) -> FmuStepError:
         status = exc.status
         label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
-        return FmuStepError(f"{self.file.path.name}: {exc.function} returned {label} ({what}){self._log_tail()}")
+        return FmuStepError(
+            f"{self.file.path.name}: {exc.function} returned {label} ({what}){self._log_tail()}"
+        )
 
     def _log_tail(self) -> str:
         return ("; FMU log: " + " | ".join(self._log)) if self._log else ""
@@ -334,7 +359,9 @@ class FmuSlave:
         return iter(self._log)
 
     def _log_fmi3(self, _env: object, status: int, category: bytes, message: bytes) -> None:
-        self._log.append(f"[{_STATUS[status] if status < 6 else status}] {message.decode(errors='replace')}")
+        self._log.append(
+            f"[{_STATUS[status] if status < 6 else status}] {message.decode(errors='replace')}"
+        )
 
 
 # FMI 2.0 loggers are variadic: fmpy's native proxy formats the message and forwards it to ONE
@@ -348,10 +375,14 @@ class _LogBuffer(deque[str]):
     """A bounded list of an instance's last log messages (weak-referenceable)."""
 
 
-def _dispatch_fmi2(env: int | None, _name: bytes, status: int, _category: bytes, message: bytes) -> None:
+def _dispatch_fmi2(
+    env: int | None, _name: bytes, status: int, _category: bytes, message: bytes
+) -> None:
     log = _FMI2_LOGS.get(env or 0)
     if log is not None:
-        log.append(f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode(errors='replace')}")
+        log.append(
+            f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode(errors='replace')}"
+        )
 
 
 _FMI2_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_fmi2)

@@ -48,7 +48,9 @@ class PlantParameters:
 
     M: float = spec(1650.0, unit="kg", gt=0.0, doc="kg, mass of every car")
     g: float = spec(9.81, unit="m/s2", gt=0.0, doc="m/s2")
-    k_b: float = spec(30.0, unit="N.s/m", ge=0.0, doc="N.s/m, human headway (optimal-velocity) gain")
+    k_b: float = spec(
+        30.0, unit="N.s/m", ge=0.0, doc="N.s/m, human headway (optimal-velocity) gain"
+    )
     k_p: float = spec(2000.0, unit="N.s/m", ge=0.0, doc="N.s/m, human relative-velocity gain")
     f0: float = spec(0.1, unit="N", ge=0.0, doc="N")
     f1: float = spec(5.0, unit="N.s/m", ge=0.0, doc="N.s/m")
@@ -58,7 +60,9 @@ class PlantParameters:
     c_d: float = spec(0.3, unit="1", gt=0.0, doc="deceleration coefficient: u >= -c_d M g")
     B_st: float = spec(25.0, unit="m", ge=0.0, doc="m, human stop distance")
     B_go: float = spec(100.0, unit="m", gt=0.0, doc="m, human go distance")
-    ov_slope: float = spec(40.0 / 75.0, unit="1/s", ge=0.0, doc="1/s, v_max / (B_go - B_st): continuity of eq. 21")
+    ov_slope: float = spec(
+        40.0 / 75.0, unit="1/s", ge=0.0, doc="1/s, v_max / (B_go - B_st): continuity of eq. 21"
+    )
     car_length: float = spec(0.0, unit="m", ge=0.0, doc="m")
     p0_1: float = spec(240.0, unit="m")
     p0_2: float = spec(180.0, unit="m")

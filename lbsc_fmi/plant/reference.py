@@ -78,9 +78,20 @@ def simulate_reference(
     it (the last row reuses the last inputs)."""
     inputs = np.asarray(inputs, dtype=float)
     n = len(inputs)
-    time = np.arange(n + 1) * step
+    time = np.arange(n + 1, dtype=np.float64) * step
     state = np.array(
-        [par.p0_1, par.p0_2, par.p0_3, par.p0_4, par.p0_5, par.v0_1, par.v0_2, par.v0_3, par.v0_4, par.v0_5]
+        [
+            par.p0_1,
+            par.p0_2,
+            par.p0_3,
+            par.p0_4,
+            par.p0_5,
+            par.v0_1,
+            par.v0_2,
+            par.v0_3,
+            par.v0_4,
+            par.v0_5,
+        ]
     )
     rows = np.empty((n + 1, len(OUTPUTS)))
     for k in range(n):

@@ -9,6 +9,7 @@ bounds is refused, naming the segment).
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 import tomllib
 from dataclasses import dataclass
@@ -71,7 +72,11 @@ class LeadSegment:
             "cruise": (),
             "sine": ("amplitude", "omega", "phase"),
         }[self.kind]
-        out = [f"{name} is required for kind {self.kind!r}" for name in needs if getattr(self, name) is None]
+        out = [
+            f"{name} is required for kind {self.kind!r}"
+            for name in needs
+            if getattr(self, name) is None
+        ]
         for f in dataclasses.fields(self):
             if f.name not in (*needs, "kind", "start") and getattr(self, f.name) is not None:
                 out.append(f"{f.name} does not apply to kind {self.kind!r}")
@@ -90,7 +95,11 @@ class GradeSegment:
     offset: float = spec(0.0, unit="m/s2")
 
     def problems(self) -> list[str]:
-        return [] if self.end > self.start else [f"end ({self.end}) must be after start ({self.start})"]
+        return (
+            []
+            if self.end > self.start
+            else [f"end ({self.end}) must be after start ({self.start})"]
+        )
 
 
 @dataclass(frozen=True)
@@ -107,7 +116,7 @@ class Road:
         times = [t for t, _ in self.rolling_resistance]
         if not times or times[0] != 0.0:
             out.append("rolling_resistance must start at time 0")
-        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+        if any(b <= a for a, b in itertools.pairwise(times)):
             out.append("rolling_resistance times must increase strictly")
         for i, (t, c) in enumerate(self.rolling_resistance):
             if not (math.isfinite(t) and math.isfinite(c) and 0.0 <= c < 1.0):
@@ -122,7 +131,11 @@ class Phase:
     end: float = spec(unit="s", gt=0.0)
 
     def problems(self) -> list[str]:
-        return [] if self.end > self.start else [f"end ({self.end}) must be after start ({self.start})"]
+        return (
+            []
+            if self.end > self.start
+            else [f"end ({self.end}) must be after start ({self.start})"]
+        )
 
 
 @dataclass(frozen=True)
@@ -134,7 +147,11 @@ class SafetySpec:
 
     def problems(self) -> list[str]:
         ok = self.headway_max > self.headway_min
-        return [] if ok else [f"headway_max ({self.headway_max}) must exceed headway_min ({self.headway_min})"]
+        return (
+            []
+            if ok
+            else [f"headway_max ({self.headway_max}) must exceed headway_min ({self.headway_min})"]
+        )
 
 
 @dataclass(frozen=True)
@@ -145,7 +162,9 @@ class NominalModel:
     (equal to the true plant's); these fields are what the paper makes wrong.
     """
 
-    f_roll: float = spec(0.2, unit="1", ge=0.0, doc="rolling-resistance coefficient believed for all cars")
+    f_roll: float = spec(
+        0.2, unit="1", ge=0.0, doc="rolling-resistance coefficient believed for all cars"
+    )
     f0: float = spec(0.0, unit="N", ge=0.0)
     f1: float = spec(0.0, unit="N.s/m", ge=0.0)
     f2: float = spec(0.0, unit="N.s2/m2", ge=0.0)
@@ -158,7 +177,11 @@ class GpDesign:
     """GP model-error learner (paper: T_s = 30 observations at 50 Hz, c_delta = 3).
 
     Kernel: signal_variance * ARD-RBF over each channel's features (car 4: time, v4;
-    car 3: time, v3, v2 - v3), latent-function prediction, prior mean = window mean.
+    car 3: time, v3, v2 - v3) plus white noise, prior mean = window mean. The band is the
+    predictive one, mu +- c_delta sqrt(sigma_latent^2 + noise_variance) (what scikit-learn's
+    predict gives with a WhiteKernel). Hyper-parameters are refitted by marginal likelihood
+    every ``refit_every`` steps, and at once when the newest observation falls outside the
+    band (``surprise_refit``: a change of the road or the plant).
     """
 
     window: int = spec(30, ge=2)
@@ -167,8 +190,10 @@ class GpDesign:
     length_scale_time: float = spec(0.5, unit="s", gt=0.0)
     length_scale_velocity: float = spec(2.0, unit="m/s", gt=0.0)
     noise_variance: float = spec(1e-4, unit="m2/s4", gt=0.0)
-    refit_every: int = spec(25, ge=0, doc="steps between marginal-likelihood refits (0: never)")
-    refit_max_iter: int = spec(15, ge=1)
+    noise_variance_min: float = spec(1e-6, unit="m2/s4", gt=0.0, doc="lower bound of the refit")
+    surprise_refit: bool = spec(True, doc="refit at once when an observation leaves the band")
+    refit_every: int = spec(100, ge=0, doc="steps between marginal-likelihood refits (0: never)")
+    refit_max_iter: int = spec(10, ge=1)
 
 
 @dataclass(frozen=True)
@@ -193,7 +218,9 @@ class ControllerDesign:
     desired_velocity: float = spec(20.0, unit="m/s", gt=0.0)
     clf_rate: float = spec(0.6, unit="1/s", gt=0.0, doc="c in V' + c V <= eta")
     cbf_alpha1: float = spec(0.5, unit="1/s", gt=0.0, doc="inner gain: psi = h' + alpha1 h")
-    cbf_alpha2: float = spec(5.0, unit="1/s", gt=0.0, doc="outer class-K gain: psi' + alpha2 psi >= 0")
+    cbf_alpha2: float = spec(
+        5.0, unit="1/s", gt=0.0, doc="outer class-K gain: psi' + alpha2 psi >= 0"
+    )
     K_eps: float = spec(1e30, gt=0.0, doc="safety slack weight")
     K_eta: float = spec(1e20, gt=0.0, doc="stability slack weight")
     K_equal: float = spec(1e30, gt=0.0, doc="both slack weights of LBSC-N")
@@ -261,7 +288,7 @@ class Scenario:
         if abs(steps - round(steps)) > 1e-9 * steps:
             out.append(f"duration ({self.duration}) must be a whole number of control periods")
         starts = [s.start for s in self.lead]
-        if any(b < a for a, b in zip(starts, starts[1:], strict=False)):
+        if any(b < a for a, b in itertools.pairwise(starts)):
             out.append("lead segments must be in order of start time")
         for i, phase in enumerate(self.phases):
             if phase.end > self.duration + 1e-9:

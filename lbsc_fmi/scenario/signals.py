@@ -92,7 +92,7 @@ def grade(segments: tuple[GradeSegment, ...], t: FloatArray) -> FloatArray:
 
 def exogenous_inputs(scenario: Scenario) -> ExogenousInputs:
     n, h = scenario.n_steps, scenario.control_period
-    time = np.arange(n + 1) * h  # start + k*h: no accumulated drift
+    time = np.arange(n + 1, dtype=np.float64) * h  # start + k*h: no accumulated drift
     v = lead_velocity(scenario.lead, scenario.plant.v0_1, time)
     return ExogenousInputs(
         time=time,

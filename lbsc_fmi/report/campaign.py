@@ -1,0 +1,189 @@
+"""What the campaign template shows, computed from a :class:`CampaignReport`: requirement rows,
+traced cases with their figures, the compact scenario table."""
+
+from __future__ import annotations
+
+import math
+import posixpath
+from dataclasses import dataclass
+from typing import Any
+from urllib.parse import quote, urlsplit
+
+from lbsc_fmi.report.figures import (
+    Figure,
+    bound_lines,
+    gp_channels,
+    gp_figure,
+    phase_spans,
+    signal_figure,
+)
+from lbsc_fmi.report.summary import overall_verdict, verdict_line
+from lbsc_fmi.verification.results import (
+    CampaignReport,
+    RequirementResult,
+    ScenarioOutcome,
+    TracedCase,
+)
+
+__all__ = ["MarginRow", "ScenarioRow", "TracedView", "campaign_context", "relative_href"]
+
+_STATUS_ORDER = {"failed": 0, "error": 1, "outside_envelope": 2, "passed": 3}
+
+
+@dataclass(frozen=True)
+class MarginRow:
+    id: str
+    title: str
+    margin: float | None
+    unit: str
+    verdict: str
+
+
+@dataclass(frozen=True)
+class TracedView:
+    number: int
+    reason: str
+    outcome: ScenarioOutcome
+    margins: list[MarginRow]
+    replay_href: str | None
+    figures: list[Figure]
+
+
+@dataclass(frozen=True)
+class ScenarioRow:
+    index: int | None
+    name: str
+    status: str
+    margins: list[float | None]  # one per requirement, in the requirements' order
+    failed: list[bool]
+    envelope_violations: tuple[str, ...]
+    error_head: str
+    error: str | None
+
+
+def relative_href(path: str | None) -> str | None:
+    """A link target for a replay file, only if it is a relative path (no scheme, no host,
+    not absolute): the report must not point anywhere but next to itself."""
+    if not path:
+        return None
+    posix = path.replace("\\", "/")
+    parts = urlsplit(posix)
+    if parts.scheme or parts.netloc or posix.startswith("/") or ":" in posix.split("/")[0]:
+        return None
+    return quote(posixpath.normpath(posix), safe="/._-~")
+
+
+def _margin_rows(outcome: ScenarioOutcome, reqs: dict[str, RequirementResult]) -> list[MarginRow]:
+    ids = list(reqs) + [k for k in outcome.margins if k not in reqs]
+    rows = []
+    for rid in ids:
+        if rid not in outcome.margins and rid not in outcome.verdicts:
+            continue
+        req = reqs.get(rid)
+        margin = outcome.margins.get(rid)
+        rows.append(
+            MarginRow(
+                id=rid,
+                title=req.title if req else "",
+                margin=margin,
+                unit=req.margin_unit if req else "",
+                verdict=outcome.verdicts.get(rid, ""),
+            )
+        )
+    return rows
+
+
+def _trace_figures(case: TracedCase, controller: str) -> list[Figure]:
+    cols = case.columns
+    spans = phase_spans(case.outcome.scenario.get("phases") or [])
+    runs = {case.outcome.controller or controller: cols}
+    b = case.bounds
+    figures = [
+        signal_figure(
+            "Headway p3 \u2212 p4 against its bounds",
+            runs,
+            "headway",
+            "headway [m]",
+            hlines=bound_lines(b, [("headway_max", "max"), ("headway_min", "min")]),
+            spans=spans,
+        ),
+        signal_figure(
+            "Velocity of car 4 against the desired velocity",
+            runs,
+            "v4",
+            "v4 [m/s]",
+            hlines=bound_lines(b, [("desired_velocity", "v_d")]),
+            spans=spans,
+        ),
+        signal_figure(
+            "Wheel force u4 against the input bounds",
+            runs,
+            "u4",
+            "u4 [N]",
+            hlines=bound_lines(b, [("u_max", "max"), ("u_min", "min")]),
+            spans=spans,
+        ),
+        signal_figure("Lyapunov function V", runs, "V", "V [m\u00b2/s\u00b2]", spans=spans),
+    ]
+    c_delta = b.get("c_delta")
+    c = float(c_delta) if isinstance(c_delta, int | float) and math.isfinite(c_delta) else None
+    for channel in gp_channels(cols):
+        figures.append(
+            gp_figure(
+                f"GP of {channel.replace('car', 'car ')}: mean \u03bc and band "
+                f"\u03bc \u00b1 c_\u03b4\u03c3 against the true model error",
+                cols,
+                channel,
+                c,
+                spans=spans,
+            )
+        )
+    return figures
+
+
+def _scenario_row(outcome: ScenarioOutcome, ids: list[str]) -> ScenarioRow:
+    error = outcome.error
+    head = error.strip().splitlines()[0] if error and error.strip() else ""
+    if len(head) > 160:
+        head = head[:157] + "..."
+    return ScenarioRow(
+        index=outcome.index,
+        name=outcome.name,
+        status=outcome.status,
+        margins=[outcome.margins.get(rid) for rid in ids],
+        failed=[outcome.verdicts.get(rid) == "fail" for rid in ids],
+        envelope_violations=outcome.envelope_violations,
+        error_head=head,
+        error=error if error and error.strip() != head else None,
+    )
+
+
+def _sort_key(row: ScenarioRow) -> tuple[int, int]:
+    # Margins of different requirements have different units: no common "worst" to sort by.
+    return _STATUS_ORDER.get(row.status, 4), row.index if row.index is not None else 0
+
+
+def campaign_context(report: CampaignReport) -> dict[str, Any]:
+    """Everything ``campaign.html`` renders."""
+    reqs = {r.id: r for r in report.requirements}
+    traced = [
+        TracedView(
+            number=i,
+            reason=case.reason,
+            outcome=case.outcome,
+            margins=_margin_rows(case.outcome, reqs),
+            replay_href=relative_href(case.outcome.replay_file),
+            figures=_trace_figures(case, report.controller),
+        )
+        for i, case in enumerate(report.traced, start=1)
+    ]
+    ids = list(reqs)
+    rows = sorted((_scenario_row(s, ids) for s in report.scenarios), key=_sort_key)
+    return {
+        "report": report,
+        "verdict": overall_verdict(report.requirements),
+        "verdict_line": verdict_line(report),
+        "counts": report.counts(),
+        "traced": traced,
+        "scenario_rows": rows,
+    }

@@ -1,0 +1,78 @@
+"""JUnit XML for CI: one test case per requirement (FAIL a failure, INCONCLUSIVE skipped)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+from lbsc_fmi.report._text import clean_text
+from lbsc_fmi.report.ticks import format_number
+from lbsc_fmi.verification.results import CampaignReport, RequirementResult
+
+__all__ = ["junit_xml"]
+
+_MAX_REPLAYS = 10
+
+
+def _details(report: CampaignReport, req: RequirementResult) -> str:
+    """The failure body: counts, bounds and the commands that replay the violating scenarios."""
+    lines = [
+        req.statement,
+        "",
+        f"violations: {req.violations} of n = {req.n}; Clopper-Pearson "
+        f"{req.confidence:.0%} bounds on the violation probability: "
+        f"[{format_number(req.lower_bound)}, {format_number(req.upper_bound)}], "
+        f"target {format_number(req.target)}",
+        f"worst margin: {format_number(req.worst_margin)} {req.margin_unit}",
+        f"not applicable: {req.not_applicable}, outside envelope: {req.outside_envelope}, "
+        f"errors: {req.errors}",
+        "",
+        req.evidence,
+    ]
+    failing = [s for s in report.scenarios if s.verdicts.get(req.id) == "fail"]
+    if failing:
+        lines += ["", "replay:"]
+        lines += [
+            f"  {s.name}: {s.replay_command or '(no replay command)'}"
+            for s in failing[:_MAX_REPLAYS]
+        ]
+        if len(failing) > _MAX_REPLAYS:
+            lines.append(f"  ... and {len(failing) - _MAX_REPLAYS} more (see summary.json)")
+    return clean_text("\n".join(lines))
+
+
+def junit_xml(report: CampaignReport) -> str:
+    """The campaign's requirements as one ``<testsuite>`` (UTF-8 XML text)."""
+    reqs = report.requirements
+    suite = ET.Element(
+        "testsuite",
+        {
+            "name": clean_text(f"lbsc-fmi verification: {report.controller}"),
+            "tests": str(len(reqs)),
+            "failures": str(sum(r.verdict == "FAIL" for r in reqs)),
+            "errors": "0",
+            "skipped": str(sum(r.verdict == "INCONCLUSIVE" for r in reqs)),
+            "time": f"{sum(s.wall_time for s in report.scenarios):.3f}",
+        },
+    )
+    props = ET.SubElement(suite, "properties")
+    for name, value in (
+        ("title", report.title),
+        ("mode", report.mode),
+        ("controller", report.controller),
+    ):
+        ET.SubElement(props, "property", {"name": name, "value": clean_text(value)})
+    for req in reqs:
+        case = ET.SubElement(
+            suite,
+            "testcase",
+            {"classname": "requirements", "name": clean_text(f"{req.id}: {req.title}")},
+        )
+        if req.verdict == "FAIL":
+            failure = ET.SubElement(
+                case, "failure", {"message": clean_text(req.evidence), "type": "FAIL"}
+            )
+            failure.text = _details(report, req)
+        elif req.verdict == "INCONCLUSIVE":
+            ET.SubElement(case, "skipped", {"message": clean_text(req.evidence)})
+    ET.indent(suite)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(suite, "unicode") + "\n"

@@ -1,0 +1,177 @@
+"""Evaluate one scenario: envelope classification, one closed-loop episode, every monitor.
+
+Whatever happens inside (the controller raises, the FMU fails, NaN) the outcome is a
+:class:`ScenarioOutcome` with a status and a reason: one bad scenario never stops a campaign.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import threading
+import time
+import traceback
+from typing import Any
+
+import numpy as np
+
+from lbsc_fmi.control.registry import make_controller
+from lbsc_fmi.master.cosim import RunResult, run_episode
+from lbsc_fmi.master.summary import summarize
+from lbsc_fmi.plant.build import fmu_path
+from lbsc_fmi.plant.fmu import FmuSlave
+from lbsc_fmi.scenario.model import Scenario, scenario_from_dict, scenario_to_dict
+from lbsc_fmi.verification.catalogue import Catalogue
+from lbsc_fmi.verification.envelope import violation
+from lbsc_fmi.verification.monitors import margin
+from lbsc_fmi.verification.results import ScenarioOutcome
+
+__all__ = ["evaluate", "evaluate_task", "scenario_key"]
+
+_local = threading.local()  # one FMU instance per worker thread and FMI version, reused
+
+
+def scenario_key(scenario: Scenario, controller: str) -> str:
+    """Content hash of the scenario data and the controller: the identity of a result."""
+    canonical = json.dumps(
+        {"controller": controller, "scenario": scenario_to_dict(scenario)}, sort_keys=True
+    )
+    return hashlib.sha256(canonical.encode()).hexdigest()[:20]
+
+
+def _slave(fmi_version: int) -> FmuSlave:
+    cache: dict[int, FmuSlave] = _local.__dict__.setdefault("slaves", {})
+    if fmi_version not in cache:
+        cache[fmi_version] = FmuSlave(
+            fmu_path(fmi_version), instance_name=f"plant-{threading.get_ident()}"
+        )
+    return cache[fmi_version]
+
+
+def _metrics(result: RunResult) -> dict[str, Any]:
+    summary = summarize(result)
+    v4 = result.trajectory["v4"]
+    return {
+        "phases": summary["phases"],
+        "mae": float(np.mean(np.abs(v4 - result.scenario.design.desired_velocity)))
+        if len(v4)
+        else None,
+        "min_headway": summary["min_headway"],
+        "max_headway": summary["max_headway"],
+        "safety_violation_steps": summary["safety_violation_steps"],
+        "gp_coverage": summary["gp_coverage"],
+        "step_time_us": summary["step_time_us"],
+        "steps": summary["steps"],
+    }
+
+
+def evaluate(
+    scenario: Scenario,
+    controller: str,
+    catalogue: Catalogue,
+    *,
+    fmi_version: int = 2,
+    index: int | None = None,
+) -> tuple[ScenarioOutcome, RunResult | None]:
+    """The outcome of one scenario (and the run, when there was one)."""
+    start = time.perf_counter()
+    key = scenario_key(scenario, controller)
+    base = {"key": key, "name": scenario.name, "controller": controller, "index": index}
+    data = scenario_to_dict(scenario)
+    outside = {}
+    for assumption in catalogue.assumption:
+        found = violation(assumption, scenario)
+        if found:
+            outside[assumption.id] = found
+    envelope = tuple(f"{aid}: {text}" for aid, text in outside.items())
+    try:
+        result = run_episode(
+            scenario, make_controller(controller, scenario), slave=_slave(fmi_version)
+        )
+    except Exception as exc:  # a scenario must never stop the campaign
+        reason = f"{type(exc).__name__}: {exc}"
+        return _error(base, data, envelope, reason, start), None
+    if not result.completed:
+        reason = f"{result.status} at step {result.failed_step}: {result.reason}"
+        return _error(base, data, envelope, reason, start, _metrics(result)), result
+    margins: dict[str, float | None] = {}
+    verdicts: dict[str, str] = {}
+    for req in catalogue.requirement:
+        try:
+            m = margin(req, result.trajectory, scenario)
+        except Exception:
+            reason = f"monitor {req.monitor} of {req.id} failed: {traceback.format_exc(limit=3)}"
+            return _error(base, data, envelope, reason, start, _metrics(result)), result
+        if m is not None and not np.isfinite(m):
+            reason = f"monitor {req.monitor} of {req.id} returned {m}"
+            return _error(base, data, envelope, reason, start, _metrics(result)), result
+        margins[req.id] = m
+        if any(a in outside for a in req.assumptions):
+            verdicts[req.id] = "outside"
+        elif m is None:
+            verdicts[req.id] = "n/a"
+        else:
+            verdicts[req.id] = "fail" if m < 0 else "pass"
+    if "fail" in verdicts.values():
+        status = "failed"
+    elif outside:
+        status = "outside_envelope"
+    else:
+        status = "passed"
+    outcome = ScenarioOutcome(
+        **base,  # type: ignore[arg-type]
+        status=status,  # type: ignore[arg-type]
+        scenario=data,
+        margins=margins,
+        verdicts=verdicts,
+        envelope_violations=envelope,
+        metrics=_metrics(result),
+        wall_time=time.perf_counter() - start,
+    )
+    return outcome, result
+
+
+def _error(
+    base: dict[str, Any],
+    data: dict[str, Any],
+    envelope: tuple[str, ...],
+    reason: str,
+    start: float,
+    metrics: dict[str, Any] | None = None,
+) -> ScenarioOutcome:
+    return ScenarioOutcome(
+        **base,
+        status="error",
+        scenario=data,
+        margins={},
+        verdicts={},
+        envelope_violations=envelope,
+        error=reason,
+        metrics=metrics or {},
+        wall_time=time.perf_counter() - start,
+    )
+
+
+def evaluate_task(task: dict[str, Any]) -> dict[str, Any]:
+    """Picklable entry point for worker processes and Dask: plain data in, plain data out."""
+    from dataclasses import asdict
+
+    from lbsc_fmi.verification.catalogue import catalogue_from_dict
+
+    try:
+        scenario = scenario_from_dict(task["scenario"])
+        catalogue = catalogue_from_dict(task["catalogue"])
+    except Exception as exc:
+        return {
+            "key": task.get("key", "?"),
+            "status": "error",
+            "error": f"{type(exc).__name__}: {exc}",
+        }
+    outcome, _ = evaluate(
+        scenario,
+        task["controller"],
+        catalogue,
+        fmi_version=task.get("fmi_version", 2),
+        index=task.get("index"),
+    )
+    return asdict(outcome)

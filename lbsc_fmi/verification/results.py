@@ -1,0 +1,113 @@
+"""What a verification campaign found, as plain frozen data: the contract between the campaign
+engine, the report writers (HTML, summary.json, JUnit XML) and the replay command."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+__all__ = [
+    "CampaignReport",
+    "ControllerComparison",
+    "RequirementResult",
+    "ScenarioOutcome",
+    "TracedCase",
+    "Verdict",
+]
+
+Verdict = Literal["PASS", "FAIL", "INCONCLUSIVE"]
+ScenarioStatus = Literal["passed", "failed", "error", "outside_envelope"]
+
+
+@dataclass(frozen=True)
+class RequirementResult:
+    """The verdict on one catalogue requirement over a campaign."""
+
+    id: str
+    title: str
+    statement: str
+    monitor: str
+    verdict: Verdict
+    n: int  # scenarios inside this requirement's envelope where the monitor applied
+    violations: int
+    confidence: float  # of the Clopper-Pearson interval, e.g. 0.95
+    target: float  # the claimed bound on the violation probability
+    lower_bound: float | None  # Clopper-Pearson bounds on the violation probability
+    upper_bound: float | None
+    worst_margin: float | None  # smallest robustness margin seen (negative: violated)
+    margin_unit: str
+    evidence: str  # one paragraph: why this verdict
+    not_applicable: int = 0  # scenarios where this controller has nothing to check
+    outside_envelope: int = 0  # scenarios excluded because an assumption was violated
+    errors: int = 0  # scenarios that ended in an error (never counted as passes)
+
+
+@dataclass(frozen=True)
+class ScenarioOutcome:
+    """One evaluated scenario: margins and verdicts per requirement, or why it is excluded."""
+
+    key: str  # content hash of the scenario data (and controller)
+    name: str
+    controller: str
+    status: ScenarioStatus
+    scenario: dict[str, Any]  # the scenario as plain data (scenario_to_dict)
+    margins: dict[str, float | None]  # requirement id -> margin (None: not applicable)
+    verdicts: dict[str, str]  # requirement id -> "pass" | "fail" | "n/a" | "outside"
+    envelope_violations: tuple[str, ...] = ()  # "ASSUMPTION-ID: what was violated"
+    error: str | None = None
+    metrics: dict[str, Any] = field(default_factory=dict)  # MAE per phase, headway range, ...
+    replay_file: str | None = None  # path (relative to the report) of the scenario file
+    replay_command: str | None = None
+    index: int | None = None  # position in a statistical campaign
+    wall_time: float = 0.0
+
+
+@dataclass(frozen=True)
+class TracedCase:
+    """A scenario re-run for its plots: the outcome and the recorded trajectory columns."""
+
+    outcome: ScenarioOutcome
+    columns: dict[
+        str, list[float]
+    ]  # time, headway, v4, u4, V, mu_car4, sigma_car4, error_car4, ...
+    bounds: dict[str, float]  # headway_min, headway_max, u_min, u_max, desired_velocity, c_delta
+    reason: str  # "counterexample (shrunk)", "worst margin of SAF-H1", ...
+
+
+@dataclass(frozen=True)
+class ControllerComparison:
+    """One controller over the same scenarios (the report's comparison table)."""
+
+    controller: str
+    scenarios: int
+    failure_rate: float | None  # fraction of in-envelope scenarios violating any safety requirement
+    mean_violation: float | None  # mean depth of headway violation [m] over violating scenarios
+    mae: float | None  # mean over scenarios of the episode's mean |v4 - v_d| [m/s]
+    errors: int = 0
+
+
+@dataclass(frozen=True)
+class CampaignReport:
+    title: str
+    mode: Literal["search", "statistical", "paper"]
+    controller: str
+    requirements: tuple[RequirementResult, ...]
+    scenarios: tuple[ScenarioOutcome, ...]
+    traced: tuple[TracedCase, ...] = ()  # counterexamples and worst cases, with plots
+    comparison: tuple[ControllerComparison, ...] = ()
+    provenance: dict[str, Any] = field(default_factory=dict)
+    notes: tuple[str, ...] = ()
+
+    def counts(self) -> dict[str, int]:
+        statuses = [s.status for s in self.scenarios]
+        return {
+            "total": len(statuses),
+            "passed": statuses.count("passed"),
+            "failed": statuses.count("failed"),
+            "errors": statuses.count("error"),
+            "outside_envelope": statuses.count("outside_envelope"),
+        }
+
+    @property
+    def failed(self) -> bool:
+        return any(r.verdict == "FAIL" for r in self.requirements)

@@ -1,0 +1,137 @@
+"""Search mode: one hypothesis-driven falsification search, run inside a worker.
+
+Hypothesis draws scenarios from the same generator as the statistical mode; each run's
+margins are passed to ``hypothesis.target`` so the search pushes toward the boundary; the
+first in-envelope violation of a deterministic requirement fails the property, hypothesis
+shrinks it to a minimal counterexample, and the example database (a project directory)
+replays known counterexamples first on the next run. Every evaluated scenario is stored
+as it completes; a scenario already stored (a restart with the same seed) is not re-run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+from typing import Any
+
+from hypothesis import HealthCheck, Phase, given, seed, settings, target
+from hypothesis.database import DirectoryBasedExampleDatabase
+from hypothesis.errors import HypothesisException
+
+from lbsc_fmi.scenario.model import Scenario, scenario_from_dict
+from lbsc_fmi.schema import load
+from lbsc_fmi.verification.catalogue import catalogue_from_dict
+from lbsc_fmi.verification.evaluate import evaluate, scenario_key
+from lbsc_fmi.verification.results import ScenarioOutcome
+from lbsc_fmi.verification.store import ResultStore
+from lbsc_fmi.verification.strategies import ScenarioSpace, scenarios
+
+__all__ = ["RequirementViolated", "search_task"]
+
+
+class RequirementViolated(AssertionError):
+    """The property of a search: no in-envelope violation of a deterministic requirement.
+
+    Each requirement raises its own subclass, so hypothesis tells the failures apart and
+    shrinks a minimal counterexample for each requirement it violates.
+    """
+
+    requirement = ""
+
+
+def _violation_type(requirement_id: str) -> type[RequirementViolated]:
+    name = "Violated_" + "".join(c if c.isalnum() else "_" for c in requirement_id)
+    return type(name, (RequirementViolated,), {"requirement": requirement_id})
+
+
+def search_task(task: dict[str, Any]) -> dict[str, Any]:
+    catalogue = catalogue_from_dict(task["catalogue"])
+    space = load(ScenarioSpace, task["space"])
+    base = scenario_from_dict(task["base"])
+    controller = task["controller"]
+    store = _open_store(task["store"])
+    deterministic = [r.id for r in catalogue.requirement if r.deterministic]
+    cached = {o.key: o for o in store.outcomes(controller)}
+    last_failure: dict[str, ScenarioOutcome] = {}
+    violation_types = {rid: _violation_type(rid) for rid in deterministic}
+
+    def run(scenario: Scenario) -> ScenarioOutcome:
+        scenario = scenario.replace(name=f"search-{scenario_key(scenario, controller)[:10]}")
+        key = scenario_key(scenario, controller)
+        if key in cached:
+            return cached[key]
+        outcome, _ = evaluate(
+            scenario, controller, catalogue, fmi_version=task.get("fmi_version", 2)
+        )
+        store.put(outcome)
+        cached[key] = outcome
+        return outcome
+
+    @settings(
+        max_examples=task["examples"],
+        database=DirectoryBasedExampleDatabase(task["database"]),
+        deadline=None,
+        derandomize=False,
+        phases=(Phase.explicit, Phase.reuse, Phase.generate, Phase.target, Phase.shrink),
+        suppress_health_check=list(HealthCheck),
+        report_multiple_bugs=True,
+        print_blob=False,
+    )
+    @seed(task["seed"])
+    @given(scenarios(space, base))
+    def no_violation(scenario: Scenario) -> None:
+        outcome = run(scenario)
+        if outcome.status == "error":
+            return  # recorded as an error; not a counterexample of a requirement
+        for rid in deterministic:
+            m = outcome.margins.get(rid)
+            if outcome.verdicts.get(rid) in ("pass", "fail") and m is not None and math.isfinite(m):
+                target(-m, label=rid)
+        failing = [rid for rid in deterministic if outcome.verdicts.get(rid) == "fail"]
+        if failing:
+            first = failing[0]  # catalogue order: safety before stability
+            last_failure[first] = outcome
+            raise violation_types[first](
+                f"{outcome.name}: {first} margin {outcome.margins[first]:.4g}"
+            )
+
+    notes: list[str] = []
+    found: list[str] = []
+    try:
+        no_violation()
+    except RequirementViolated as exc:
+        found = [exc.requirement]
+    except BaseExceptionGroup as group:  # several requirements violated: one minimal each
+        matched, rest = group.split(RequirementViolated)
+        if rest is not None:
+            raise rest from None
+        found = [e.requirement for e in _leaves(matched)]  # type: ignore[attr-defined]
+    except HypothesisException as exc:
+        notes.append(f"search {task['index']}: hypothesis stopped: {type(exc).__name__}: {exc}")
+    finally:
+        store.close()
+    # hypothesis replays each shrunk example last, so the last failure recorded per
+    # requirement is that requirement's minimal counterexample
+    counterexamples = [
+        asdict(last_failure[rid]) for rid in dict.fromkeys(found) if rid in last_failure
+    ]
+    return {"counterexamples": counterexamples, "notes": notes}
+
+
+def _leaves(group: BaseExceptionGroup | None) -> list[BaseException]:
+    if group is None:
+        return []
+    out: list[BaseException] = []
+    for exc in group.exceptions:
+        out.extend(_leaves(exc) if isinstance(exc, BaseExceptionGroup) else [exc])
+    return out
+
+
+def _open_store(path: str) -> ResultStore:
+    """The campaign's store, opened by a worker (the campaign already set its identity)."""
+    import sqlite3
+
+    db = sqlite3.connect(path, timeout=60.0)
+    (campaign_id,) = db.execute("SELECT value FROM meta WHERE key = 'campaign_id'").fetchone()
+    db.close()
+    return ResultStore(path, campaign_id, {})

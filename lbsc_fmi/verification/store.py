@@ -1,0 +1,88 @@
+"""Durable campaign results: one SQLite row per finished scenario, committed as it completes.
+
+A campaign killed at any moment (even ``kill -9``) loses at most the scenarios in flight; on
+restart it skips every key already stored, so nothing is lost or counted twice.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.verification.results import ScenarioOutcome
+
+__all__ = ["ResultStore", "outcome_from_dict"]
+
+
+def outcome_from_dict(data: dict[str, Any]) -> ScenarioOutcome:
+    data = dict(data)
+    data["envelope_violations"] = tuple(data.get("envelope_violations", ()))
+    return ScenarioOutcome(**data)
+
+
+class ResultStore:
+    def __init__(self, path: str | Path, campaign_id: str, description: dict[str, Any]) -> None:
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._db = sqlite3.connect(self.path, timeout=60.0)
+        self._db.execute("PRAGMA journal_mode=WAL")
+        self._db.execute("PRAGMA synchronous=NORMAL")
+        with self._db:
+            self._db.execute("CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT)")
+            self._db.execute(
+                "CREATE TABLE IF NOT EXISTS outcomes (key TEXT PRIMARY KEY, controller TEXT, idx INTEGER,"
+                " status TEXT, outcome TEXT, stored REAL)"
+            )
+            row = self._db.execute("SELECT value FROM meta WHERE key = 'campaign_id'").fetchone()
+            if row is None:
+                self._db.execute("INSERT INTO meta VALUES ('campaign_id', ?)", (campaign_id,))
+                self._db.execute(
+                    "INSERT INTO meta VALUES ('description', ?)", (json.dumps(description),)
+                )
+            elif row[0] != campaign_id:
+                old = self._db.execute(
+                    "SELECT value FROM meta WHERE key = 'description'"
+                ).fetchone()
+                raise ConfigError(
+                    f"{self.path}: holds results of a different campaign ({old[0] if old else '?'}); "
+                    "choose another --out directory or pass --fresh to discard them"
+                )
+
+    def put(self, outcome: ScenarioOutcome) -> bool:
+        """Store one outcome; False if its key was already stored (then nothing changes)."""
+        with self._db:
+            cur = self._db.execute(
+                "INSERT OR IGNORE INTO outcomes VALUES (?, ?, ?, ?, ?, ?)",
+                (
+                    outcome.key,
+                    outcome.controller,
+                    outcome.index,
+                    outcome.status,
+                    json.dumps(asdict(outcome)),
+                    time.time(),
+                ),
+            )
+        return cur.rowcount == 1
+
+    def keys(self) -> set[str]:
+        return {k for (k,) in self._db.execute("SELECT key FROM outcomes")}
+
+    def outcomes(self, controller: str | None = None) -> list[ScenarioOutcome]:
+        query = "SELECT outcome FROM outcomes"
+        args: tuple[Any, ...] = ()
+        if controller is not None:
+            query += " WHERE controller = ?"
+            args = (controller,)
+        query += " ORDER BY idx, stored"
+        return [outcome_from_dict(json.loads(text)) for (text,) in self._db.execute(query, args)]
+
+    def count(self) -> int:
+        return int(self._db.execute("SELECT COUNT(*) FROM outcomes").fetchone()[0])
+
+    def close(self) -> None:
+        self._db.close()

@@ -1,0 +1,272 @@
+"""Verification campaigns end to end: search with shrinking and replay, statistical mode with
+resume after kill -9, the Dask path, errors that do not stop a campaign, report agreement."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+import tomllib
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+import tomli_w
+
+from lbsc_fmi.scenario.model import scenario_to_dict
+from lbsc_fmi.verification.campaign import CampaignOptions, load_campaign, load_replay, run_campaign
+from lbsc_fmi.verification.catalogue import default_catalogue_path, load_catalogue
+from lbsc_fmi.verification.evaluate import evaluate, evaluate_task
+from lbsc_fmi.verification.executors import LocalExecutor, WorkerDied
+
+QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
+CLI = [sys.executable, "-m", "lbsc_fmi.cli"]
+
+
+def _cli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([*CLI, *args], capture_output=True, text=True, timeout=timeout)
+
+
+def _counts(out: Path) -> dict:
+    return json.loads((out / "summary.json").read_text())["scenarios"]
+
+
+def test_weakened_controller_fails_search_with_shrunk_replayable_counterexample(tmp_path):
+    """CBF-CLF-QP on the nominal model: the search finds a headway violation, shrinks it,
+    writes a replay file, and `lbsc-fmi replay` reproduces it."""
+    out = tmp_path / "search"
+    run = _cli(
+        "verify",
+        "--controller",
+        "cbf-clf-qp",
+        "--mode",
+        "search",
+        "--examples",
+        "20",
+        "--workers",
+        "2",
+        "--campaign",
+        str(QUICK),
+        "--database",
+        str(tmp_path / "db"),
+        "--no-compare",
+        "--out",
+        str(out),
+    )
+    assert run.returncode == 1, run.stdout + run.stderr
+    assert "SAF-H1       FAIL" in run.stdout
+    line = next(
+        ln
+        for ln in run.stdout.splitlines()
+        if ln.startswith("shrunk counterexample") and "SAF-H1" in ln
+    )
+    command = run.stdout.splitlines()[run.stdout.splitlines().index(line) + 1].strip()
+    assert command.startswith("lbsc-fmi replay ")
+    replay_file = command.split(" ", 2)[2]
+    scenario, controller, failing = load_replay(replay_file)
+    assert controller == "cbf-clf-qp" and "SAF-H1" in failing
+    # shrunk: one lead segment at most, no faults, no noise
+    assert len(scenario.lead) <= 1 and not scenario.sensors.faults
+    again = _cli("replay", replay_file)
+    assert (
+        again.returncode == 1
+        and "reproduced" in again.stdout
+        and "SAF-H1       fail" in again.stdout
+    )
+    # the example database now holds the counterexample: a new search replays it first
+    assert any((tmp_path / "db").rglob("*"))
+    summary = json.loads((out / "summary.json").read_text())
+    verdicts = {r["id"]: r["verdict"] for r in summary["requirements"]}
+    assert verdicts["SAF-H1"] == "FAIL"
+    junit = ET.parse(out / "junit.xml").getroot()
+    suite = junit if junit.tag == "testsuite" else junit.find("testsuite")
+    failed = {
+        tc.get("name").split(":")[0]
+        for tc in suite.iter("testcase")
+        if tc.find("failure") is not None
+    }
+    assert failed == {rid for rid, v in verdicts.items() if v == "FAIL"}
+
+
+def _deterministic_catalogue(tmp_path: Path) -> Path:
+    """The default catalogue without its wall-clock requirement (RT-BUDGET): counts that
+    depend on how loaded the machine is cannot be compared between two runs."""
+    data = tomllib.loads(default_catalogue_path().read_text())
+    data["requirement"] = [r for r in data["requirement"] if r.get("deterministic", True)]
+    path = tmp_path / "requirements.toml"
+    path.write_text(tomli_w.dumps(data))
+    return path
+
+
+def test_statistical_campaign_resumes_after_kill_9(tmp_path):
+    """Kill the campaign (and its workers) mid-run; the restart's final counts equal an
+    uninterrupted run's, with every scenario stored exactly once."""
+    args = [
+        "verify",
+        "--controller",
+        "lbsc",
+        "--examples",
+        "10",
+        "--workers",
+        "2",
+        "--no-compare",
+        "--campaign",
+        str(QUICK),
+        "--duration",
+        "4",
+        "--catalogue",
+        str(_deterministic_catalogue(tmp_path)),
+    ]
+    reference = tmp_path / "reference"
+    assert _cli(*args, "--out", str(reference)).returncode in (0, 1)
+    interrupted = tmp_path / "interrupted"
+    proc = subprocess.Popen(
+        [*CLI, *args, "--out", str(interrupted)],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    store = interrupted / "results.sqlite"
+    deadline = time.monotonic() + 300
+    stored = 0
+    while time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+        if store.exists():
+            try:
+                with sqlite3.connect(store, timeout=5) as db:
+                    stored = db.execute("SELECT COUNT(*) FROM outcomes").fetchone()[0]
+            except sqlite3.OperationalError:
+                continue
+            if stored >= 3:
+                break
+    assert proc.poll() is None, "the campaign finished before it could be killed"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    assert 3 <= stored < 10
+    assert _cli(*args, "--out", str(interrupted)).returncode in (0, 1)
+    assert _counts(interrupted) == _counts(reference)
+    with sqlite3.connect(store) as db:
+        rows = db.execute("SELECT key, COUNT(*) FROM outcomes GROUP BY key").fetchall()
+    assert len(rows) == 10 and all(n == 1 for _, n in rows)
+    ref = {o["key"]: o["status"] for o in _outcomes(reference)}
+    assert {o["key"]: o["status"] for o in _outcomes(interrupted)} == ref
+
+
+def _outcomes(out: Path) -> list[dict]:
+    with sqlite3.connect(out / "results.sqlite") as db:
+        return [json.loads(t) for (t,) in db.execute("SELECT outcome FROM outcomes")]
+
+
+def test_dask_local_cluster_gives_the_local_results(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    catalogue = _deterministic_catalogue(tmp_path)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        dask_out = tmp_path / "dask"
+        report = run_campaign(
+            CampaignOptions(
+                controller="lbsc",
+                out=dask_out,
+                examples=4,
+                scheduler=cluster.scheduler_address,
+                campaign=QUICK,
+                duration=3.0,
+                compare=False,
+                progress=False,
+                catalogue=catalogue,
+            )
+        )
+    local = run_campaign(
+        CampaignOptions(
+            controller="lbsc",
+            out=tmp_path / "local",
+            examples=4,
+            workers=2,
+            campaign=QUICK,
+            duration=3.0,
+            compare=False,
+            progress=False,
+            catalogue=catalogue,
+        )
+    )
+    assert report.counts() == local.counts() and report.counts()["total"] == 4
+    assert {o.key: o.margins.get("SAF-H1") for o in report.scenarios} == {
+        o.key: o.margins.get("SAF-H1") for o in local.scenarios
+    }
+
+
+def test_an_error_is_recorded_and_the_campaign_goes_on(tmp_path, monkeypatch):
+    catalogue = load_catalogue()
+    _, base = load_campaign(QUICK)
+    scenario = base.replace(duration=2.0, phases=())
+
+    class Boom:
+        name = "lbsc"
+
+        def start(self, problem):
+            return self
+
+        def step(self, t, y):
+            raise ZeroDivisionError("bad luck")
+
+    import lbsc_fmi.verification.evaluate as ev
+
+    monkeypatch.setattr(ev, "make_controller", lambda name, sc: Boom())
+    outcome, result = evaluate(scenario, "lbsc", catalogue)
+    assert outcome.status == "error" and "ZeroDivisionError: bad luck" in outcome.error
+    assert result is not None and result.trajectory.n == 0
+    # a task whose scenario is broken: an error outcome, not an exception
+    broken = evaluate_task(
+        {
+            "key": "k",
+            "controller": "lbsc",
+            "scenario": {"name": "x", "duration": -1},
+            "catalogue": catalogue.to_dict(),
+        }
+    )
+    assert broken["status"] == "error" and "duration" in broken["error"]
+
+
+def _die_or_echo(task: dict) -> dict:
+    if task.get("die"):
+        os._exit(3)
+    return {"echo": task["n"]}
+
+
+def test_a_dying_worker_is_an_error_not_a_crash():
+    """Only the task that kills its worker is an error; the others that shared the pool run
+    again and succeed."""
+    executor = LocalExecutor(2)
+    try:
+        tasks = [{"n": i, "die": i in (2, 5)} for i in range(8)]
+        results = {t["n"]: r for t, r in executor.imap(_die_or_echo, tasks)}
+    finally:
+        executor.close()
+    assert sorted(results) == list(range(8))
+    assert isinstance(results[2], WorkerDied) and isinstance(results[5], WorkerDied)
+    assert all(results[i] == {"echo": i} for i in range(8) if i not in (2, 5))
+
+
+def test_replay_file_of_a_statistical_failure(tmp_path):
+    """Failing scenarios of a statistical campaign get replay files too (exact round trip)."""
+    report = run_campaign(
+        CampaignOptions(
+            controller="cbf-clf-qp",
+            out=tmp_path,
+            examples=6,
+            workers=2,
+            campaign=QUICK,
+            compare=False,
+            progress=False,
+        )
+    )
+    failed = [o for o in report.scenarios if o.status == "failed"]
+    assert failed, "the nominal-model controller should fail some of these scenarios"
+    scenario, controller, failing = load_replay(tmp_path / failed[0].replay_file)
+    assert scenario_to_dict(scenario) == failed[0].scenario and controller == "cbf-clf-qp"
+    assert failing == [rid for rid, v in failed[0].verdicts.items() if v == "fail"]

@@ -1,0 +1,151 @@
+"""The co-simulation master: the record, sensors, and surviving a controller or FMU failure."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from fmpy.util import read_csv
+
+from lbsc_fmi.control.base import Decision
+from lbsc_fmi.control.ccc import CccProblem
+from lbsc_fmi.master.cosim import plant_session, record_columns, run_episode
+from lbsc_fmi.master.record import Trajectory
+from lbsc_fmi.master.sensors import V2V_SIGNALS, SensorModel
+from lbsc_fmi.plant.parameters import OUTPUTS
+from lbsc_fmi.scenario.model import Fault, Sensors, paper_scenario
+
+SHORT = paper_scenario().replace(duration=4.0, phases=())
+
+
+class Hold:
+    """Applies a fixed force; raises at a chosen step; or returns a chosen input there."""
+
+    name = "hold"
+
+    def __init__(
+        self, u: float = 400.0, raise_at: int | None = None, bad_at: int | None = None
+    ) -> None:
+        self.u, self.raise_at, self.bad_at = u, raise_at, bad_at
+
+    def start(self, problem):
+        self.k = 0
+        self.seen = []
+        return self
+
+    def step(self, t, y):
+        self.seen.append(y.copy())
+        k, self.k = self.k, self.k + 1
+        if k == self.raise_at:
+            raise RuntimeError("controller blew up")
+        u = float("nan") if k == self.bad_at else self.u
+        return Decision(
+            u=np.array([u]), barrier_values=np.zeros(2), clf_value=0.0, slack_safety=0.0, slack_stability=0.0,
+            safety_residual=-1.0, mu=np.zeros(2), sigma=np.ones(2), qp_status=0, qp_time=1e-6,
+        )  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def slave():
+    with plant_session(2) as s:
+        yield s
+
+
+def test_record_has_named_columns_and_true_error(slave):
+    result = run_episode(SHORT, Hold(), slave=slave)
+    assert result.completed and result.trajectory.n == SHORT.n_steps
+    traj = result.trajectory
+    assert (
+        traj.columns[0] == "time"
+        and "error_car4" in traj.columns
+        and "safety_residual" in traj.columns
+    )
+    np.testing.assert_allclose(traj["time"], np.arange(SHORT.n_steps) * SHORT.control_period)
+    assert np.all(traj["u4"] == 400.0)
+    # car 4's true model error = true acceleration - believed one (f_roll 0.2, no drag, no grade)
+    p, k = SHORT.plant, 50
+    v4 = traj["v4"][k]
+    true_a4 = (400.0 - (p.f0 + p.f1 * v4 + p.f2 * v4**2) - 0.015 * p.M * p.g) / p.M
+    believed_a4 = 400.0 / p.M - 0.2 * p.g
+    assert traj["error_car4"][k] == pytest.approx(true_a4 - believed_a4, rel=1e-9)
+
+
+def test_controller_exception_ends_run_cleanly(slave, tmp_path):
+    result = run_episode(SHORT, Hold(raise_at=37), slave=slave)
+    assert result.status == "controller-error" and result.failed_step == 37
+    assert "RuntimeError: controller blew up" in result.reason
+    assert result.trajectory.n == 37  # every completed step kept
+    path = result.trajectory.to_csv(tmp_path / "partial.csv")
+    table = read_csv(path)
+    assert len(table) == 37 and table.dtype.names[0] == "time"
+    # the slave is reusable afterwards
+    assert run_episode(SHORT, Hold(), slave=slave).completed
+
+
+def test_non_finite_input_is_caught_before_the_fmu(slave):
+    result = run_episode(SHORT, Hold(bad_at=5), slave=slave)
+    assert result.status == "controller-error" and result.failed_step == 5
+    assert "non-finite input" in result.reason and result.trajectory.n == 5
+
+
+def test_fmu_error_ends_run_cleanly(slave):
+    """An FMU whose doStep fails mid-run (the wrong communication point, forced)."""
+    original = slave.step
+    calls = {"n": 0}
+
+    def failing_step(h):
+        calls["n"] += 1
+        if calls["n"] == 20:
+            slave.time += 1.0  # the FMU refuses a doStep from a wrong point
+        original(h)
+
+    slave.step = failing_step
+    try:
+        result = run_episode(SHORT, Hold(), slave=slave)
+    finally:
+        del slave.step
+    assert result.status == "fmu-error" and result.failed_step == 19
+    assert "DoStep returned Error" in result.reason and result.trajectory.n == 20
+
+
+def test_sensor_noise_and_faults():
+    n = 200
+    history = np.tile(np.arange(n, dtype=float)[:, None], (1, len(OUTPUTS)))
+    faults = (
+        Fault(kind="dropout", start=1.0, duration=0.5),
+        Fault(kind="stuck", start=2.0, duration=0.4, signal="v4"),
+        Fault(kind="delay", start=3.0, duration=0.5, delay=0.1),
+    )
+    model = SensorModel(Sensors(faults=faults), n, 0.02)
+    v2v = [OUTPUTS.index(s) for s in V2V_SIGNALS]
+    v4 = OUTPUTS.index("v4")
+    y = model.measure(60, history)  # inside the dropout (steps 50..74): frozen at step 49
+    assert np.all(y[v2v] == 49) and y[v4] == 60
+    y = model.measure(110, history)  # v4 stuck since step 100
+    assert y[v4] == 100 and np.all(y[v2v] == 110)
+    y = model.measure(160, history)  # V2V 5 steps late
+    assert np.all(y[v2v] == 155) and y[v4] == 160
+    assert np.all(model.measure(199, history) == 199)
+    noisy = SensorModel(Sensors(velocity_noise=0.5, seed=3), n, 0.02)
+    samples = np.array([noisy.measure(k, np.zeros((n, len(OUTPUTS)))) for k in range(n)])
+    assert samples[:, v4].std() == pytest.approx(0.5, rel=0.15)
+    assert np.all(samples[:, OUTPUTS.index("p3")] == 0.0)  # positions carry no velocity noise
+    assert np.all(samples[:, OUTPUTS.index("headway")] == 0.0)
+
+
+def test_controller_sees_measurements_master_records_truth(slave):
+    noisy = SHORT.replace(sensors=Sensors(position_noise=1.0, seed=1))
+    hold = Hold()
+    result = run_episode(noisy, hold, slave=slave)
+    seen = np.array(hold.seen)
+    truth = result.trajectory.data[:, 1 : 1 + len(OUTPUTS)]
+    p3 = OUTPUTS.index("p3")
+    assert np.std(seen[:, p3] - truth[:, p3]) == pytest.approx(1.0, rel=0.2)
+    assert np.array_equal(seen[:, OUTPUTS.index("v3")], truth[:, OUTPUTS.index("v3")])
+
+
+def test_trajectory_csv_round_trip(tmp_path):
+    traj = Trajectory(record_columns(CccProblem(SHORT)), 3)
+    traj.data[:] = np.arange(3 * len(traj.columns)).reshape(3, -1) / 7.0
+    traj.n = 3
+    back = Trajectory.from_csv(traj.to_csv(tmp_path / "t.csv"))
+    assert back.columns == traj.columns and np.array_equal(back.data, traj.data)

@@ -1,0 +1,657 @@
+"""Tests of lbsc_fmi.control.qp against an exact rational reference (scalar input).
+
+For scalar u the weighted objective
+
+    J(u) = 1/2 H u^2 + sum_j K_j max(0, max_i (a_ji u + b_ji))^2
+
+is convex and piecewise quadratic on [u_min, u_max]; its pieces are delimited by the roots of
+the rows, the crossings of rows of one group, and the bounds. The reference computes all of
+them in rational arithmetic (fractions.Fraction of the exact float inputs) and minimizes J
+exactly: convexity makes J(breakpoint) unimodal along the sorted breakpoints, so a binary
+search finds the breakpoint with the least J and the exact minimizer lies on one of its two
+adjacent pieces, where J is one quadratic with a rational vertex.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from fractions import Fraction
+
+import numpy as np
+import pytest
+import quadprog
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import lbsc_fmi.control.qp as qpmod
+from lbsc_fmi.control.qp import PriorityQP, benchmark_qp
+from lbsc_fmi.errors import ConfigError
+
+M = 1650.0
+G_ACC = 9.81
+U_MAX = 0.3 * M * G_ACC  # c_a M g
+U_MIN = -0.3 * M * G_ACC  # -c_d M g
+H_PAPER = 1.0 / M**2
+EPS = 2.0**-52
+
+Rows = list[tuple[Fraction, Fraction]]
+
+
+# --------------------------------------------------------------------- exact reference
+
+
+def _exact(groups: list[tuple[list[float], list[float]]]) -> list[Rows]:
+    return [[(Fraction(a), Fraction(b)) for a, b in zip(A, B, strict=True)] for A, B in groups]
+
+
+def _slack(rows: Rows, u: Fraction) -> Fraction:
+    if not rows:
+        return Fraction(0)
+    s = max(a * u + b for a, b in rows)
+    return s if s > 0 else Fraction(0)
+
+
+def _J(u: Fraction, H: Fraction, groups: list[Rows], K: list[Fraction]) -> Fraction:
+    val = H * u * u / 2
+    for rows, k in zip(groups, K, strict=True):
+        s = _slack(rows, u)
+        if s:
+            val += k * s * s
+    return val
+
+
+def _breakpoints(groups: list[Rows], lo: Fraction, hi: Fraction) -> list[Fraction]:
+    pts = {lo, hi}
+    for rows in groups:
+        for a, b in rows:
+            if a:
+                r = -b / a
+                if lo < r < hi:
+                    pts.add(r)
+        for (a1, b1), (a2, b2) in itertools.combinations(rows, 2):
+            if a1 != a2:
+                r = (b2 - b1) / (a1 - a2)
+                if lo < r < hi:
+                    pts.add(r)
+    return sorted(pts)
+
+
+def _piece_min(
+    p: Fraction, q: Fraction, H: Fraction, groups: list[Rows], K: list[Fraction]
+) -> Fraction:
+    """Exact minimizer of J on [p, q], on which every group's active row is fixed."""
+    mid = (p + q) / 2
+    alpha, beta = H / 2, Fraction(0)
+    for rows, k in zip(groups, K, strict=True):
+        if rows:
+            a, b = max(rows, key=lambda r: r[0] * mid + r[1])
+            if a * mid + b > 0:
+                alpha += k * a * a
+                beta += 2 * k * a * b
+    return min(max(-beta / (2 * alpha), p), q)
+
+
+def exact_weighted_min(
+    H: float, groups: list[tuple[list[float], list[float]]], K: list[float], lo: float, hi: float
+) -> tuple[Fraction, Fraction]:
+    """(J*, u*) exactly."""
+    ex = _exact(groups)
+    Hf, Kf = Fraction(H), [Fraction(k) for k in K]
+    pts = _breakpoints(ex, Fraction(lo), Fraction(hi))
+    vals: dict[int, Fraction] = {}
+
+    def J_at(i: int) -> Fraction:
+        if i not in vals:
+            vals[i] = _J(pts[i], Hf, ex, Kf)
+        return vals[i]
+
+    # first i with J(p_{i+1}) >= J(p_i): the differences change sign once (convexity)
+    left, right = 0, len(pts) - 1
+    while left < right:
+        mid = (left + right) // 2
+        if J_at(mid + 1) >= J_at(mid):
+            right = mid
+        else:
+            left = mid + 1
+    best_u = pts[left]
+    best = J_at(left)
+    for i in (left - 1, left):
+        if 0 <= i < len(pts) - 1:
+            u = _piece_min(pts[i], pts[i + 1], Hf, ex, Kf)
+            val = _J(u, Hf, ex, Kf)
+            if val < best:
+                best, best_u = val, u
+    return best, best_u
+
+
+def exact_min_slack(A: list[float], b: list[float], lo: float, hi: float) -> Fraction:
+    rows = _exact([(A, b)])[0]
+    return min(_slack(rows, u) for u in _breakpoints([rows], Fraction(lo), Fraction(hi)))
+
+
+def J_float_u(
+    u: float, H: float, groups: list[tuple[list[float], list[float]]], K: list[float]
+) -> Fraction:
+    return _J(Fraction(u), Fraction(H), _exact(groups), [Fraction(k) for k in K])
+
+
+def _as_rows(groups: list[tuple[list[float], list[float]]]) -> list[tuple[np.ndarray, np.ndarray]]:
+    return [(np.array(A, dtype=float).reshape(-1, 1), np.array(b, dtype=float)) for A, b in groups]
+
+
+def test_reference_against_brute_force() -> None:
+    """Sanity of the oracle: nothing on a grid or found by Brent's method beats it, and
+    Brent's method (exact for unimodal functions up to its tolerance) comes close to it."""
+    from scipy.optimize import minimize_scalar
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        groups = [
+            (list(rng.normal(size=3)), list(rng.normal(size=3))),
+            (list(rng.normal(size=2)), list(rng.normal(size=2))),
+        ]
+        K = [float(10 ** rng.uniform(-1, 2)), float(10 ** rng.uniform(-1, 2))]
+        Jstar, ustar = exact_weighted_min(0.7, groups, K, -2.0, 3.0)
+        assert -2.0 <= ustar <= 3.0
+        assert _J(ustar, Fraction(0.7), _exact(groups), [Fraction(k) for k in K]) == Jstar
+
+        def f(u: float, groups: list = groups, K: list = K) -> float:
+            return float(J_float_u(float(u), 0.7, groups, K))
+
+        grid = min(f(u) for u in np.linspace(-2.0, 3.0, 2001))
+        brent = minimize_scalar(f, bounds=(-2.0, 3.0), method="bounded", options={"xatol": 1e-12})
+        best = min(brent.fun, f(-2.0), f(3.0))  # Brent stops just short of a bound
+        assert float(Jstar) <= min(grid, best) * (1 + 1e-15)
+        assert best - float(Jstar) <= 1e-6 * max(1.0, float(Jstar))
+
+
+# --------------------------------------------------------------------- the property test
+
+_LOG_MAG = st.floats(min_value=-6.0, max_value=3.0)
+# O(1) factors: the magnitudes come from the per-group scale, and coefficients 1e-300 below
+# their neighbours are a separate test (test_extreme_magnitudes)
+_UNIT = st.tuples(st.sampled_from([-1.0, 1.0]), st.floats(1e-3, 1.0)).map(lambda t: t[0] * t[1])
+
+
+@st.composite
+def scalar_problems(draw: st.DrawFn) -> dict:
+    kind = draw(st.sampled_from(["paper", "lbsc-n", "random"]))
+    n_groups = draw(st.integers(1, 3))
+    if kind == "random":
+        mag = 10 ** draw(st.floats(-3.0, 4.0))
+        lo = -mag * draw(st.floats(0.01, 2.0))
+        hi = mag * draw(st.floats(0.01, 2.0))
+        H = 10 ** draw(st.floats(-8.0, 3.0))
+        weights = [10 ** draw(st.floats(-3.0, 30.0)) for _ in range(n_groups)]
+    else:
+        lo, hi, H = U_MIN, U_MAX, H_PAPER
+        weights = ([1e30, 1e20, 1e10] if kind == "paper" else [1e30] * 3)[:n_groups]
+    width = hi - lo
+    groups = []
+    for _ in range(n_groups):
+        # (the paper's CBF/CLF rows scale like (something)/M)
+        scale = 10 ** draw(_LOG_MAG) if kind == "random" else 10 ** draw(st.floats(-1.0, 1.5)) / M
+        A: list[float] = []
+        b: list[float] = []
+        for _ in range(draw(st.integers(1, 4))):
+            a = 0.0 if draw(st.integers(0, 19)) == 0 else scale * draw(_UNIT)
+            if a:
+                root = lo + width * draw(st.floats(-0.5, 1.5))
+                bb = -a * root
+            else:
+                bb = scale * width * draw(_UNIT)
+            A.append(a)
+            b.append(bb)
+        groups.append((A, b))
+    return {"kind": kind, "lo": lo, "hi": hi, "H": H, "weights": weights, "groups": groups}
+
+
+@pytest.mark.parametrize("scalar_exact", [True, False], ids=["closed-form", "quadprog"])
+@settings(
+    max_examples=10_000,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(problem=scalar_problems())
+def test_matches_exact_weighted_optimum(problem: dict, scalar_exact: bool) -> None:
+    """(a) never fails; (b) weighted objective within 1e-6 relative of the exact optimum, plus
+    the floor below; (c) a lone top-priority group gets its exact minimal slack.
+
+    Floor of (b), two parts, both about what double precision can resolve:
+    1. the objective increase from moving u by 4 ulps of max(|u_min|, |u_max|) away from the
+       exact minimizer (by convexity the larger of J(u* +- delta) - J*): no double u can be
+       closer than half an ulp, quadprog computes the scaled input v in [-1, 1] to about an
+       ulp, and u = D v + mid adds one rounding;
+    2. at the solver's u, the cost of whatever slack is smaller than the rounding error of
+       evaluating its own row (4 eps of |a_i u| + |b_i|): its sign is not decidable in double
+       precision. A strict lower level pushes u onto the boundary of a higher level's zero
+       set, where the exact slack of the rounded u is +-1e-16; with K = 1e30 that alone can
+       cost more than the input cost.
+    Neither part forgives a slack or input cost that is off by more than rounding. Floor of
+    (c): 1e-9 of the row magnitude max_i |a_i| max(|u_min|, |u_max|) + |b_i| (the rounding of
+    the row itself is 1e-16 of that).
+    """
+    lo, hi, H, K, groups = (problem[k] for k in ("lo", "hi", "H", "weights", "groups"))
+    assert_near_exact_optimum(lo, hi, H, K, groups, scalar_exact)
+
+
+def assert_near_exact_optimum(
+    lo: float,
+    hi: float,
+    H: float,
+    K: list[float],
+    groups: list[tuple[list[float], list[float]]],
+    scalar_exact: bool,
+) -> None:
+    """The assertions (a)-(c) of test_matches_exact_weighted_optimum."""
+    names = [f"g{j}" for j in range(len(groups))]
+    qp = PriorityQP(list(zip(names, K, strict=True)), H, lo, hi, scalar_exact=scalar_exact)
+    rows = _as_rows(groups)
+    res = qp.solve(rows)
+    assert res.status == "optimal", res.message  # (a)
+    u = float(res.u[0])
+    assert lo <= u <= hi
+    Jstar, ustar = exact_weighted_min(H, groups, K, lo, hi)
+    Ju = J_float_u(u, H, groups, K)
+    Hf, ex, Kf = Fraction(H), _exact(groups), [Fraction(k) for k in K]
+    # floor 1: representability of u* (4 ulps of the bound magnitude)
+    delta = Fraction(4.0 * EPS * max(abs(lo), abs(hi)))
+    floor = max(_J(ustar - delta, Hf, ex, Kf), _J(ustar + delta, Hf, ex, Kf)) - Jstar
+    # floor 2: slack that is below the rounding of its own row at u (4 eps of the row's
+    # terms) is undetectable in double precision: forgive its cost
+    uf = Fraction(u)
+    for (A, b), exact_rows, k in zip(groups, ex, Kf, strict=True):
+        if exact_rows:
+            s = _slack(exact_rows, uf)
+            e = Fraction(4 * EPS * max(abs(a * u) + abs(bb) for a, bb in zip(A, b, strict=True)))
+            floor += k * (s * s - max(Fraction(0), s - e) ** 2)
+    assert Ju - Jstar <= Fraction(1e-6) * Jstar + floor, (  # (b)
+        float(Ju),
+        float(Jstar),
+        u,
+        float(ustar),
+        qp.levels(rows),
+    )
+    # the reported objective is J(u) evaluated in floating point: each slack to within
+    # 4 eps of its row's terms
+    err = 0.0
+    for (A, b), k, s in zip(groups, K, res.slacks, strict=True):
+        e = 4 * EPS * max(abs(a * u) + abs(bb) for a, bb in zip(A, b, strict=True))
+        err += k * (2 * s + e) * e
+    assert abs(res.objective - float(Ju)) <= 1e-12 * float(Ju) + err
+    if qp.levels(rows)[0] == ["g0"]:  # (c)
+        A, b = groups[0]
+        smin = exact_min_slack(A, b, lo, hi)
+        scale = max(abs(a) * max(abs(lo), abs(hi)) + abs(bb) for a, bb in zip(A, b, strict=True))
+        s_u = _slack(ex[0], Fraction(u))
+        assert s_u <= smin + Fraction(1e-9) * max(smin, Fraction(scale)), (float(s_u), float(smin))
+
+
+@pytest.mark.parametrize("scalar_exact", [True, False], ids=["closed-form", "quadprog"])
+@pytest.mark.parametrize("mag", [1e-250, 1e-150, 1e100, 1e130])
+def test_extreme_magnitudes(mag: float, scalar_exact: bool) -> None:
+    """Rows from 1e-250 to 1e130 (objective terms up to 1e290) and rows many orders flatter
+    than their group's steepest: still exact (products K nu^2 that would under- or overflow
+    are never formed)."""
+    groups = [
+        ([mag, -mag, 1e-9 * mag], [0.3 * mag, 0.2 * mag, 0.5 * mag]),
+        ([2.0, 1e-12], [1.0, 3e-12]),
+    ]
+    for K in ([1e30, 1e20], [1.0, 1.0], [1e-3, 1e10]):
+        assert_near_exact_optimum(-3.0, 2.0, 0.7, K, groups, scalar_exact)
+
+
+# --------------------------------------------------------------------- explicit priorities
+
+
+def exact_lexicographic(
+    groups: list[tuple[list[float], list[float]]], lo: float, hi: float
+) -> tuple[list[Fraction], Fraction]:
+    """Strict priorities in list order, then the input cost 1/2 H u^2: each group's slack is
+    minimized over the set the groups before it left, exactly."""
+    L, U = Fraction(lo), Fraction(hi)
+    slacks = []
+    for rows in _exact(groups):
+        s = min(_slack(rows, u) for u in _breakpoints([rows], L, U))
+        slacks.append(s)
+        for a, b in rows:  # {u: a u + b <= s}
+            if a > 0:
+                U = min(U, (s - b) / a)
+            elif a < 0:
+                L = max(L, (s - b) / a)
+    return slacks, min(max(Fraction(0), L), U)
+
+
+@pytest.mark.parametrize("scalar_exact", [True, False], ids=["closed-form", "quadprog"])
+@settings(max_examples=1000, deadline=None)
+@given(problem=scalar_problems())
+def test_explicit_priorities_are_lexicographic(problem: dict, scalar_exact: bool) -> None:
+    lo, hi, H, groups = problem["lo"], problem["hi"], problem["H"], problem["groups"]
+    levels = [[(f"g{j}", 1.0)] for j in range(len(groups))]
+    qp = PriorityQP.from_priorities(levels, H, lo, hi, scalar_exact=scalar_exact)
+    res = qp.solve(_as_rows(groups))
+    assert res.ok, res.message
+    slacks, ustar = exact_lexicographic(groups, lo, hi)
+    u = Fraction(float(res.u[0]))
+    bound = max(abs(lo), abs(hi))
+    slop = Fraction(4 * EPS * bound)
+    for rows, s_exact, (A, b) in zip(_exact(groups), slacks, groups, strict=True):
+        scale = max(abs(a) * bound + abs(bb) for a, bb in zip(A, b, strict=True))
+        assert _slack(rows, u) <= s_exact + Fraction(1e-9) * max(s_exact, Fraction(scale))
+        # the solver lets a decided level exceed its optimum by stage_tol (1e-15) of the row
+        # magnitude, which shifts u by up to that much over the row's slope
+        for a, bb in zip(A, b, strict=True):
+            if a:
+                slop += (
+                    Fraction(2e-15)
+                    * (s_exact + Fraction(abs(bb)) + Fraction(abs(a) * bound))
+                    / Fraction(abs(a))
+                )
+    # and the input cost (1/2 H u^2, monotone in |u|) is no worse than the exact
+    # lexicographic one (the position of u itself is not asserted: it can be undetermined)
+    assert abs(u) <= abs(ustar) + slop
+
+
+# --------------------------------------------------------------------- regression: literal QP
+
+
+def _paper_rows() -> list[tuple[np.ndarray, np.ndarray]]:
+    # safety (second-order CBF rows): 1000 N <= u <= 3000 N, both satisfiable;
+    # stability (CLF row with v - v_d = 5 m/s): wants u <= -2000 N, conflicting with safety.
+    A_s = np.array([[-1.0 / M], [1.0 / M]])
+    b_s = np.array([1000.0 / M, -3000.0 / M])
+    A_c = np.array([[5.0 / M]])
+    b_c = np.array([5.0 * 2000.0 / M])
+    return [(A_s, b_s), (A_c, b_c)]
+
+
+def test_literal_paper_qp_fails_where_ours_is_right() -> None:
+    """The paper's QP handed to quadprog literally (variables u, eps, eta; G = diag(M^-2,
+    2e30, 2e20)) is declared "constraints are inconsistent" on this feasible problem (CVXOPT
+    ends with status 'unknown' on it); ours returns the exact answer: u on the safety boundary
+    1000 N, safety slack 0, stability slack 5 * 3000 / M."""
+    (A_s, b_s), (A_c, b_c) = _paper_rows()
+    G = np.diag([H_PAPER, 2e30, 2e20])
+    C = np.array(
+        [
+            [-A_s[0, 0], 1.0, 0.0],
+            [-A_s[1, 0], 1.0, 0.0],
+            [-A_c[0, 0], 0.0, 1.0],
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+        ]
+    ).T
+    bvec = np.array([b_s[0], b_s[1], b_c[0], U_MIN, -U_MAX])
+    with pytest.raises(ValueError, match="inconsistent"):
+        quadprog.solve_qp(G, np.zeros(3), C, bvec, 0)
+
+    qp = PriorityQP.from_weights(1e30, 1e20, H_PAPER, U_MIN, U_MAX)
+    res = qp.solve(_paper_rows())
+    assert res.ok
+    assert res.u[0] == pytest.approx(1000.0, abs=1e-9)
+    assert res.slack("safety") <= 1e-15
+    assert res.slack("stability") == pytest.approx(5.0 * 3000.0 / M, rel=1e-12)
+    groups = [([-1.0 / M, 1.0 / M], [1000.0 / M, -3000.0 / M]), ([5.0 / M], [5.0 * 2000.0 / M])]
+    Jstar, ustar = exact_weighted_min(H_PAPER, groups, [1e30, 1e20], U_MIN, U_MAX)
+    # the weighted optimum gives up 7.5e-6 N of safety margin; the lexicographic answer is
+    # within the bound r = (2 K_eta a_c^2) / (2 K_eps a_s^2) = 25e-10 of its objective
+    assert float(ustar) == pytest.approx(1000.0, abs=1e-5)
+    assert 0 <= res.objective / float(Jstar) - 1 <= 2.5e-9 * 1.0001
+
+
+def test_lbsc_n_trades_safety_for_stability() -> None:
+    """Equal weights (LBSC-N) make one level: both slacks end up positive, as the weighted
+    problem says; the paper's weights keep safety exact."""
+    rows = [
+        (np.array([[-1.0 / M]]), np.array([1000.0 / M])),
+        (np.array([[1.0 / M]]), np.array([1000.0 / M])),
+    ]
+    n = PriorityQP.from_weights(1e30, 1e30, H_PAPER, U_MIN, U_MAX)
+    assert n.levels(rows) == [["safety", "stability"], ["input"]]
+    res = n.solve(rows)
+    assert res.u[0] == pytest.approx(0.0, abs=1e-9)
+    assert res.slack("safety") == pytest.approx(1000.0 / M, rel=1e-9)
+    assert res.slack("stability") == pytest.approx(1000.0 / M, rel=1e-9)
+    paper = PriorityQP.from_weights(1e30, 1e20, H_PAPER, U_MIN, U_MAX).solve(rows)
+    assert paper.slack("safety") <= 1e-15
+    assert paper.u[0] == pytest.approx(1000.0, abs=1e-9)
+
+
+# --------------------------------------------------------------------- m = 2 against CVXOPT
+
+
+def test_two_inputs_against_cvxopt() -> None:
+    cvxopt = pytest.importorskip("cvxopt")
+    options = {"show_progress": False, "abstol": 1e-9, "reltol": 1e-9, "feastol": 1e-9}
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        R = rng.normal(size=(2, 2))
+        H = R @ R.T + np.eye(2)
+        lo = -rng.uniform(1.0, 5.0, size=2)
+        hi = rng.uniform(1.0, 5.0, size=2)
+        K = rng.uniform(1.0, 100.0, size=2)
+        data = []
+        for _ in range(2):
+            k = int(rng.integers(1, 4))
+            data.append((rng.normal(size=(k, 2)), rng.normal(size=k) * 3.0))
+        qp = PriorityQP([("a", K[0]), ("b", K[1])], H, lo, hi)
+        res = qp.solve(data)
+        assert res.ok
+        # reference: variables (u1, u2, s1, s2), explicit slacks
+        P = np.zeros((4, 4))
+        P[:2, :2] = H
+        P[2, 2], P[3, 3] = 2 * K[0], 2 * K[1]
+        Gi, h = [], []
+        for j, (A, b) in enumerate(data):
+            for i in range(A.shape[0]):
+                row = np.zeros(4)
+                row[:2] = A[i]
+                row[2 + j] = -1.0
+                Gi.append(row)
+                h.append(-b[i])
+        for j in range(2):
+            row = np.zeros(4)
+            row[2 + j] = -1.0
+            Gi.append(row)
+            h.append(0.0)
+        for i in range(2):
+            e = np.zeros(4)
+            e[i] = 1.0
+            Gi += [e, -e]
+            h += [hi[i], -lo[i]]
+        sol = cvxopt.solvers.qp(
+            cvxopt.matrix(P),
+            cvxopt.matrix(np.zeros(4)),
+            cvxopt.matrix(np.array(Gi)),
+            cvxopt.matrix(np.array(h)),
+            options=options,
+        )
+        assert sol["status"] == "optimal"
+        x = np.array(sol["x"]).ravel()
+        ref_obj = 0.5 * x @ P @ x  # at CVXOPT's (interior-point, approximate) optimum
+        assert res.objective <= ref_obj * (1 + 1e-8) + 1e-9
+        assert res.objective >= ref_obj * (1 - 1e-6) - 1e-9
+        assert np.allclose(res.u, x[:2], atol=1e-4)
+
+
+def test_two_inputs_strict_priority() -> None:
+    """m = 2 with the paper's weight ratio: the top group gets its minimal slack (an LP
+    solved by scipy gives the reference), the second group the least given the first."""
+    from scipy.optimize import linprog
+
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        H = np.diag(rng.uniform(0.5, 2.0, size=2))
+        data = []
+        for _ in range(2):
+            A = rng.normal(size=(3, 2))
+            A *= (rng.uniform(0.5, 2.0, size=3) / np.linalg.norm(A, axis=1))[:, None]
+            data.append((A, rng.normal(size=3) * 2.0))
+        qp = PriorityQP([("safety", 1e30), ("stability", 1e20)], H, [-1.0, -1.0], [1.0, 1.0])
+        assert qp.levels(data) == [["safety"], ["stability"], ["input"]]
+        res = qp.solve(data)
+        assert res.ok
+        A, b = data[0]
+        lp = linprog(
+            [0.0, 0.0, 1.0],
+            A_ub=np.hstack([A, -np.ones((3, 1))]),
+            b_ub=-b,
+            bounds=[(-1.0, 1.0), (-1.0, 1.0), (0.0, None)],
+        )
+        assert res.slacks[0] <= lp.x[2] + 1e-9 * (1.0 + lp.x[2])
+
+
+# --------------------------------------------------------------------- failures and fallbacks
+
+
+def _paper_qp(scalar_exact: bool = True) -> PriorityQP:
+    return PriorityQP.from_weights(1e30, 1e20, H_PAPER, U_MIN, U_MAX, scalar_exact=scalar_exact)
+
+
+@pytest.mark.parametrize("where", ["A", "b"])
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_non_finite_data_gives_invalid_status_and_fallback(where: str, bad: float) -> None:
+    rows = _paper_rows()
+    A, b = rows[1]
+    A, b = A.copy(), b.copy()
+    if where == "A":
+        A[0, 0] = bad
+    else:
+        b[0] = bad
+    rows[1] = (A, b)
+    res = _paper_qp().solve(rows, fallback=[1e6])
+    assert res.status == "invalid-data"
+    assert not res.ok
+    assert "stability" in res.message
+    assert res.u[0] == U_MAX  # the fallback, projected onto the bounds
+    assert all(math.isnan(s) for s in res.slacks)
+    res = _paper_qp().solve(rows)
+    assert res.status == "invalid-data" and res.u[0] == 0.0
+
+
+def test_solver_failure_is_reported_with_safe_fallback(monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(*args: object) -> None:
+        raise ValueError("matrix G is not positive definite")
+
+    monkeypatch.setattr(qpmod, "_solve_qp", broken)
+    # safety needs u >= 1000 and u <= 3000; the fallback must respect it (quadprog path)
+    res = _paper_qp(scalar_exact=False).solve(_paper_rows(), fallback=[-4000.0])
+    assert res.status == "solver-failed"
+    assert "positive definite" in res.message and "LP" in res.message
+    assert 1000.0 - 1e-6 <= res.u[0] <= 3000.0 + 1e-6
+    assert res.slack("safety") <= 1e-9
+
+
+def test_solver_failure_with_lp_failure_uses_projected_fallback(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def nan_solution(G: np.ndarray, *args: object) -> tuple:
+        n = G.shape[0]
+        return (
+            np.full(n, math.nan),
+            math.nan,
+            np.zeros(n),
+            np.zeros(2),
+            np.zeros(0),
+            np.zeros(0, int),
+        )
+
+    monkeypatch.setattr(qpmod, "_solve_qp", nan_solution)
+
+    class Failed:
+        status = 2
+        x = np.array([math.nan, math.nan])
+
+    monkeypatch.setattr(qpmod, "linprog", lambda *a, **k: Failed())
+    res = _paper_qp(scalar_exact=False).solve(_paper_rows(), fallback=[-1e9])
+    assert res.status == "solver-failed"
+    assert res.u[0] == U_MIN
+    assert "fallback" in res.message
+
+
+def test_infeasible_safety_minimizes_safety_violation() -> None:
+    """Safety asks for u >= 1.2 u_max: the input saturates at u_max (the least violation)."""
+    rows = [
+        (np.array([[-1.0 / M]]), np.array([1.2 * U_MAX / M])),
+        (np.array([[1.0 / M]]), np.array([0.0])),
+    ]
+    res = _paper_qp().solve(rows)
+    assert res.ok
+    assert res.u[0] == U_MAX
+    assert res.slack("safety") == pytest.approx(0.2 * U_MAX / M, rel=1e-12)
+
+
+def test_empty_groups_and_constant_rows() -> None:
+    qp = _paper_qp()
+    res = qp.solve([(np.zeros((0, 1)), np.zeros(0)), (np.zeros((0, 1)), np.zeros(0))])
+    assert res.ok and res.u[0] == 0.0 and res.slacks == (0.0, 0.0)
+    # a constant violated row fixes that slack; the other rows still act
+    # (the row u >= 500 stays below that slack near u = 0, so the input cost wins: u = 0)
+    rows = [
+        (np.array([[0.0], [-1.0 / M]]), np.array([2.0, 500.0 / M])),
+        (np.zeros((0, 1)), np.zeros(0)),
+    ]
+    res = qp.solve(rows)
+    assert res.ok
+    assert res.slack("safety") == 2.0
+    assert res.u[0] == pytest.approx(0.0, abs=1e-9)
+    rows[0] = (np.array([[0.0], [-1.0 / M]]), np.array([2.0, 8000.0 / M]))
+    res = qp.solve(rows)  # slack 2 for u >= 8000 - 2 M only: the least input there
+    assert res.u[0] == pytest.approx(8000.0 - 2.0 * M, abs=1e-9)
+    rows[0] = (np.array([[0.0], [-1.0 / M]]), np.array([2.0, 9000.0 / M]))
+    res = qp.solve(rows)  # now the row dominates everywhere: least slack at u = u_max
+    assert res.u[0] == pytest.approx(U_MAX, rel=1e-14)  # within the 1e-15 stage margin
+    assert res.slack("safety") == pytest.approx((9000.0 - U_MAX) / M, rel=1e-12)
+
+
+# --------------------------------------------------------------------- argument validation
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"groups": [("safety", -1.0)]}, "safety"),
+        ({"groups": [("safety", math.nan)]}, "safety"),
+        ({"groups": [("a", 1.0), ("a", 2.0)]}, "duplicate"),
+        ({"H": -1.0}, "H"),
+        ({"H": [[1.0, 0.0], [0.0, 1.0]]}, "H"),
+        ({"u_min": 5.0, "u_max": 1.0}, "u_min"),
+        ({"u_min": -math.inf}, "u_min"),
+        ({"priorities": [0, 1]}, "priorities"),
+        ({"rel_accuracy": 0.0}, "rel_accuracy"),
+        ({"stage_tol": -1.0}, "stage_tol"),
+    ],
+)
+def test_bad_arguments_raise_config_error(kwargs: dict, name: str) -> None:
+    args = {"groups": [("safety", 1e30)], "H": H_PAPER, "u_min": U_MIN, "u_max": U_MAX}
+    args.update(kwargs)
+    groups = args.pop("groups")
+    with pytest.raises(ConfigError, match=name):
+        PriorityQP(groups, **args)
+
+
+def test_non_positive_definite_matrix_h() -> None:
+    with pytest.raises(ConfigError, match="H"):
+        PriorityQP([("a", 1.0)], [[1.0, 2.0], [2.0, 1.0]], [-1, -1], [1, 1])
+    with pytest.raises(ConfigError, match="H"):
+        PriorityQP([("a", 1.0)], [[1.0, 0.5], [0.0, 1.0]], [-1, -1], [1, 1])
+
+
+def test_bad_rows_raise_config_error() -> None:
+    qp = _paper_qp()
+    with pytest.raises(ConfigError, match="rows"):
+        qp.solve([_paper_rows()[0]])
+    with pytest.raises(ConfigError, match=r"rows\[1\]"):
+        qp.solve([_paper_rows()[0], (np.ones((2, 1)), np.ones(3))])
+    with pytest.raises(ConfigError, match="H"):
+        qp.solve(_paper_rows(), H=0.0)
+
+
+def test_result_accessors_and_benchmark_smoke() -> None:
+    res = _paper_qp().solve(_paper_rows())
+    assert res.slack("stability") == res.slacks[1]
+    with pytest.raises(ConfigError, match="nope"):
+        res.slack("nope")
+    stats = benchmark_qp(200)
+    assert {"median_us", "p99_us", "fast_path_median_us", "staged_median_us"} <= set(stats)

@@ -1,0 +1,280 @@
+"""Catalogue, statistics, envelope and monitors, each against hand-made inputs."""
+
+from __future__ import annotations
+
+import math
+import tomllib
+
+import numpy as np
+import pytest
+from scipy.stats import binomtest
+
+from lbsc_fmi import ConfigError
+from lbsc_fmi.control.ccc import CccProblem
+from lbsc_fmi.master.cosim import record_columns
+from lbsc_fmi.master.record import Trajectory
+from lbsc_fmi.scenario.model import Fault, Sensors, paper_scenario
+from lbsc_fmi.verification.catalogue import (
+    catalogue_from_dict,
+    default_catalogue_path,
+    load_catalogue,
+)
+from lbsc_fmi.verification.envelope import violation
+from lbsc_fmi.verification.monitors import margin
+from lbsc_fmi.verification.stats import clopper_pearson, verdict
+from lbsc_fmi.verification.strategies import (
+    HypothesisDraw,
+    NumpyDraw,
+    ScenarioSpace,
+    draw_scenario,
+    sample_scenario,
+)
+
+CATALOGUE = load_catalogue()
+REQ = {r.id: r for r in CATALOGUE.requirement}
+ENV = {a.id: a for a in CATALOGUE.assumption}
+PAPER = paper_scenario()
+
+
+def _catalogue_data() -> dict:
+    return tomllib.loads(default_catalogue_path().read_text())
+
+
+# -- catalogue -------------------------------------------------------------------------------
+
+
+def test_catalogue_has_the_required_requirements():
+    monitors = {r.monitor for r in CATALOGUE.requirement}
+    assert {
+        "barrier_min",
+        "barrier_max",
+        "clf_decay",
+        "input_bounds",
+        "qp_solved",
+        "step_budget",
+        "gp_coverage",
+    } <= monitors
+    assert len({r.id for r in CATALOGUE.requirement}) == len(CATALOGUE.requirement)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            lambda d: d["requirement"][2].pop("tolerance"),
+            r"requirement\[2\] \(STB-CLF\): tolerance is required for monitor 'clf_decay'",
+        ),
+        (
+            lambda d: d["requirement"][0].update(monitor="barier_min"),
+            r"requirement\[0\] \(SAF-H1\)\.monitor: 'barier_min' is not one of .*did you mean 'barrier_min'",
+        ),
+        (
+            lambda d: d["requirement"][1].update(assumptions=["ENV-NOPE"]),
+            r"requirement\[1\] \(SAF-H2\): unknown assumption 'ENV-NOPE'",
+        ),
+        (
+            lambda d: d["requirement"][1].update(id="SAF-H1"),
+            r"requirement\[1\] \(SAF-H1\): duplicate id",
+        ),
+        (
+            lambda d: d["assumption"][0].update(limit=1.5),
+            r"assumption\[0\] \(ENV-LEAD\)\.limit: 1\.5 is above the maximum 1",
+        ),
+        (
+            lambda d: d["requirement"][3].update(targt=0.1),
+            r"requirement\[3\] \(INP-BOUNDS\)\.targt: unknown key \(did you mean 'target'\?\)",
+        ),
+        (lambda d: d.update(schema="other"), r"schema 'other' is not supported"),
+    ],
+)
+def test_malformed_entries_are_named(edit, message):
+    data = _catalogue_data()
+    edit(data)
+    with pytest.raises(ConfigError, match=message):
+        catalogue_from_dict(data)
+
+
+# -- statistics ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("k", "n"), [(0, 10), (1, 10), (5, 10), (10, 10), (3, 200), (0, 200)])
+def test_clopper_pearson_matches_scipy(k, n):
+    ref = binomtest(k, n).proportion_ci(confidence_level=0.95, method="exact")
+    lo, hi = clopper_pearson(k, n, 0.95)
+    assert lo == pytest.approx(ref.low, abs=1e-12) and hi == pytest.approx(ref.high, abs=1e-12)
+
+
+def test_clopper_pearson_closed_form_for_zero_violations():
+    # with k = 0 the upper bound solves (1 - p)^n = alpha/2
+    assert clopper_pearson(0, 200, 0.95)[1] == pytest.approx(1 - 0.025 ** (1 / 200), rel=1e-12)
+
+
+def test_verdict_rule():
+    assert verdict(0, 200, 0.02, 0.95, "statistical")[0] == "PASS"
+    assert verdict(1, 200, 0.02, 0.95, "statistical")[0] == "INCONCLUSIVE"
+    assert verdict(20, 200, 0.02, 0.95, "statistical")[0] == "FAIL"
+    assert verdict(0, 10, 0.02, 0.95, "statistical")[0] == "INCONCLUSIVE"
+    assert verdict(1, 500, 0.0, 0.95, "statistical")[0] == "FAIL"
+    assert verdict(0, 0, 0.02, 0.95, "statistical")[0] == "INCONCLUSIVE"
+    assert verdict(1, 30, 0.02, 0.95, "search")[0] == "FAIL"
+    assert verdict(0, 30, 0.02, 0.95, "search")[0] == "PASS"
+
+
+# -- envelope ----------------------------------------------------------------------------------
+
+
+def test_paper_scenario_is_inside_every_assumption():
+    for a in CATALOGUE.assumption:
+        assert violation(a, PAPER) is None, a.id
+
+
+def test_envelope_violations_are_named():
+    hard_brake = PAPER.replace(
+        lead=(
+            PAPER.lead[0],
+            PAPER.lead[1],
+            PAPER.lead[2].__class__(
+                kind="brake", start=40.0, target_velocity=20.0, acceleration=3.2
+            ),
+            PAPER.lead[3],
+        )
+    )
+    assert "96% of its force bound at t=43.10 s (limit 90%)" in violation(
+        ENV["ENV-LEAD"], hard_brake
+    )
+    close = PAPER.replace(plant=PAPER.plant.replace(p0_4=100.0))  # headway 20 m < 25 m
+    assert "h1(0) = -5 m < 0" in violation(ENV["ENV-INIT"], close)
+    closing = PAPER.replace(plant=PAPER.plant.replace(v0_4=40.0))  # psi_h1 = -22 + 0.5*35 < 0
+    assert "psi_h1(0)" in violation(ENV["ENV-INIT"], closing)
+    heavy = PAPER.replace(plant=PAPER.plant.replace(M=2000.0))
+    assert "M = 2000 is 1.21 x Table I" in violation(ENV["ENV-PLANT"], heavy)
+    noisy = PAPER.replace(
+        sensors=Sensors(
+            velocity_noise=0.5, faults=(Fault(kind="dropout", start=3.0, duration=2.0),)
+        )
+    )
+    found = violation(ENV["ENV-SENSOR"], noisy)
+    assert "velocity_noise 0.5 > 0.1" in found and "V2V dropout of 2 s" in found
+
+
+# -- monitors ------------------------------------------------------------------------------------
+
+
+def _trajectory(n: int = 6, **columns) -> Trajectory:
+    traj = Trajectory(record_columns(CccProblem(PAPER)), n)
+    traj.n = n
+    traj.data[:] = 0.0
+    traj.data[:, 0] = np.arange(n) * PAPER.control_period
+    for name, values in columns.items():
+        traj.data[:, traj.index[name]] = values
+    return traj
+
+
+def test_barrier_monitors_read_the_true_headway():
+    traj = _trajectory(headway=[60, 40, 24.5, 30, 99, 101.5])
+    assert margin(REQ["SAF-H1"], traj, PAPER) == pytest.approx(-0.5)
+    assert margin(REQ["SAF-H2"], traj, PAPER) == pytest.approx(-1.5)
+    ok = _trajectory(headway=[60, 40, 25.0, 30, 99, 100.0])
+    assert margin(REQ["SAF-H1"], ok, PAPER) == 0.0 and margin(REQ["SAF-H2"], ok, PAPER) == 0.0
+
+
+def test_clf_monitor_exact_decay_and_slack_explanation():
+    h, c, vd = PAPER.control_period, PAPER.design.clf_rate, PAPER.design.desired_velocity
+    e0 = 2.0
+    errors = e0 * np.exp(-0.5 * c * h * np.arange(6))  # V = e^2/2 decays exactly at rate c
+    free = _trajectory(v4=vd + errors, u4=100.0, slack_stability=0.0, safety_residual=-1.0)
+    tol = REQ["STB-CLF"].tolerance
+    assert margin(REQ["STB-CLF"], free, PAPER) == pytest.approx(tol, abs=1e-9)
+    # V jumps up by 0.5 on a free step with zero slack: violated by 0.5 - tol
+    jump = _trajectory(
+        v4=vd + np.array([2, 2, 2.2237, 2, 2, 2]),
+        u4=100.0,
+        slack_stability=0.0,
+        safety_residual=-1.0,
+    )
+    assert margin(REQ["STB-CLF"], jump, PAPER) < -0.4
+    # the same jump explained by the recorded slack (h * eta >= the increase) passes the decay part,
+    # but the slack is only allowed where a barrier is active
+    explained = _trajectory(
+        v4=vd + np.array([2, 2, 2.2237, 2, 2, 2]),
+        u4=100.0,
+        slack_stability=30.0,
+        safety_residual=0.0,
+    )
+    assert margin(REQ["STB-CLF"], explained, PAPER) >= 0.0
+    unexplained = _trajectory(
+        v4=vd + np.array([2, 2, 2.2237, 2, 2, 2]),
+        u4=100.0,
+        slack_stability=30.0,
+        safety_residual=-1.0,
+    )
+    assert margin(REQ["STB-CLF"], unexplained, PAPER) < 0.0
+    # an MPC records no slack: not applicable
+    assert margin(REQ["STB-CLF"], _trajectory(v4=vd, slack_stability=np.nan), PAPER) is None
+
+
+def test_input_bound_qp_and_budget_monitors():
+    p = PAPER.plant
+    assert margin(REQ["INP-BOUNDS"], _trajectory(u4=[0, p.u_max, p.u_min, 1, 2, 3]), PAPER) == 0.0
+    assert margin(
+        REQ["INP-BOUNDS"], _trajectory(u4=[0, p.u_max + 5, 0, 0, 0, 0]), PAPER
+    ) == pytest.approx(-5)
+    assert margin(REQ["RT-SOLVED"], _trajectory(qp_status=[0, 0, 1, 0, 2, 0]), PAPER) == -2.0
+    assert margin(REQ["RT-SOLVED"], _trajectory(qp_status=3.0), PAPER) is None
+    assert margin(
+        REQ["RT-BUDGET"], _trajectory(step_time_us=[100, 25_000, 50, 1, 1, 1]), PAPER
+    ) == pytest.approx(-5.0)
+
+
+def test_gp_coverage_monitor():
+    traj = _trajectory(n=10, mu_car4=0.0, sigma_car4=1.0, error_car4=[0, 1, 2, 2.9, 3.5, 0, 0, 0, 0, 0],
+                       mu_car3=np.nan, sigma_car3=np.nan)  # fmt: skip
+    # car 4: 9 of 10 inside the 3-sigma band; car 3 not learned
+    assert margin(REQ["GP-COV"], traj, PAPER) == pytest.approx(0.9 - (1 - REQ["GP-COV"].delta))
+    none = _trajectory(mu_car4=np.nan, mu_car3=np.nan)
+    assert margin(REQ["GP-COV"], none, PAPER) is None
+
+
+# -- strategies ----------------------------------------------------------------------------------
+
+
+def test_statistical_draws_are_reproducible_and_distinct():
+    space = ScenarioSpace()
+    a, b = sample_scenario(space, PAPER, 7, 3), sample_scenario(space, PAPER, 7, 3)
+    assert a == b
+    assert sample_scenario(space, PAPER, 7, 4) != a and sample_scenario(space, PAPER, 8, 3) != a
+
+
+def test_drawn_scenarios_are_physical_and_start_safe():
+    space = ScenarioSpace()
+    inside = 0
+    for i in range(60):
+        sc = sample_scenario(space, PAPER, 11, i)
+        assert sc.plant.p0_3 - sc.plant.p0_4 >= space.headway[0]
+        inside += violation(ENV["ENV-LEAD"], sc) is None
+    assert 0 < inside < 60  # most are inside, the hardest ramps are outside on purpose
+
+
+def test_hypothesis_and_numpy_draw_the_same_generator():
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    seen = []
+
+    @settings(max_examples=15, deadline=None, database=None)
+    @given(st.data())
+    def check(data):
+        try:
+            sc = draw_scenario(HypothesisDraw(data.draw), ScenarioSpace(duration=20.0), PAPER, "h")
+        except Exception as exc:  # InfeasibleDraw: rejected in the real strategy
+            assert type(exc).__name__ == "InfeasibleDraw"
+            return
+        seen.append(sc)
+        assert sc.duration == 20.0 and math.isfinite(sc.plant.M)
+
+    check()
+    assert seen
+    rng_sc = draw_scenario(
+        NumpyDraw(np.random.default_rng(0)), ScenarioSpace(duration=20.0), PAPER, "n"
+    )
+    assert type(rng_sc) is type(seen[0])
