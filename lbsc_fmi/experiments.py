@@ -131,12 +131,7 @@ def paper_claims(
             below = [
                 a is not None and b is not None and a < b for a, b in zip(mine, theirs, strict=True)
             ]
-            overall_mine = sum(p["mae"] * p["samples"] for p in lbsc["phases"]) / max(
-                1, sum(p["samples"] for p in lbsc["phases"])
-            )
-            overall_theirs = sum(p["mae"] * p["samples"] for p in summaries[other]["phases"]) / max(
-                1, sum(p["samples"] for p in summaries[other]["phases"])
-            )
+            overall_mine, overall_theirs = lbsc["mae"], summaries[other]["mae"]
             add(
                 f"LBSC's tracking MAE is well below {other.upper()}'s",
                 overall_mine < overall_theirs,

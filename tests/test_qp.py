@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 from fractions import Fraction
 
 import numpy as np
 import pytest
 import quadprog
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import lbsc_fmi.control.qp as qpmod
@@ -207,12 +208,95 @@ def scalar_problems(draw: st.DrawFn) -> dict:
     return {"kind": kind, "lo": lo, "hi": hi, "H": H, "weights": weights, "groups": groups}
 
 
+def _paper(weights: list[float], groups: list) -> dict:
+    return {
+        "kind": "paper",
+        "lo": U_MIN,
+        "hi": U_MAX,
+        "H": H_PAPER,
+        "weights": weights,
+        "groups": groups,
+    }
+
+
+# Counterexamples hypothesis found during development (each once broke a version).
+_FOUND = [
+    _paper([1e30], [([0.0, 0.0, 0.0006060606060606061], [-5.886, -5.886, 2.943000000000015])]),
+    {
+        "kind": "random",
+        "lo": -0.15636094287362579,
+        "hi": 1.0,
+        "H": 1.0,
+        "weights": [1e24],
+        "groups": [([0.109375], [0.017101978126802822])],
+    },
+    _paper(
+        [1e30, 1e20, 1e10],
+        [
+            ([-0.00045454545454545455], [-2.2072499999999997]),
+            ([0.0], [-5.886]),
+            ([0.0, 0.0, 0.0006060606060606061], [-5.886, -5.886, 2.943]),
+        ],
+    ),
+    _paper(
+        [1e30, 1e20],
+        [
+            (
+                [6.060606060606061e-05, 0.0, 0.0, -4.7348484848484853e-07],
+                [-0.2943, -0.5886, -0.5886, -0.0022992187499954017],
+            ),
+            ([4.734848484848485e-05, 0.0, 0.006060606060606061], [0.229921875, -58.86, -29.43]),
+        ],
+    ),
+    _paper(
+        [1e30, 1e20],
+        [
+            ([-0.0006060606060606061], [-2.937114]),
+            (
+                [0.0, -0.00045454545454545455, 6.060606060606061e-07],
+                [-5.886, -2.2072499999999997, 0.002943],
+            ),
+        ],
+    ),
+    _paper(
+        [1e30],
+        [
+            (
+                [-0.00045454545454545455, 0.00030303030303030303, 0.0, -0.00030303030303030303],
+                [-2.2072499999999997, -0.0, -5.886, 0.36787500000000006],
+            )
+        ],
+    ),
+    _paper(
+        [1e30, 1e20],
+        [
+            ([0.0, 0.0, 0.0, 0.0006060606060606061], [-5.886, -5.886, -5.886, 2.9429999411399996]),
+            ([-0.0006060606060606061, -6.060606060606061e-07], [-2.943, 0.0042305625]),
+        ],
+    ),
+    _paper(
+        [1e30, 1e20],
+        [
+            ([-0.0006060606060606061, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.4715]),
+            ([0.0006060606060606061], [2.943]),
+        ],
+    ),
+]
+
+
+def _with_found(test: Callable[..., None]) -> Callable[..., None]:
+    for problem in _FOUND:
+        test = example(problem=problem)(test)
+    return test
+
+
 @pytest.mark.parametrize("scalar_exact", [True, False], ids=["closed-form", "quadprog"])
 @settings(
     max_examples=10_000,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
 )
+@_with_found
 @given(problem=scalar_problems())
 def test_matches_exact_weighted_optimum(problem: dict, scalar_exact: bool) -> None:
     """(a) never fails; (b) weighted objective within 1e-6 relative of the exact optimum, plus
@@ -325,6 +409,7 @@ def exact_lexicographic(
 
 @pytest.mark.parametrize("scalar_exact", [True, False], ids=["closed-form", "quadprog"])
 @settings(max_examples=1000, deadline=None)
+@_with_found
 @given(problem=scalar_problems())
 def test_explicit_priorities_are_lexicographic(problem: dict, scalar_exact: bool) -> None:
     lo, hi, H, groups = problem["lo"], problem["hi"], problem["H"], problem["groups"]

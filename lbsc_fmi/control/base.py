@@ -7,6 +7,7 @@ stores parameters; what is learned ends in ``_``) and returns the controller;
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -31,13 +32,13 @@ class Decision:
     """The input for the coming step and what the controller knew when it chose it."""
 
     u: FloatArray  # (m,)
-    barrier_values: FloatArray  # h_i(x), one per barrier
+    barrier_values: Sequence[float]  # h_i(x), one per barrier
     clf_value: float  # V(x)
     slack_safety: float  # NaN where the controller has no such slack
     slack_stability: float
     safety_residual: float  # max_i (A_i u + b_i) of the safety rows at u: >= -tol means active
-    mu: FloatArray  # learned model error per channel (NaN if not learned)
-    sigma: FloatArray
+    mu: Sequence[float]  # learned model error per channel (NaN if not learned)
+    sigma: Sequence[float]
     qp_status: int  # a QP_STATUS code
     qp_time: float  # s spent in the QP (or the optimizer)
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -86,8 +86,7 @@ class ErrorBound:
         return total + sign * self.c_delta * spread
 
 
-@dataclass(frozen=True)
-class Row:
+class Row(NamedTuple):
     """One QP row ``A u + b <= slack`` and the function value it came from."""
 
     A: list[float]  # (m,)

@@ -274,6 +274,7 @@ class SlidingWindowGP:
         diff *= diff
         Kn = diff.reshape(n * n, -1).dot(self._neg_ones).reshape(n, n)
         np.exp(Kn, out=Kn)
+        _flush_tiny(Kn)
         Kn.flat[:: n + 1] = self._c
         self._K[:n, :n] = Kn
 
@@ -375,7 +376,7 @@ class SlidingWindowGP:
         _sub(self._scaled, xs, diff)
         _mul(diff, diff, diff)
         r = diff.dot(self._neg_ones)
-        return _exp(r, r)
+        return _flush_tiny(_exp(r, r))
 
     def _factorize(self) -> None:
         n = self.n_obs_
@@ -429,7 +430,9 @@ class SlidingWindowGP:
             return np.where(ok, 0.0, np.nan), np.where(ok, self._prior_std, np.nan)
         diff = (Q * self._inv_ls)[:, None, :] - self._scaled[None, :n, :]
         diff *= diff
-        Ks = np.exp(diff.reshape(-1, self.n_features).dot(self._neg_ones)).reshape(-1, n)
+        Ks = _flush_tiny(
+            np.exp(diff.reshape(-1, self.n_features).dot(self._neg_ones)).reshape(-1, n)
+        )
         V = dtrtrs(self._L, Ks.T, lower=1)[0]  # L^-1 k_q for every query q (columns)
         means = self._ybar + self._beta.dot(V)
         var = 1.0 - np.einsum("iq,iq->q", V, V)
@@ -512,6 +515,17 @@ class SlidingWindowGP:
         return False
 
 
+# Kernel values below this are set to 0. Products of such values land in the subnormal range,
+# where x86 arithmetic is tens of times slower (measured: a whole update 50 % slower when a
+# refit makes the time length scale short); 1e-100 is far below anything the noise resolves.
+_TINY = 1e-100
+
+
+def _flush_tiny(values: FloatArray) -> FloatArray:
+    np.putmask(values, values < _TINY, 0.0)
+    return values
+
+
 def _sq_differences(X: FloatArray) -> FloatArray:
     diff = X[:, None, :] - X[None, :, :]
     return diff * diff
@@ -528,7 +542,7 @@ def _lml(
     p = np.exp(theta)
     s2, inv_ls2, noise = p[0], 1.0 / (p[1:-1] * p[1:-1]), p[-1]
     D = R * inv_ls2  # (x_ik - x_jk)^2 / l_k^2
-    Kf = s2 * np.exp(-0.5 * D.sum(axis=-1))
+    Kf = s2 * _flush_tiny(np.exp(-0.5 * D.sum(axis=-1)))
     K = Kf.copy()
     K.flat[:: n + 1] += noise
     L, info = dpotrf(K, lower=1, clean=1)

@@ -84,13 +84,13 @@ class GpasController:
         x = problem.state(y)
         return Decision(
             u=u,
-            barrier_values=np.array([float(b.h(x)) for b in problem.barriers]),
+            barrier_values=[float(b.h(x)) for b in problem.barriers],
             clf_value=float(problem.clf.V(x)),
             slack_safety=float("nan"),
             slack_stability=float("nan"),
             safety_residual=float("nan"),
-            mu=learners.mu.copy(),
-            sigma=learners.sigma.copy(),
+            mu=learners.mu.tolist(),
+            sigma=learners.sigma.tolist(),
             qp_status=QP_STATUS["no-qp"],
             qp_time=solve_time,
         )

@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -60,7 +61,7 @@ class LbscController:
         )
         self.u_prev_ = np.zeros(len(problem.u_min))
         self.learners_: ChannelLearners | None = None
-        self._nan = np.full(len(problem.channel_names), np.nan)
+        self._nan = [math.nan] * len(problem.channel_names)
         self._zero_bound = ErrorBound.zero(len(problem.channel_names))
         return self
 
@@ -72,8 +73,8 @@ class LbscController:
                 self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y)
             learners = self.learners_
             learners.observe_and_predict(t, y, self.u_prev_, model)
-            mu, sigma = learners.mu.copy(), learners.sigma.copy()
-            bound = ErrorBound(mu.tolist(), sigma.tolist(), self.c_delta_)
+            mu, sigma = learners.mu.tolist(), learners.sigma.tolist()
+            bound = ErrorBound(mu, sigma, self.c_delta_)
         else:
             bound, mu, sigma = self._zero_bound, self._nan, self._nan
         x = problem.state(y)
@@ -86,13 +87,15 @@ class LbscController:
         qp_time = time.perf_counter() - t0
         u = solution.u
         self.u_prev_ = u
+        u_list = u.tolist()
+        residual = max(sum(a * ui for a, ui in zip(r.A, u_list, strict=True)) + r.b for r in safety)
         return Decision(
             u=u,
-            barrier_values=np.array([r.value for r in safety]),
+            barrier_values=[r.value for r in safety],
             clf_value=stability.value,
             slack_safety=solution.slacks[0],
             slack_stability=solution.slacks[1],
-            safety_residual=float(np.max(A_s @ u + b_s)),
+            safety_residual=residual,
             mu=mu,
             sigma=sigma,
             qp_status=QP_STATUS.get(solution.status, QP_STATUS["fallback"]),

@@ -63,11 +63,15 @@ class ChannelLearners:
             observed = float(errors[j])
             mu, latent = gp.update_predict(x, observed)
             sigma = math.sqrt(latent * latent + gp.noise_variance_)
-            if self.design.surprise_refit and abs(observed - mu) > band * sigma and gp.n_obs_ >= 3:
+            first_full = gp.n_seen_ == gp.window  # fit the hyper-parameters to the first window
+            surprised = (
+                self.design.surprise_refit and abs(observed - mu) > band * sigma and gp.n_obs_ >= 3
+            )
+            if first_full or surprised:
                 gp.refit()
                 mu, latent = gp.predict(x)
                 sigma = math.sqrt(latent * latent + gp.noise_variance_)
-                self.n_surprises += 1
+                self.n_surprises += surprised
             self.mu[j], self.sigma[j] = mu, sigma
 
     def mean(self, channel: int, step: int, features: FloatArray) -> FloatArray:

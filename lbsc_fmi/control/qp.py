@@ -1329,11 +1329,22 @@ def _active_set_polish(
     if worst_p > slack:
         return z
     if worst <= slack:
-        # both feasible: keep the better (tiny slacks are differences of O(1) row terms,
-        # which a KKT solve resolves no better than quadprog does)
+        # Both feasible: keep quadprog's point only if it is better beyond the rounding of the
+        # objective (gradient times a few ulps of z) -- tiny slacks are differences of O(1)
+        # row terms, which a KKT solve resolves no better than quadprog does.
         f_p = sum([0.5 * di * x * x - li * x for di, li, x in zip(d, lin, zl, strict=False)])
         f_q = sum([0.5 * di * x * x - li * x for di, li, x in zip(d, lin, zq, strict=False)])
-        if f_p > f_q:
+        noise = (
+            4.0
+            * _EPS
+            * sum(
+                [
+                    (abs(di * x) + abs(li)) * (1.0 + abs(x))
+                    for di, li, x in zip(d, lin, zq, strict=False)
+                ]
+            )
+        )
+        if f_p > f_q + noise:
             return z
     return np.array(zl)
 

@@ -66,6 +66,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "steps": traj.n,
         "steps_planned": sc.n_steps,
         "phases": rows,
+        "mae": _finite(np.mean(np.abs(v4 - sc.design.desired_velocity))) if traj.n else None,
         "min_headway": _finite(headway.min()) if traj.n else None,
         "max_headway": _finite(headway.max()) if traj.n else None,
         "safety_violation_steps": int(np.sum((headway < lo) | (headway > hi))),

@@ -125,7 +125,7 @@ def _phase_rows(runs: Mapping[str, PaperRun]) -> list[PhaseRow]:
                 phase="whole episode",
                 t_start=_num(phases[0].get("t_start")) if phases else None,
                 t_end=_num(phases[-1].get("t_end")) if phases else None,
-                mae=None,
+                mae=_num(s.get("mae")),
                 min_headway=_num(s.get("min_headway")),
                 max_headway=_num(s.get("max_headway")),
                 violation_steps=_int(s.get("safety_violation_steps")),

@@ -180,8 +180,8 @@ class GpDesign:
     car 3: time, v3, v2 - v3) plus white noise, prior mean = window mean. The band is the
     predictive one, mu +- c_delta sqrt(sigma_latent^2 + noise_variance) (what scikit-learn's
     predict gives with a WhiteKernel). Hyper-parameters are refitted by marginal likelihood
-    every ``refit_every`` steps, and at once when the newest observation falls outside the
-    band (``surprise_refit``: a change of the road or the plant).
+    when the window first fills, every ``refit_every`` steps, and at once when the newest
+    observation falls outside the band (``surprise_refit``: a change of the road or plant).
     """
 
     window: int = spec(30, ge=2)
@@ -192,7 +192,9 @@ class GpDesign:
     noise_variance: float = spec(1e-4, unit="m2/s4", gt=0.0)
     noise_variance_min: float = spec(1e-6, unit="m2/s4", gt=0.0, doc="lower bound of the refit")
     surprise_refit: bool = spec(True, doc="refit at once when an observation leaves the band")
-    refit_every: int = spec(100, ge=0, doc="steps between marginal-likelihood refits (0: never)")
+    refit_every: int = spec(
+        1000, ge=0, doc="steps between periodic marginal-likelihood refits (0: never)"
+    )
     refit_max_iter: int = spec(10, ge=1)
 
 

@@ -50,12 +50,9 @@ def _slave(fmi_version: int) -> FmuSlave:
 
 def _metrics(result: RunResult) -> dict[str, Any]:
     summary = summarize(result)
-    v4 = result.trajectory["v4"]
     return {
         "phases": summary["phases"],
-        "mae": float(np.mean(np.abs(v4 - result.scenario.design.desired_velocity)))
-        if len(v4)
-        else None,
+        "mae": summary["mae"],
         "min_headway": summary["min_headway"],
         "max_headway": summary["max_headway"],
         "safety_violation_steps": summary["safety_violation_steps"],
