@@ -228,3 +228,23 @@ def test_lbsc_rejects_bad_weights():
     with pytest.raises(ConfigError, match="K_eps: slack weight must be finite and > 0"):
         LbscController(K_eps=-1.0).start(Cart())
     assert math.isfinite(LbscController(K_eps=1.0, K_eta=1.0).start(Cart()).K_eps)
+
+
+def test_gp_update_predict_equals_update_then_predict():
+    from lbsc_fmi.control.gp import SlidingWindowGP
+
+    rng = np.random.default_rng(0)
+    a = SlidingWindowGP(2, window=30, noise_variance=1e-3, refit_every=7).reset()
+    b = SlidingWindowGP(2, window=30, noise_variance=1e-3, refit_every=7).reset()
+    for _ in range(120):
+        x = rng.normal(size=2)
+        y = float(np.sin(x).sum())
+        mean_a, std_a = a.update_predict(x, y)
+        b.update(x, y)
+        mean_b, std_b = b.predict(x)
+        assert mean_a == pytest.approx(mean_b, abs=1e-12) and std_a == pytest.approx(
+            std_b, abs=1e-12
+        )
+    seen = a.n_seen_
+    assert all(math.isnan(v) for v in a.update_predict(np.array([np.nan, 0.0]), 1.0))
+    assert a.n_seen_ == seen and a.n_rejected_ == 1  # the faulty observation was skipped

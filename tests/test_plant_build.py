@@ -137,7 +137,7 @@ def test_compile_error_names_command_and_stderr(
 
 
 def test_incomplete_sources_are_a_build_error(cache: Path, sources: Path) -> None:
-    (sources / "include" / "fmi3Functions.h").unlink()
+    (sources / "third_party" / "fmi" / "fmi3Functions.h").unlink()
     with pytest.raises(BuildError, match=r"fmi3Functions\.h"):
         build.build_fmus()
 

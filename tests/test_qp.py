@@ -281,6 +281,44 @@ _FOUND = [
             ([0.0006060606060606061], [2.943]),
         ],
     ),
+    {
+        "kind": "random",
+        "lo": -0.01,
+        "hi": 1.5984755216277609,
+        "H": 1.0,
+        "weights": [1.0, 1.0],
+        "groups": [([0.0], [-1.6084755216277609]), ([-0.171875], [-0.00171875])],
+    },
+    _paper(
+        [1e30, 1e20, 1e10],
+        [
+            ([-6.060606060606061e-07], [-0.0014930235303001558]),
+            ([0.0006060606060606061], [-2.943]),
+            ([0.0], [-5.886]),
+        ],
+    ),
+    _paper(
+        [1e30, 1e20],
+        [
+            (
+                [0.0, -6.060606060606061e-07, 0.0, 0.0006060606060606061],
+                [-5.886, -0.0029429999966241655, -5.886, 2.943],
+            ),
+            ([0.0006060606060606061], [2.943]),
+        ],
+    ),
+    {
+        "kind": "random",
+        "lo": -0.5,
+        "hi": 2.0,
+        "H": 1.0,
+        "weights": [1e15, 1.0, 1.0],
+        "groups": [
+            ([-1000.0, 500.0], [-500.0, 250.00000000125]),
+            ([0.0], [-2.5]),
+            ([-1.0], [-0.5]),
+        ],
+    },
 ]
 
 
@@ -424,7 +462,7 @@ def test_explicit_priorities_are_lexicographic(problem: dict, scalar_exact: bool
     for rows, s_exact, (A, b) in zip(_exact(groups), slacks, groups, strict=True):
         scale = max(abs(a) * bound + abs(bb) for a, bb in zip(A, b, strict=True))
         assert _slack(rows, u) <= s_exact + Fraction(1e-9) * max(s_exact, Fraction(scale))
-        # the solver lets a decided level exceed its optimum by stage_tol (1e-15) of the row
+        # the solver lets a decided level exceed its optimum by stage_tol (up to 1e4 x 2.2e-16) of the row
         # magnitude, which shifts u by up to that much over the row's slope
         for a, bb in zip(A, b, strict=True):
             if a:
@@ -686,7 +724,7 @@ def test_empty_groups_and_constant_rows() -> None:
     assert res.u[0] == pytest.approx(8000.0 - 2.0 * M, abs=1e-9)
     rows[0] = (np.array([[0.0], [-1.0 / M]]), np.array([2.0, 9000.0 / M]))
     res = qp.solve(rows)  # now the row dominates everywhere: least slack at u = u_max
-    assert res.u[0] == pytest.approx(U_MAX, rel=1e-14)  # within the 1e-15 stage margin
+    assert res.u[0] == pytest.approx(U_MAX, rel=1e-14)  # within the stage margin
     assert res.slack("safety") == pytest.approx((9000.0 - U_MAX) / M, rel=1e-12)
 
 

@@ -57,23 +57,31 @@ def test_catalogue_has_the_required_requirements():
     assert len({r.id for r in CATALOGUE.requirement}) == len(CATALOGUE.requirement)
 
 
+def _req(data: dict, rid: str) -> dict:
+    return next(r for r in data["requirement"] if r["id"] == rid)
+
+
+def _idx(rid: str) -> int:
+    return [r.id for r in CATALOGUE.requirement].index(rid)
+
+
 @pytest.mark.parametrize(
     ("edit", "message"),
     [
         (
-            lambda d: d["requirement"][2].pop("tolerance"),
-            r"requirement\[2\] \(STB-CLF\): tolerance is required for monitor 'clf_decay'",
+            lambda d: _req(d, "STB-CLF").pop("tolerance"),
+            rf"requirement\[{_idx('STB-CLF')}\] \(STB-CLF\): tolerance is required for monitor 'clf_decay'",
         ),
         (
-            lambda d: d["requirement"][0].update(monitor="barier_min"),
+            lambda d: _req(d, "SAF-H1").update(monitor="barier_min"),
             r"requirement\[0\] \(SAF-H1\)\.monitor: 'barier_min' is not one of .*did you mean 'barrier_min'",
         ),
         (
-            lambda d: d["requirement"][1].update(assumptions=["ENV-NOPE"]),
+            lambda d: _req(d, "SAF-H2").update(assumptions=["ENV-NOPE"]),
             r"requirement\[1\] \(SAF-H2\): unknown assumption 'ENV-NOPE'",
         ),
         (
-            lambda d: d["requirement"][1].update(id="SAF-H1"),
+            lambda d: _req(d, "SAF-H2").update(id="SAF-H1"),
             r"requirement\[1\] \(SAF-H1\): duplicate id",
         ),
         (
@@ -81,8 +89,8 @@ def test_catalogue_has_the_required_requirements():
             r"assumption\[0\] \(ENV-LEAD\)\.limit: 1\.5 is above the maximum 1",
         ),
         (
-            lambda d: d["requirement"][3].update(targt=0.1),
-            r"requirement\[3\] \(INP-BOUNDS\)\.targt: unknown key \(did you mean 'target'\?\)",
+            lambda d: _req(d, "INP-BOUNDS").update(targt=0.1),
+            rf"requirement\[{_idx('INP-BOUNDS')}\] \(INP-BOUNDS\)\.targt: unknown key \(did you mean 'target'\?\)",
         ),
         (lambda d: d.update(schema="other"), r"schema 'other' is not supported"),
     ],
@@ -222,7 +230,9 @@ def test_input_bound_qp_and_budget_monitors():
     assert margin(REQ["RT-SOLVED"], _trajectory(qp_status=[0, 0, 1, 0, 2, 0]), PAPER) == -2.0
     assert margin(REQ["RT-SOLVED"], _trajectory(qp_status=3.0), PAPER) is None
     assert margin(
-        REQ["RT-BUDGET"], _trajectory(step_time_us=[100, 25_000, 50, 1, 1, 1]), PAPER
+        REQ["RT-BUDGET"],
+        _trajectory(step_cpu_us=[100, 25_000, 50, 1, 1, 1], step_time_us=90_000.0),
+        PAPER,
     ) == pytest.approx(-5.0)
 
 

@@ -126,6 +126,9 @@ class SlidingWindowGP:
         :meth:`refit` forces one).
     refit_max_iter:
         Maximum L-BFGS-B iterations of one refit.
+    refit_time_limit:
+        Wall-clock seconds after which a refit stops at its best iterate so far (None: no
+        limit); keeps a refit inside a real-time budget on a loaded machine.
     refit_min_points:
         Fewest observations in the window for an automatic refit.
 
@@ -162,6 +165,7 @@ class SlidingWindowGP:
         noise_variance_bounds: tuple[float, float] = (1e-8, 1e3),
         refit_every: int = 0,
         refit_max_iter: int = 30,
+        refit_time_limit: float | None = None,
         refit_min_points: int = 10,
     ) -> None:
         self.n_features = n_features
@@ -174,6 +178,7 @@ class SlidingWindowGP:
         self.noise_variance_bounds = noise_variance_bounds
         self.refit_every = refit_every
         self.refit_max_iter = refit_max_iter
+        self.refit_time_limit = refit_time_limit
         self.refit_min_points = refit_min_points
         self._validated()
 
@@ -188,6 +193,7 @@ class SlidingWindowGP:
         "noise_variance_bounds",
         "refit_every",
         "refit_max_iter",
+        "refit_time_limit",
         "refit_min_points",
     )
 
@@ -226,6 +232,8 @@ class SlidingWindowGP:
                 )
         _int_at_least("refit_every", self.refit_every, 0)
         _int_at_least("refit_max_iter", self.refit_max_iter, 1)
+        if self.refit_time_limit is not None:
+            _positive("refit_time_limit", self.refit_time_limit)
         _int_at_least("refit_min_points", self.refit_min_points, 2)
         return d, w, s2, ls, noise
 
@@ -498,6 +506,7 @@ class SlidingWindowGP:
                 method="L-BFGS-B",
                 bounds=list(zip(lo, hi, strict=True)),
                 options={"maxiter": self.refit_max_iter},
+                callback=self._deadline(t0),
             )
             self.n_refits_ += 1
             if np.isfinite(res.x).all() and float(res.fun) < start:
@@ -507,6 +516,17 @@ class SlidingWindowGP:
             self._factorize()
         self.last_refit_seconds_ = time.perf_counter() - t0
         return self
+
+    def _deadline(self, t0: float) -> Any:
+        limit = self.refit_time_limit
+        if limit is None:
+            return None
+
+        def stop_when_late(intermediate_result: Any) -> None:
+            if time.perf_counter() - t0 > limit:
+                raise StopIteration  # minimize returns its best iterate so far
+
+        return stop_when_late
 
     def _maybe_refit(self) -> bool:
         if 0 < self.refit_every <= self._since_refit and self.n_obs_ >= self.refit_min_points:

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.control.base import QP_STATUS, Decision
-from lbsc_fmi.control.learning import ChannelLearners
+from lbsc_fmi.control.learning import ChannelLearners, warm_up
 from lbsc_fmi.control.problem import ControlProblem
 from lbsc_fmi.scenario.model import GpasDesign, GpDesign
 
@@ -41,6 +41,7 @@ class GpasController:
     def start(self, problem: ControlProblem) -> GpasController:
         d = self.design or GpasDesign()
         self.problem_ = problem
+        warm_up()
         self.design_ = d
         m = len(problem.u_min)
         self.rng_ = np.random.default_rng(d.seed)

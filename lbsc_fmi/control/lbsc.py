@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.control.base import QP_STATUS, Decision
 from lbsc_fmi.control.constraints import ErrorBound
-from lbsc_fmi.control.learning import ChannelLearners
+from lbsc_fmi.control.learning import ChannelLearners, warm_up
 from lbsc_fmi.control.problem import ControlProblem
 from lbsc_fmi.control.qp import PriorityQP
 from lbsc_fmi.errors import ConfigError
@@ -54,6 +54,8 @@ class LbscController:
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError(f"{label}: slack weight must be finite and > 0, got {value!r}")
         self.problem_ = problem
+        if self.learn:
+            warm_up()
         design = self.gp or GpDesign()
         self.c_delta_ = design.c_delta if self.learn else 0.0
         self.qp_ = PriorityQP.from_weights(

@@ -12,7 +12,28 @@ from lbsc_fmi.control.gp import SlidingWindowGP
 from lbsc_fmi.control.problem import ControlProblem, model_error
 from lbsc_fmi.scenario.model import GpDesign
 
-__all__ = ["ChannelLearners"]
+__all__ = ["ChannelLearners", "warm_up"]
+
+_warm = False
+
+
+def warm_up() -> None:
+    """Run one GP fit and refit on synthetic data, once per process.
+
+    The first L-BFGS-B call of a fresh process loads code lazily (hundreds of ms); doing it
+    here, before a run, keeps it out of the first control steps' real-time budget.
+    """
+    global _warm
+    if _warm:
+        return
+    gp = SlidingWindowGP(2, window=10, refit_max_iter=3)
+    grid = np.linspace(0.0, 1.0, 10)
+    gp.fit(np.column_stack([grid, grid**2]), np.sin(3.0 * grid))
+    gp.refit()
+    gp.update_predict(np.array([1.1, 1.2]), 0.5)
+    gp.predict_batch(np.zeros((4, 2)))
+    _warm = True
+
 
 FloatArray = NDArray[np.float64]
 
@@ -39,8 +60,10 @@ class ChannelLearners:
                     length_scales=scales,
                     noise_variance=design.noise_variance,
                     noise_variance_bounds=(design.noise_variance_min, 1e3),
+                    length_scale_bounds=(design.length_scale_min, 1e3),
                     refit_every=design.refit_every,
                     refit_max_iter=design.refit_max_iter,
+                    refit_time_limit=design.refit_time_limit,
                 ).reset()
             )
         q = len(self.gps)

@@ -55,29 +55,37 @@ each slack is measured in units of its group's largest row norm in v (curvatures
 as logarithms, so K_j |a D|^2 is never formed), and each stage's objective is divided by its
 largest curvature. None of this changes the solution.
 
-Stages. quadprog needs a positive definite Hessian, so a stage without the input cost gets a
-proximal term mu |v|^2 (mu = 1e-10 of its largest curvature, of its smallest for a weighted
-level). Three measures keep that term from costing accuracy: (1) a level with one group
-minimizes t^2/2 + t (same minimizer as t^2) so the objective keeps slope 1 at zero slack and
-mu cannot buy slack; a weighted level takes proximal-point steps (the term re-centred on the
-last solution) that converge to the unbiased minimizer; (2) a level is declared "zero" only by
-a solve in which it is imposed as hard (``_solve_levels``); (3) on quadprog's active set the
-stage is re-solved from its KKT system without mu (``_active_set_polish``), since quadprog's
-own path goes through a 1/sqrt(mu) scaling. For scalar u a level with a positive slack whose
-active rows all depend on u pins u, and the remaining stages are skipped.
+Fast path. First the QP with every soft row hard (all slacks 0): when every row's curvature is
+at least 1 / (0.99 rel_accuracy) times the input cost's, the single cut "all groups | input
+cost" bounds its error, so if it is feasible it is the answer. Only when it is infeasible do
+the level-by-level solves run, each feasible by construction (slack variables; the earlier
+levels' constraints hold at the previous solution).
 
-Tolerances. A decided level may be exceeded by ``stage_tol`` (1e-15) of its slack plus its
-row's magnitude in later stages; a stage that is feasible by construction but reported
-infeasible (a decided level can leave a set a few ulps wide, where quadprog's absolute
-tolerances bite) is retried with that margin widened 1e2 and 1e4 times.
+Stages (quadprog). quadprog needs a positive definite Hessian, so a stage without the input
+cost gets a proximal term mu |v|^2 (mu = 1e-10 of its largest curvature, of its smallest for a
+weighted level). Three measures keep that term from costing accuracy: (1) a level with one
+group minimizes t^2/2 + t (same minimizer as t^2) so the objective keeps slope 1 at zero slack
+and mu cannot buy slack, and a weighted level takes proximal-point steps (the term re-centred
+on the last solution), which converge to the unbiased minimizer; (2) a level is declared
+"zero" only by a solve in which it is imposed as hard (``_solve_levels``); (3) on quadprog's
+active set the stage is re-solved from its KKT system without mu (``_active_set_polish``),
+because quadprog's own path goes through a 1/sqrt(mu) scaling. A decided level may be exceeded
+in later stages by ``stage_tol`` (one ulp) of its slack plus its row's magnitude; a stage that
+is feasible by construction but reported infeasible (a decided level can leave a set a few
+ulps wide, where quadprog's absolute tolerances bite) is retried with that margin widened 1e2
+and 1e4 times. For scalar u, a level with a positive slack whose active rows all depend on u
+pins u, and the remaining stages are skipped.
 
-Fast path. One quadprog call with every soft row hard (all slacks 0): the exact answer when
-the input cost is alone in the last level (by the level rule: when every row's curvature is at
-least rho times the input cost's) and the rows are jointly feasible. Only if that QP is
-infeasible do the level-by-level solves run, each feasible by construction (slack variables;
-earlier levels' constraints hold at the previous solution with margin). For scalar u the fast
-path and the bookkeeping run on Python floats (several microseconds cheaper than small numpy
-operations).
+Scalar input (``scalar_exact``, the default for m = 1). Every step above that is a convex
+problem in one variable is solved in closed form on Python floats: the all-hard QP (clip the
+input cost's minimizer onto the interval the rows leave), and the whole lexicographic solve
+when every level above the input cost holds a single group (minimize each group's slack, a
+convex piecewise-linear function, over the current interval by comparing it at the interval's
+ends and at its rows' roots and crossings, then shrink the interval to its minimizers). A
+weighted level (LBSC-N, comparable weights) still goes to the quadprog stages. The closed form
+is exact to the rounding of the data and about ten times cheaper than quadprog called from
+Python (whose wrapper alone costs ~8 us); ``scalar_exact=False`` keeps m = 1 on quadprog. Both
+are checked against the exact rational reference in tests/test_qp.py.
 
 Failures are never silent and never raise for numerical trouble: the result carries a status
 ("optimal", "invalid-data", "solver-failed"), the reason, and a defined fallback input (see
@@ -87,6 +95,7 @@ boundary raise ConfigError naming the argument.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -311,7 +320,7 @@ class PriorityQP:
         *,
         priorities: Sequence[int] | None = None,
         rel_accuracy: float = 1e-7,
-        stage_tol: float = 1e-15,
+        stage_tol: float = 2.0**-52,
         scalar_exact: bool = True,
     ) -> None:
         names: list[str] = []
@@ -597,9 +606,8 @@ class PriorityQP:
                             al, bl, groups, -w0, 1, 1, STATUS_OPTIMAL, "", True
                         )
         if finite and self.scalar_exact:
-            lex = self._lex_scalar(al, cl, nl, groups)
-            if lex is not None:
-                return self._finish_scalar(al, bl, groups, lex[0], lex[1], 0)
+            v0, n_levels = self._lex_scalar(al, cl, nl, groups)
+            return self._finish_scalar(al, bl, groups, v0, n_levels, 0)
         prob = _Problem([[x * D0] for x in al], cl, nl, groups)
         prob.solves = solves
         try:
@@ -817,10 +825,6 @@ class PriorityQP:
         if quadprog calls it infeasible (a decided level can leave a set of a few ulps, where
         its absolute tolerances bite) it is retried with the margin widened 1e2 and 1e4
         times."""
-        if self.m == 1 and self.scalar_exact:
-            live = [g for g in soft if prob.nu[g] > 0.0]
-            if (with_input and not live) or (not with_input and len(live) == 1):
-                return self._scalar_stage(prob, fixed, hard, live, with_input=with_input)
         if hard:
             return self._stage_once(prob, fixed, hard, soft, with_input=with_input)
         for widen in _WIDEN:
@@ -832,10 +836,9 @@ class PriorityQP:
 
     def _lex_scalar(
         self, al: list[float], cl: list[float], nl: list[float], groups: list[slice]
-    ) -> tuple[float, int] | None:
-        """Scalar u when every level above the input cost holds a single group: the
-        lexicographic solve on an interval of v, all in closed form (None: a weighted level,
-        left to the general path). Level by level, the group's slack t(v) = max(0, max_i
+    ) -> tuple[float, int]:
+        """Scalar u: the lexicographic solve on an interval of v, all in closed form (weighted
+        levels by :meth:`_weighted_level_1d`). Level by level, a group's slack t(v) = max(0, max_i
         (x_i v + y_i)) is minimized over [L, U] (convex and piecewise linear: the least of its
         values at L, U, the rows' roots and the crossings of its rows), then [L, U] shrinks to
         the interval of its minimizers, spanned by the candidates attaining the minimum (to
@@ -860,7 +863,10 @@ class PriorityQP:
                 v0 = -self._q0 / self._vh0
                 return (lo if v0 < lo else hi if v0 > hi else v0), depth + 1
             if len(level) > 1:
-                return None
+                lo, hi = self._weighted_level_1d(level, lo, hi, al, cl, groups)
+                if -1 in level:
+                    return lo, depth + 1
+                continue
             sl = groups[level[0]]
             grow = [(x * D0, y) for x, y in zip(al[sl], cl[sl], strict=False)]
             cands = [lo, hi]
@@ -875,90 +881,101 @@ class PriorityQP:
                         if lo < r < hi:
                             cands.append(r)
             vals = [max(0.0, *[x * v + y for x, y in grow]) for v in cands]
-            t_min = min(vals)
+            k_min = min(range(len(cands)), key=vals.__getitem__)
+            t_min, v_min = vals[k_min], cands[k_min]
             # t is convex and piecewise linear, so its minimizers are the interval spanned by
-            # the candidates that attain the minimum (to the rounding of t itself)
-            cut = t_min + 4.0 * _EPS * (t_min + max([abs(x) + abs(y) for x, y in grow]))
+            # the candidates that attain the minimum: to the rounding of t (one ulp of the
+            # row terms; exact ties, t = 0 or a constant row, have no rounding at all)
+            cut = t_min + _EPS * max([abs(x * v_min) + abs(y) for x, y in grow])
             at_min = [v for v, t in zip(cands, vals, strict=False) if t <= cut]
             lo, hi = min(at_min), max(at_min)
         raise AssertionError("the input cost is in every level structure")  # pragma: no cover
 
-    def _scalar_stage(
+    def _weighted_level_1d(
         self,
-        prob: _Problem,
-        fixed: dict[int, float],
-        hard: list[int],
-        soft: list[int],
-        *,
-        with_input: bool,
-    ) -> tuple[FloatArray, dict[int, float]]:
-        """The stage of :meth:`_stage_once` for scalar u in closed form, when it is the input
-        cost alone or one slack group alone (a weighted level goes to quadprog). Hard and
-        decided rows cut [-1, 1] to an interval [L, U]; the input cost is then minimized by
-        clipping its minimizer, one group's slack t(v) = max(0, max_i row_i(v)) (convex,
-        piecewise linear) by comparing its value at L, U, the rows' roots and the crossings
-        of rows inside; among the minimizers the one nearest v = 0 is taken (what the
-        proximal term does in the quadprog stage). Exact up to the rounding of the row data."""
-        prob.normalize(self.weights)
-        adn, cn, nn, rows, nu = prob.adn, prob.cn, prob.nn, prob.rows, prob.nu
-        tol = self.stage_tol
-        lo, hi = -1.0, 1.0
-        for g in (*fixed, *hard):
-            allowed = fixed.get(g)
-            al = 0.0 if allowed is None else allowed / nu[g] if nu[g] > 0.0 else allowed
-            for i in rows[g]:
-                ci, ni = cn[i], nn[i]
-                if ni * nu[g] <= _FLAT:
-                    if allowed is None and ci > 0.0:
-                        raise _Infeasible(f"group {self.group_names[g]!r}: violated constant row")
-                    continue
-                # alpha v + c <= al (+ margin)
-                bound = al - ci if allowed is None else al - ci + tol * (al + abs(ci) + ni)
-                alpha = adn[i][0]
-                if alpha > 0.0:
-                    hi = min(hi, bound / alpha)
-                else:
-                    lo = max(lo, bound / alpha)
-        if lo > hi:
-            if lo - hi > 4.0 * _EPS * (1.0 + abs(lo)):
-                raise _Infeasible("the hard rows leave no input")
-            lo = hi = 0.5 * (lo + hi)
-        if with_input:
-            v0 = -float(self._q[0]) / float(self._vh[0, 0])
-            v0 = lo if v0 < lo else hi if v0 > hi else v0
-            return np.array([v0]), {}
-        g = soft[0]
-        grow = [(adn[i][0], cn[i]) for i in rows[g]]
-
-        def t_at(v: float) -> float:
-            return max(0.0, max([x * v + y for x, y in grow]))
-
-        cands = [lo, hi]
-        for k, (x1, y1) in enumerate(grow):
-            if x1:
-                r = -y1 / x1
-                if lo < r < hi:
-                    cands.append(r)
-            for x2, y2 in grow[k + 1 :]:
-                if x1 != x2:
-                    r = (y2 - y1) / (x1 - x2)
+        level: list[int],
+        lo: float,
+        hi: float,
+        al: list[float],
+        cl: list[float],
+        groups: list[slice],
+    ) -> tuple[float, float]:
+        """Minimize a weighted level F(v) = sum_j K_j s_j(v)^2 (+ the input cost if it is in
+        the level) over [lo, hi] exactly: F is convex and piecewise quadratic between the
+        rows' roots and the crossings of rows of one group; on each piece F is one quadratic
+        with a closed-form vertex, and the least of the pieces' minima is the minimum (a few
+        dozen pieces at most). Returns the interval of minimizers (a point, unless F is zero
+        on an interval)."""
+        D0 = self._D0
+        members = [g for g in level if g >= 0]
+        kmax = max(self.weights[g] for g in members)
+        parts = [
+            (
+                self.weights[g] / kmax,
+                [(x * D0, y) for x, y in zip(al[groups[g]], cl[groups[g]], strict=False)],
+            )
+            for g in members
+        ]
+        with_input = -1 in level
+        h = self._vh0 / kmax if with_input else 0.0
+        q = self._q0 / kmax if with_input else 0.0
+        pts = {lo, hi}
+        for _, grow in parts:
+            for k, (x1, y1) in enumerate(grow):
+                if x1:
+                    r = -y1 / x1
                     if lo < r < hi:
-                        cands.append(r)
-        t_min = min([t_at(v) for v in cands])
-        # minimizers: where every row is <= t_min (to rounding); take the one nearest 0
-        slack = t_min + 4.0 * _EPS * (1.0 + max([abs(y) for _, y in grow]))
-        a_lo, a_hi = lo, hi
-        for x, y in grow:
-            if x > 0.0:
-                a_hi = min(a_hi, (slack - y) / x)
-            elif x < 0.0:
-                a_lo = max(a_lo, (slack - y) / x)
-        if a_lo > a_hi:  # rounding: fall back to the best candidate
-            v0 = min(cands, key=lambda v: (t_at(v), abs(v)))
-        else:
-            v0 = 0.0 if a_lo <= 0.0 <= a_hi else a_lo if a_lo > 0.0 else a_hi
-        adl, cl = prob.adl, prob.cl
-        return np.array([v0]), {g: max(0.0, *[adl[i][0] * v0 + cl[i] for i in rows[g]])}
+                        pts.add(r)
+                for x2, y2 in grow[k + 1 :]:
+                    if x1 != x2:
+                        r = (y2 - y1) / (x1 - x2)
+                        if lo < r < hi:
+                            pts.add(r)
+        bps = sorted(pts)
+
+        def F(v: float) -> float:
+            val = (0.5 * h * v + q) * v
+            for gam, grow in parts:
+                t = max([x * v + y for x, y in grow])
+                if t > 0.0:
+                    val += gam * t * t
+            return val
+
+        vals = [F(v) for v in bps]
+        i = min(range(len(bps)), key=vals.__getitem__)
+        best_v, best_f = bps[i], vals[i]
+        # every piece's vertex (not only the best breakpoint's neighbours: rounding can tie
+        # breakpoints a few ulps apart)
+        for p0, p1 in itertools.pairwise(bps):
+            mid = 0.5 * (p0 + p1)
+            A, B = h, q
+            for gam, grow in parts:
+                x, y = grow[
+                    max(range(len(grow)), key=[r[0] * mid + r[1] for r in grow].__getitem__)
+                ]
+                if x * mid + y > 0.0:
+                    A += 2.0 * gam * x * x
+                    B += 2.0 * gam * x * y
+            if A > 0.0:
+                v = min(max(-B / A, p0), p1)
+                f = F(v)
+                if f < best_f or (f == best_f and abs(v) < abs(best_v)):
+                    best_v, best_f = v, f
+        if with_input:
+            return best_v, best_v
+        # F = 0 (every slack zero to the rounding of its rows) on an interval of breakpoints?
+        zero = [
+            v
+            for v in bps
+            if all(
+                max([x * v + y for x, y in grow])
+                <= _EPS * max([abs(x * v) + abs(y) for x, y in grow])
+                for _, grow in parts
+            )
+        ]
+        if not zero:
+            return best_v, best_v
+        return min(zero), max(zero)
 
     def _stage_once(
         self,

@@ -62,7 +62,7 @@ def record_columns(problem: CccProblem) -> list[str]:
     cols += [problem.clf.name, "slack_safety", "slack_stability", "safety_residual"]
     for ch in problem.channel_names:
         cols += [f"mu_{ch}", f"sigma_{ch}", f"error_{ch}"]
-    cols += ["qp_status", "step_time_us", "qp_time_us"]
+    cols += ["qp_status", "step_time_us", "step_cpu_us", "qp_time_us"]
     return cols
 
 
@@ -124,7 +124,7 @@ def run_episode(
     blas = threadpool_limits(limits=1, user_api="blas")
     try:
         controller.start(problem)
-        clock = _time.perf_counter
+        clock, cpu = _time.perf_counter, _time.thread_time
         for k in range(n):
             exo_port.values[:] = exo_values[k]
             exo_port.write()
@@ -137,13 +137,13 @@ def run_episode(
                 problem, problem.model(y_true), y_true, y_true[i_force]
             )
             y = sensors.measure(k, history)
-            t0 = clock()
+            t0, c0 = clock(), cpu()
             try:
                 d = controller.step(exo.time[k], y)
             except Exception as exc:
                 status, reason, failed = "controller-error", f"{type(exc).__name__}: {exc}", k
                 break
-            t1 = clock()
+            t1, c1 = clock(), cpu()
             u = d.u
             if not np.isfinite(u).all():
                 status, reason, failed = "controller-error", f"non-finite input u={u.tolist()}", k
@@ -160,7 +160,8 @@ def run_episode(
             row[c_ch + 1 : c_end : 3] = d.sigma
             row[c_end] = d.qp_status
             row[c_end + 1] = (t1 - t0) * 1e6
-            row[c_end + 2] = d.qp_time * 1e6
+            row[c_end + 2] = (c1 - c0) * 1e6
+            row[c_end + 3] = d.qp_time * 1e6
             traj.n = k + 1
             slave.step(h)
     except NonFiniteOutputError as exc:

@@ -73,6 +73,7 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "gp_coverage": coverage,
         "qp_fallback_steps": int(np.sum(status_codes == 1) + np.sum(status_codes == 2)),
         "step_time_us": _quantiles(traj["step_time_us"]),
+        "step_cpu_us": _quantiles(traj["step_cpu_us"]),
         "qp_time_us": _quantiles(traj["qp_time_us"]),
         "wall_time_s": result.wall_time,
         "fmu": {

@@ -14,7 +14,7 @@ token and a binary and a model description from different builds refuse to work 
 
 Layout of the sources (see ``fmus/README.md``)::
 
-    fmus/include/                      official FMI 2.0 / 3.0 headers
+    fmus/third_party/fmi/               official FMI 2.0 / 3.0 headers
     fmus/CCCPlant/sources/             model.c, model.h, fmi2Functions.c, fmi3Functions.c
     fmus/CCCPlant/modelDescription_fmi2.xml.in, modelDescription_fmi3.xml.in
     fmus/CCCPlant/buildDescription.xml (FMI 3.0 sources/buildDescription.xml)
@@ -72,7 +72,7 @@ _COMPILE_TIMEOUT_S = 300.0
 
 # Paths relative to fmus/ of every file that defines the FMUs (the token hashes all of them).
 _DEFINING_FILES = (
-    *(f"include/{name}" for version in FMI_VERSIONS for name in _FMI_HEADERS[version]),
+    *(f"third_party/fmi/{name}" for version in FMI_VERSIONS for name in _FMI_HEADERS[version]),
     *(f"{MODEL_IDENTIFIER}/sources/{name}" for name in _MODEL_SOURCES),
     *(f"{MODEL_IDENTIFIER}/sources/fmi{version}Functions.c" for version in FMI_VERSIONS),
     *(f"{MODEL_IDENTIFIER}/modelDescription_fmi{version}.xml.in" for version in FMI_VERSIONS),
@@ -269,7 +269,7 @@ def _stage_sources(root: Path, fmi_version: int, token: str, sources: Path) -> l
     for name in (*_MODEL_SOURCES, wrapper):
         shutil.copyfile(model_dir / name, sources / name)
     for name in _FMI_HEADERS[fmi_version]:
-        shutil.copyfile(root / "include" / name, sources / name)
+        shutil.copyfile(root / "third_party" / "fmi" / name, sources / name)
     (sources / _TOKEN_HEADER).write_text(_token_header(token), encoding="utf-8")
     if fmi_version == 3:
         shutil.copyfile(

@@ -191,11 +191,21 @@ class GpDesign:
     length_scale_velocity: float = spec(2.0, unit="m/s", gt=0.0)
     noise_variance: float = spec(1e-4, unit="m2/s4", gt=0.0)
     noise_variance_min: float = spec(1e-6, unit="m2/s4", gt=0.0, doc="lower bound of the refit")
+    length_scale_min: float = spec(
+        0.1, gt=0.0, doc="lower bound of every length scale (s, m/s): no faster than 5 samples"
+    )
     surprise_refit: bool = spec(True, doc="refit at once when an observation leaves the band")
     refit_every: int = spec(
         1000, ge=0, doc="steps between periodic marginal-likelihood refits (0: never)"
     )
     refit_max_iter: int = spec(10, ge=1)
+    refit_time_limit: float | None = spec(
+        None,
+        unit="s",
+        gt=0.0,
+        doc="stop a refit at its best iterate after this long; makes runs depend on timing, "
+        "so replays and shrinking are no longer exact (off by default)",
+    )
 
 
 @dataclass(frozen=True)
@@ -219,7 +229,7 @@ class ControllerDesign:
 
     desired_velocity: float = spec(20.0, unit="m/s", gt=0.0)
     clf_rate: float = spec(0.6, unit="1/s", gt=0.0, doc="c in V' + c V <= eta")
-    cbf_alpha1: float = spec(0.5, unit="1/s", gt=0.0, doc="inner gain: psi = h' + alpha1 h")
+    cbf_alpha1: float = spec(0.3, unit="1/s", gt=0.0, doc="inner gain: psi = h' + alpha1 h")
     cbf_alpha2: float = spec(
         5.0, unit="1/s", gt=0.0, doc="outer class-K gain: psi' + alpha2 psi >= 0"
     )

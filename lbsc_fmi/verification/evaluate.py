@@ -111,8 +111,8 @@ def evaluate(
             verdicts[req.id] = "fail" if m < 0 else "pass"
     if "fail" in verdicts.values():
         status = "failed"
-    elif outside:
-        status = "outside_envelope"
+    elif "outside" in verdicts.values():
+        status = "outside_envelope"  # some requirement's assumptions fail: it is not judged here
     else:
         status = "passed"
     outcome = ScenarioOutcome(

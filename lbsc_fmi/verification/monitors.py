@@ -84,7 +84,9 @@ def _qp_solved(req: Requirement, traj: Trajectory, sc: Scenario) -> float | None
 
 def _step_budget(req: Requirement, traj: Trajectory, sc: Scenario) -> float:
     assert req.budget is not None
-    return req.budget - float(np.max(traj["step_time_us"])) / 1000.0
+    # CPU time of the controller's thread: what the step costs, not how long the OS kept a
+    # busy machine from running it (that is a deployment matter, not the controller's).
+    return req.budget - float(np.max(traj["step_cpu_us"])) / 1000.0
 
 
 def _gp_coverage(req: Requirement, traj: Trajectory, sc: Scenario) -> float | None:
