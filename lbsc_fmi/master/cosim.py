@@ -12,6 +12,7 @@ cleanly: the status and reason are recorded with the step, and the rows so far a
 
 from __future__ import annotations
 
+import gc
 import time as _time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -122,6 +123,12 @@ def run_episode(
     # Single-threaded BLAS: the controller's matrices are tiny, and BLAS worker threads stall
     # (hundreds of ms) whenever the other cores are busy, e.g. with parallel campaign workers.
     blas = threadpool_limits(limits=1, user_api="blas")
+    # No cyclic garbage collection inside the loop: a full collection in a long-lived worker
+    # process can take tens of milliseconds, i.e. a missed real-time deadline. The loop makes
+    # no reference cycles; what it frees goes by reference counting.
+    collecting = gc.isenabled()
+    gc.collect()
+    gc.disable()
     try:
         controller.start(problem)
         clock, cpu = _time.perf_counter, _time.thread_time
@@ -170,6 +177,8 @@ def run_episode(
         status, reason, failed = "fmu-error", str(exc), k
     finally:
         blas.restore_original_limits()
+        if collecting:
+            gc.enable()
     return RunResult(
         scenario=scenario,
         controller=getattr(controller, "name", type(controller).__name__),
