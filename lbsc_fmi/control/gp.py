@@ -34,9 +34,10 @@ growing diagonal jitter, recorded in ``jitter_`` and ``n_jittered_``.
 
 Refits. ``refit`` maximizes the log marginal likelihood (analytic gradient; L-BFGS-B in
 log-space within the bounds, warm-started at the current values; at most ``refit_max_iter``
-iterations). With a full window of 30 and 2-3 features one refit takes about 2 ms (5 ms at
-most measured), well inside the 20 ms control period; ``refit_every`` schedules it inside
-:meth:`SlidingWindowGP.update` (0: only on request).
+iterations). With a full window of 30 and 2-3 features one refit takes about 2 ms (6 ms at
+most measured), well inside the 20 ms control period -- except the first L-BFGS-B call of a
+process, which loads code lazily (~1 s; warm up before a run); ``refit_every`` schedules it
+inside :meth:`SlidingWindowGP.update` (0: only on request), ``refit_time_limit`` caps it.
 """
 
 from __future__ import annotations
@@ -588,9 +589,10 @@ def _lml(
 def benchmark_gp(
     n: int = 20000, *, window: int = 30, n_features: int = 3, seed: int = 0
 ) -> dict[str, float]:
-    """Median/p99 microseconds of one ``update`` + ``predict`` on a full sliding window (the
-    controller's per-channel work), and of ``predict_batch`` on 64 points; milliseconds of one
-    refit. Synthetic smooth model error along a random-walk trajectory."""
+    """Median/p99 microseconds of one ``update`` + ``predict`` at the next point on a full
+    sliding window, median of the fused ``update_predict`` (the controller's per-channel
+    call), of ``predict_batch`` on 64 points; milliseconds of one (warm) refit. Synthetic
+    smooth model error along a random-walk trajectory."""
     rng = np.random.default_rng(seed)
     gp = SlidingWindowGP(n_features, window=window, noise_variance=1e-2)
     X = np.cumsum(rng.normal(scale=0.05, size=(n + window, n_features)), axis=0)
@@ -605,6 +607,12 @@ def benchmark_gp(
         gp.update(X[k - 1], y[k - 1])
         gp.predict(X[k])
         times[i] = clock() - t0
+    fused = np.empty(n)
+    for i in range(n):
+        k = i + window
+        t0 = clock()
+        gp.update_predict(X[k], y[k])
+        fused[i] = clock() - t0
     Q = X[-64:] + 0.01
     batch = []
     for _ in range(200):
@@ -619,6 +627,7 @@ def benchmark_gp(
     return {
         "update_predict_median_us": float(np.median(times) * 1e6),
         "update_predict_p99_us": float(np.percentile(times, 99) * 1e6),
+        "fused_update_predict_median_us": float(np.median(fused) * 1e6),
         "predict_batch64_median_us": float(np.median(batch) * 1e6),
         "refit_median_ms": float(np.median(refits) * 1e3),
         "refit_max_ms": float(np.max(refits) * 1e3),
