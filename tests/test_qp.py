@@ -25,7 +25,8 @@ import quadprog
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-import lbsc_fmi.control.qp as qpmod
+import lbsc_fmi.control.qp.outcome as qp_outcome
+import lbsc_fmi.control.qp.stage as qp_stage
 from lbsc_fmi.control.qp import PriorityQP, benchmark_qp
 from lbsc_fmi.errors import ConfigError
 
@@ -657,7 +658,7 @@ def test_solver_failure_is_reported_with_safe_fallback(monkeypatch: pytest.Monke
     def broken(*args: object) -> None:
         raise ValueError("matrix G is not positive definite")
 
-    monkeypatch.setattr(qpmod, "_solve_qp", broken)
+    monkeypatch.setattr(qp_stage, "_solve_qp", broken)
     # safety needs u >= 1000 and u <= 3000; the fallback must respect it (quadprog path)
     res = _paper_qp(scalar_exact=False).solve(_paper_rows(), fallback=[-4000.0])
     assert res.status == "solver-failed"
@@ -680,13 +681,13 @@ def test_solver_failure_with_lp_failure_uses_projected_fallback(
             np.zeros(0, int),
         )
 
-    monkeypatch.setattr(qpmod, "_solve_qp", nan_solution)
+    monkeypatch.setattr(qp_stage, "_solve_qp", nan_solution)
 
     class Failed:
         status = 2
         x = np.array([math.nan, math.nan])
 
-    monkeypatch.setattr(qpmod, "linprog", lambda *a, **k: Failed())
+    monkeypatch.setattr(qp_outcome, "linprog", lambda *a, **k: Failed())
     res = _paper_qp(scalar_exact=False).solve(_paper_rows(), fallback=[-1e9])
     assert res.status == "solver-failed"
     assert res.u[0] == U_MIN

@@ -1,0 +1,49 @@
+"""The LBSC quadratic program with soft constraint groups, solved in a numerically sound way.
+
+The paper's QP (eq. 16/25) is
+
+    minimize  1/2 u^T H u + K_eps eps^2 + K_eta eta^2
+    s.t.      A_s u + b_s <= eps,   A_c u + b_c <= eta,   u_min <= u <= u_max,
+
+with H = M^-2, K_eps = 1e30, K_eta = 1e20. Handed to a QP solver literally it is hopeless in
+double precision (SPEC item 4): quadprog reports "constraints are inconsistent" on feasible
+problems (tests/test_qp.py keeps such a case). This package solves the general problem
+
+    minimize  J(u) = 1/2 u^T H u + sum_j K_j s_j(u)^2,   s_j(u) = max(0, max_i (A_j u + b_j)_i)
+    s.t.      u_min <= u <= u_max
+
+for any number of inputs m and of soft groups j (each group's rows share one slack, which at
+the optimum equals s_j(u)), with quadprog (Goldfarb-Idnani) underneath.
+
+In short: the costs are ranked by their curvature and cut into priority levels such that
+solving the levels one after the other (lexicographically) gives the weighted optimum to
+within ``rel_accuracy``; a fast path tries all soft rows hard first; scalar input is solved in
+closed form; failures are reported in the result with a defined fallback input, never raised.
+The modules, one concern each:
+
+- :mod:`.solver`: :class:`PriorityQP`, its constructors and the dispatch of a solve, with the
+  fast path;
+- :mod:`.config`: the argument checks and the quantities derived from the bounds and H;
+- :mod:`.problem`: one solve's data in the scaled input (the scaling), and per-layout buffers;
+- :mod:`.levels`: the priority levels, and why they give the weighted optimum;
+- :mod:`.lexicographic`: the level-by-level solve on quadprog stages;
+- :mod:`.stage`: every quadprog call (fast path, one stage), and the proximal term's measures;
+- :mod:`.polish`: the active-set polish of a slack stage;
+- :mod:`.scalar`: the closed-form solve for scalar input;
+- :mod:`.outcome`: the slacks and objective of the result, failure handling and fallbacks;
+- :mod:`.result`: :class:`QPResult` and the statuses;
+- :mod:`.benchmark`: :func:`benchmark_qp`.
+"""
+
+from lbsc_fmi.control.qp.benchmark import benchmark_qp
+from lbsc_fmi.control.qp.result import STATUS_FAILED, STATUS_INVALID, STATUS_OPTIMAL, QPResult
+from lbsc_fmi.control.qp.solver import PriorityQP
+
+__all__ = [
+    "STATUS_FAILED",
+    "STATUS_INVALID",
+    "STATUS_OPTIMAL",
+    "PriorityQP",
+    "QPResult",
+    "benchmark_qp",
+]

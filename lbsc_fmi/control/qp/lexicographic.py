@@ -1,0 +1,153 @@
+"""The level-by-level (lexicographic) solve on quadprog stages: for m > 1, and for scalar input
+with ``scalar_exact=False`` or with data so large that the closed form's sums overflow.
+
+Each level is solved in turn (:mod:`.levels`), each stage feasible by construction (slack
+variables; the earlier levels' constraints hold at the previous solution). A stage that is
+feasible by construction but reported infeasible (a decided level can leave a set a few ulps
+wide, where quadprog's absolute tolerances bite) is retried with the ``stage_tol`` margin
+widened 1e2 and 1e4 times. For scalar u, a level with a positive slack whose active rows all
+depend on u pins u, and the remaining stages are skipped.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lbsc_fmi.control.qp.levels import level_structure
+from lbsc_fmi.control.qp.problem import _FLAT, _Problem
+from lbsc_fmi.control.qp.result import FloatArray
+from lbsc_fmi.control.qp.stage import _Infeasible, _QPStage
+
+# Margin multipliers tried for stages that are feasible by construction.
+_WIDEN = (1.0, 1e2, 1e4)
+# A level whose stage slack (in units of its largest row norm) is at most this is treated as
+# "zero, to be confirmed" and is imposed as hard in the next solve.
+_SNAP = 1e-8
+
+
+def _pinned(prob: _Problem, v: FloatArray, slacks: dict[int, float], level: list[int]) -> bool:
+    """Scalar u: a level with a positive slack whose active rows (those at the slack, to
+    1e-12) all depend on u has a unique minimizer (its slack function has no flat piece
+    there), so u is pinned and no later solve can move it."""
+    v0 = float(v[0])
+    vals = [r[0] * v0 + ci for r, ci in zip(prob.adl, prob.cl, strict=True)]
+    nl = prob.nl
+    for g in level:
+        s = slacks[g]
+        if s > 0.0:
+            cut = s - 1e-12 * (s + max(abs(x) for x in vals[prob.groups[g]]))
+            if all(nl[i] > _FLAT for i in prob.rows[g] if vals[i] >= cut):
+                return True
+    return False
+
+
+class _StagedSolve(_QPStage):
+    """The level-by-level solve (a part of PriorityQP)."""
+
+    def _levels(self, prob: _Problem) -> list[list[int]]:
+        """Levels of cost indices (group j >= 0, input cost -1), most important first.
+        Groups whose rows do not depend on u are left out (their slack is fixed)."""
+        prob.normalize(self.weights)
+        return level_structure(
+            prob.log_hi,
+            prob.log_lo,
+            self._log_h_hi,
+            self._log_h_lo,
+            self.priorities,
+            self.rel_accuracy,
+        )
+
+    def _solve_staged(self, prob: _Problem, fast_tried: bool) -> tuple[FloatArray, int] | str:
+        """:meth:`_solve_levels` on this problem's levels: v and the number of levels
+        resolved, or why it failed."""
+        try:
+            v, n_levels = self._solve_levels(prob, self._levels(prob), fast_tried)
+        except (_Infeasible, ArithmeticError, np.linalg.LinAlgError) as exc:
+            return f"{type(exc).__name__}: {exc}"
+        if not (math.isfinite(v[0]) if self.m == 1 else np.isfinite(v).all()):
+            return "non-finite solution"
+        return v, n_levels
+
+    def _solve_levels(
+        self, prob: _Problem, levels: list[list[int]], fast_tried: bool
+    ) -> tuple[FloatArray, int]:
+        """Lexicographic solve over the slack-only levels S, then the final level (input cost
+        and any groups that share its level); returns v and the number of levels resolved.
+
+        ``fixed`` maps each decided group to its allowed slack. To avoid the proximal term's
+        blur on zero slacks, a level is decided as zero only by solving with it imposed as
+        hard: the search for the first level f that cannot be hard (given the levels before it)
+        probes "S[i..j-1] hard, S[j] soft", starting optimistically at j = i + 1.
+        """
+        last = next(i for i, lv in enumerate(levels) if -1 in lv)
+        S = levels[:last]  # levels below the input cost's cannot move u (H is definite)
+        final_soft = [g for g in levels[last] if g >= 0]
+        nl = len(S)
+        fixed: dict[int, float] = {}
+        i = 0
+        # the fast path was this very solve only when the input cost is alone in its level
+        try_final = not (fast_tried and not final_soft)
+        while True:
+            if try_final:
+                hard = [g for lv in S[i:] for g in lv]
+                try:
+                    return self._stage(prob, fixed, hard, final_soft, with_input=True)[0], last + 1
+                except _Infeasible:
+                    if i >= nl:
+                        raise
+            try_final = True
+            # Known now: S[i:] cannot all be hard. Find f.
+            j = i + 1 if i + 1 < nl else i
+            prev: tuple[FloatArray, dict[int, float]] | None = None
+            while True:
+                hard = [g for lv in S[i:j] for g in lv]
+                try:
+                    v, slacks = self._stage(prob, fixed, hard, S[j], with_input=False)
+                except _Infeasible:
+                    if j == i:
+                        raise
+                    f = j - 1
+                    if prev is None:  # the optimistic first probe: S[i] itself is not zero
+                        v, slacks = self._stage(prob, fixed, [], S[i], with_input=False)
+                    else:  # S[j-1] looked zero but is not; its probe has its slack
+                        v, slacks = prev
+                    break
+                zero = all(slacks[g] <= _SNAP * prob.nu[g] for g in S[j])
+                if zero and j + 1 < nl:
+                    prev = (v, slacks)
+                    j += 1
+                    continue
+                f = j
+                break
+            for lv in S[i:f]:
+                for g in lv:
+                    fixed[g] = 0.0
+            for g in S[f]:
+                fixed[g] = slacks[g]
+            i = f + 1
+            if self.m == 1 and _pinned(prob, v, slacks, S[f]):
+                return v, f + 1
+
+    def _stage(
+        self,
+        prob: _Problem,
+        fixed: dict[int, float],
+        hard: list[int],
+        soft: list[int],
+        *,
+        with_input: bool,
+    ) -> tuple[FloatArray, dict[int, float]]:
+        """:meth:`_stage_once`; a stage without hard groups is feasible by construction, so
+        if quadprog calls it infeasible (a decided level can leave a set of a few ulps, where
+        its absolute tolerances bite) it is retried with the margin widened 1e2 and 1e4
+        times."""
+        if hard:
+            return self._stage_once(prob, fixed, hard, soft, with_input=with_input)
+        for widen in _WIDEN:
+            try:
+                return self._stage_once(prob, fixed, hard, soft, with_input=with_input, widen=widen)
+            except _Infeasible as exc:
+                last = exc
+        raise last

@@ -1,0 +1,117 @@
+"""One solve's data in the scaled input, and the per-layout buffers.
+
+Scaling. u = u_mid + D v with D = (u_max - u_min)/2, so v lies in [-1, 1]^m; hard rows are
+divided by their norm in v, soft rows by the norm of the row together with its slack column;
+each slack is measured in units of its group's largest row norm in v (curvatures are compared
+as logarithms, so K_j |a D|^2 is never formed), and each stage's objective is divided by its
+largest curvature. None of this changes the solution.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+# Row norms (in v) below this are treated as rows that do not depend on u (1/norm must be
+# finite).
+_FLAT = 1e-300
+_EPS = 2.0**-52
+
+
+def _log_curvature(norms: list[float], weight: float) -> tuple[float, float]:
+    """log(2 K n^2) for a group's largest and smallest row norm n in v (rows flatter than
+    ``_FLAT`` left out; -inf for both if no row depends on u)."""
+    positive = [x for x in norms if x > _FLAT]
+    if not positive:
+        return -math.inf, -math.inf
+    log_k = math.log(2.0 * weight)
+    return log_k + 2.0 * math.log(max(positive)), log_k + 2.0 * math.log(min(positive))
+
+
+class _Problem:
+    """One solve's data, scaled: row i reads a_i u + b_i = ad_i . v + c_i, v in [-1, 1]^m.
+
+    The staged solves work on Python lists (with a handful of rows, list arithmetic and one
+    array conversion per stage beat a dozen small numpy calls), and on each group's rows
+    divided by the group's largest row norm nu_j in v (the unit of its slack variable), so
+    that no product K_j nu_j^2 is ever formed: curvatures are compared as logarithms."""
+
+    __slots__ = (
+        "adl",
+        "adn",
+        "cl",
+        "cn",
+        "groups",
+        "log_hi",
+        "log_lo",
+        "nl",
+        "nn",
+        "nu",
+        "rows",
+        "solves",
+    )
+
+    def __init__(
+        self,
+        adl: list[list[float]],
+        cl: list[float],
+        nl: list[float],
+        groups: list[slice],
+    ) -> None:
+        self.adl = adl  # rows in v (lists of m floats)
+        self.cl = cl  # row values at v = 0
+        self.nl = nl  # row norms in v
+        self.groups = groups
+        self.solves = 0
+        self.rows = [range(sl.start, sl.stop) for sl in groups]
+        # a group flatter than this in v is constant to all purposes (and 1/nu must exist)
+        self.nu = [nu if nu > _FLAT else 0.0 for nu in (max(nl[sl], default=0.0) for sl in groups)]
+        self.adn: list[list[float]] = []
+        self.cn: list[float] = []
+        self.nn: list[float] = []
+        self.log_hi: list[float] = []
+        self.log_lo: list[float] = []
+
+    def normalize(self, weights: tuple[float, ...]) -> None:
+        """Per-group normalized rows and log-curvatures log(2 K nu^2) (once per solve)."""
+        if self.log_hi:
+            return
+        adl, cl, nl = self.adl, self.cl, self.nl
+        for g, rows in enumerate(self.rows):
+            nu = self.nu[g]
+            scale = 1.0 / nu if nu > 0.0 else 1.0
+            for i in rows:
+                self.adn.append([x * scale for x in adl[i]])
+                self.cn.append(cl[i] * scale)
+                self.nn.append(nl[i] * scale)
+            if nu:
+                hi, lo = _log_curvature(nl[self.groups[g]], weights[g])
+            else:  # the group does not depend on u
+                hi = lo = -math.inf
+            self.log_hi.append(hi)
+            self.log_lo.append(lo)
+
+
+class _Entry:
+    """Per row-count layout: group slices, per-row 2*K, and the fast path's constraint
+    buffer (rows 0..m-1 are quadprog's C, columns = constraints; row m is its b; the last 2m
+    columns are the box -1 <= w <= 1)."""
+
+    __slots__ = ("C", "C_rows", "b", "b_rows", "buf", "curv", "groups")
+
+    def __init__(self, key: tuple[int, ...], m: int, weights: tuple[float, ...]) -> None:
+        offsets = np.concatenate(([0], np.cumsum(key))).astype(int)
+        self.groups = [slice(int(offsets[j]), int(offsets[j + 1])) for j in range(len(key))]
+        k = int(offsets[-1])
+        self.curv = [2.0 * w for w, kj in zip(weights, key, strict=True) for _ in range(kj)]
+        buf = np.zeros((m + 1, k + 2 * m))
+        eye = np.eye(m)
+        buf[:m, k : k + m] = eye
+        buf[:m, k + m :] = -eye
+        buf[m, k:] = -1.0
+        self.buf = buf
+        self.C = buf[:m]
+        self.b = buf[m]
+        self.C_rows = buf[:m, :k]
+        self.b_rows = buf[m, :k]

@@ -1,0 +1,55 @@
+"""The outcome of one solve: :class:`QPResult` and its statuses."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from lbsc_fmi.errors import ConfigError
+
+FloatArray = npt.NDArray[np.float64]
+
+STATUS_OPTIMAL = "optimal"
+STATUS_INVALID = "invalid-data"
+STATUS_FAILED = "solver-failed"
+
+
+@dataclass(frozen=True)
+class QPResult:
+    """Outcome of one :meth:`PriorityQP.solve`.
+
+    ``u`` is always a finite input inside the bounds. On ``status == "optimal"`` it solves the
+    problem; otherwise it is the fallback: for "invalid-data" the caller's ``fallback``
+    projected onto the bounds (or the projection of 0 if none or non-finite was given); for
+    "solver-failed" the input minimizing the top-priority group's slack found by a linear
+    program (HiGHS), or, if that fails too, the projected caller fallback. ``slacks`` are the
+    group slacks max(0, max_i (A u + b)_i) at ``u``, in the groups' order; ``objective`` is the
+    weighted objective 1/2 u^T H u + sum_j K_j slack_j^2 at ``u`` (NaN for invalid data).
+    ``n_levels`` counts the priority levels the solve resolved (1: the fast path settled
+    everything at once; levels below the one that pins u are not counted; 0 on failure),
+    ``n_solves`` the quadprog calls, ``fast_path`` whether the single all-hard QP was the
+    answer.
+    """
+
+    u: FloatArray
+    slacks: tuple[float, ...]
+    status: str
+    objective: float
+    n_levels: int
+    n_solves: int
+    message: str = ""
+    group_names: tuple[str, ...] = field(default=())
+    fast_path: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return self.status == STATUS_OPTIMAL
+
+    def slack(self, name: str) -> float:
+        """The slack of the group called ``name``."""
+        try:
+            return self.slacks[self.group_names.index(name)]
+        except ValueError:
+            raise ConfigError(f"no soft group named {name!r} (have {self.group_names})") from None

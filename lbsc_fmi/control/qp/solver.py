@@ -1,0 +1,295 @@
+"""The public :class:`PriorityQP`: its constructors and the dispatch of a solve.
+
+A solve scales the rows (:mod:`.problem`), tries the fast path, and otherwise runs the
+level-by-level solve: for m = 1 on Python floats (closed form, :mod:`.scalar`, unless
+``scalar_exact=False``), else on quadprog stages (:mod:`.lexicographic`).
+
+Fast path. First the QP with every soft row hard (all slacks 0): when every row's curvature is
+at least 1 / (0.99 rel_accuracy) times the input cost's, the single cut "all groups | input
+cost" bounds its error, so if it is feasible it is the answer. Only when it is infeasible do
+the level-by-level solves run.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from lbsc_fmi.control.qp.lexicographic import _StagedSolve
+from lbsc_fmi.control.qp.outcome import _Outcomes
+from lbsc_fmi.control.qp.problem import _Entry, _Problem
+from lbsc_fmi.control.qp.result import STATUS_OPTIMAL, FloatArray, QPResult
+from lbsc_fmi.control.qp.scalar import _ScalarClosedForm
+from lbsc_fmi.errors import ConfigError
+
+_asarray, _concat, _f64 = np.asarray, np.concatenate, np.float64
+
+Rows = Sequence[tuple[npt.ArrayLike, npt.ArrayLike]]
+
+
+class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
+    """Soft-constrained QP with priority levels (see :mod:`lbsc_fmi.control.qp`).
+
+    Parameters
+    ----------
+    groups:
+        ``(name, weight)`` per soft-constraint group, in the order :meth:`solve` receives
+        their rows. Weights must be positive and finite.
+    H:
+        Input cost matrix (m x m, symmetric positive definite), or a positive scalar if m = 1.
+        :meth:`solve` may override it per call.
+    u_min, u_max:
+        Finite input bounds (length m, or scalars if m = 1), ``u_min < u_max``.
+    priorities:
+        ``None``: levels come from the weights (the weighted problem, accurate to
+        ``rel_accuracy``). Otherwise one integer per group, 0 = most important; groups with
+        the same integer form one level, weighted by their weights; the input cost is last.
+    rel_accuracy:
+        Target relative accuracy of the weighted objective; it fixes the level cuts (their
+        error fractions add up to at most ``0.99 rel_accuracy``, see :mod:`.levels`).
+    stage_tol:
+        How much a later stage may let an earlier level's slack exceed its optimum: relative
+        to that slack plus the same fraction of the row's magnitude |a_i| |D| + |b_i|.
+    scalar_exact:
+        For m = 1, solve the all-hard fast path and every level in closed form (exact to
+        rounding, and an order of magnitude cheaper than a quadprog call from Python).
+        ``False`` sends m = 1 through quadprog like m > 1 (both are tested against the exact
+        reference).
+
+    The constructor (argument checks, scaling) is :class:`~.config._Config`'s.
+    """
+
+    # ------------------------------------------------------------------ constructors
+
+    @classmethod
+    def from_weights(
+        cls,
+        K_eps: float,
+        K_eta: float,
+        H: npt.ArrayLike,
+        u_min: npt.ArrayLike,
+        u_max: npt.ArrayLike,
+        **kwargs: Any,
+    ) -> PriorityQP:
+        """The paper's QP: group "safety" with weight ``K_eps`` and group "stability" with
+        weight ``K_eta`` (LBSC: 1e30 and 1e20; LBSC-N: both 1e30)."""
+        return cls([("safety", K_eps), ("stability", K_eta)], H, u_min, u_max, **kwargs)
+
+    @classmethod
+    def from_priorities(
+        cls,
+        levels: Sequence[Sequence[tuple[str, float]]],
+        H: npt.ArrayLike,
+        u_min: npt.ArrayLike,
+        u_max: npt.ArrayLike,
+        **kwargs: Any,
+    ) -> PriorityQP:
+        """Explicit strict levels, most important first; each level lists ``(name, weight)``
+        with weights relative within the level. The input cost comes last."""
+        groups: list[tuple[str, float]] = []
+        priorities: list[int] = []
+        try:
+            for rank, level in enumerate(levels):
+                for nm, w in level:
+                    groups.append((nm, w))
+                    priorities.append(rank)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                f"levels must be a sequence of sequences of (name, weight), got {levels!r}"
+            ) from None
+        return cls(groups, H, u_min, u_max, priorities=priorities, **kwargs)
+
+    # ------------------------------------------------------------------ public API
+
+    def solve(
+        self,
+        rows: Rows,
+        *,
+        H: npt.ArrayLike | None = None,
+        fallback: npt.ArrayLike | None = None,
+    ) -> QPResult:
+        """Solve for the rows ``(A_j, b_j)`` of every group, in the constructor's order.
+
+        ``A_j`` has shape (k_j, m) (or (k_j,) when m = 1), ``b_j`` shape (k_j,); k_j may be 0.
+        ``H`` overrides the input cost for this call (and from now on). ``fallback`` is the
+        input to fall back on for invalid data (see :class:`QPResult`).
+        """
+        if H is not None:
+            self._set_H(H, "H")
+        if self.m == 1:
+            return self._solve_scalar(rows, fallback)
+        A, b, entry = self._stack(rows)
+        groups = entry.groups
+        ad, c, n = self._scaled(A, b)
+        nl = n.tolist()
+        tried = 0
+        # Fast path when every row's curvature 2 K_j |a_i D|^2 is >= rho times the input
+        # cost's largest (then the one cut "all groups | input cost" bounds the error by
+        # 1/rho, and every row depends on u). A sum that is not finite (non-finite data, or
+        # overflow) sends the data to the exact check below.
+        if (
+            nl
+            and math.isfinite(sum(nl) + sum(c.tolist()))
+            and min([kk * x * x for kk, x in zip(entry.curv, nl, strict=True)])
+            >= self._fast_threshold
+        ):
+            w = self._fast(entry, ad, c, n)
+            if w is not None:
+                return self._finish(A, b, groups, -w, 1, 1, STATUS_OPTIMAL, "", True)
+            tried = 1
+        elif not (np.isfinite(ad).all() and np.isfinite(c).all()):
+            return self._invalid(A, b, groups, fallback, "non-finite A or b")
+        prob = _Problem(ad.tolist(), c.tolist(), nl, groups)
+        prob.solves = tried
+        out = self._solve_staged(prob, bool(tried))
+        if isinstance(out, str):
+            return self._failed(A, b, groups, prob, fallback, out)
+        v, n_levels = out
+        return self._finish(A, b, groups, v, n_levels, prob.solves)
+
+    def _solve_scalar(self, rows: Rows, fallback: npt.ArrayLike | None) -> QPResult:
+        """:meth:`solve` for m = 1 on Python floats: with a handful of rows that is several
+        microseconds cheaper than the same steps as small numpy operations."""
+        ng = len(self.group_names)
+        if len(rows) != ng:
+            raise self._row_count_error(rows)
+        al: list[float] = []
+        bl: list[float] = []
+        key: list[int] = []
+        for j in range(ng):
+            Aj, bj = rows[j]
+            a = Aj if type(Aj) is np.ndarray else _asarray(Aj, _f64)
+            bb = bj if type(bj) is np.ndarray else _asarray(bj, _f64)
+            sh = bb.shape
+            if len(sh) != 1 or (a.shape != (sh[0], 1) and a.shape != sh):
+                raise ConfigError(
+                    f"rows[{j}] ({self.group_names[j]!r}): A must have shape (k, 1) or (k,) "
+                    f"and b shape (k,), got {np.shape(Aj)} and {np.shape(bj)}"
+                )
+            al += a.ravel().tolist()
+            bl += bb.tolist()
+            key.append(sh[0])
+        entry = self._cache.get(tuple(key)) or self._cache_entry(tuple(key))
+        groups = entry.groups
+        D0 = self._D0
+        cl = [x * self._mid0 + y for x, y in zip(al, bl, strict=True)] if self._has_mid else bl
+        # one pass: norms in v, the fast path's rows sign(a) w >= c / n (w = -v), and the
+        # smallest row curvature 2 K n^2
+        nl: list[float] = []
+        signs: list[float] = [1.0, -1.0]  # the box -1 <= w <= 1 comes first
+        rhs: list[float] = [-1.0, -1.0]
+        low = math.inf
+        w_lo, w_hi = -1.0, 1.0  # the interval those rows leave for w
+        for x, y, kk in zip(al, cl, entry.curv, strict=False):  # equal lengths by construction
+            nx = abs(x) * D0
+            nl.append(nx)
+            r = y / nx if nx else math.inf
+            rhs.append(r)
+            if x > 0.0:
+                signs.append(1.0)
+                w_lo = r if r > w_lo else w_lo
+            else:
+                signs.append(-1.0)
+                w_hi = -r if -r < w_hi else w_hi
+            cv = kk * nx * nx
+            if cv < low:
+                low = cv
+        tried = 0
+        try:
+            finite = math.isfinite(sum(nl) + sum(cl))
+        except TypeError:  # e.g. complex data
+            finite = False
+        if not finite and not all(map(math.isfinite, [*al, *bl])):
+            A, b = np.array(al).reshape(-1, 1), np.array(bl)
+            return self._invalid(A, b, groups, fallback, "non-finite A or b")
+        # Fast path (see solve): all rows hard, in closed form (scalar_exact) or one quadprog
+        # call, which is skipped when the rows clearly leave no room for w.
+        solves = 0
+        if finite and nl and low >= self._fast_threshold:
+            tried = 1
+            if self.scalar_exact:
+                # the all-hard QP in one variable: clip the unconstrained minimizer
+                if w_lo <= w_hi:
+                    w0 = self._a_fast0
+                    w0 = w_lo if w0 < w_lo else w_hi if w0 > w_hi else w0
+                    return self._finish_scalar(al, bl, groups, -w0, 1, 0, STATUS_OPTIMAL, "", True)
+            elif w_lo <= w_hi + 1e-12:
+                solves = 1
+                w1 = self._fast_scalar(signs, rhs)
+                if w1 is not None:
+                    return self._finish_scalar(al, bl, groups, -w1, 1, 1, STATUS_OPTIMAL, "", True)
+        if finite and self.scalar_exact:
+            v0, n_levels = self._lex_scalar(al, cl, nl, groups)
+            return self._finish_scalar(al, bl, groups, v0, n_levels, 0)
+        prob = _Problem([[x * D0] for x in al], cl, nl, groups)
+        prob.solves = solves
+        out = self._solve_staged(prob, bool(tried))
+        if isinstance(out, str):
+            A, b = np.array(al).reshape(-1, 1), np.array(bl)
+            return self._failed(A, b, groups, prob, fallback, out)
+        v, n_levels = out
+        return self._finish_scalar(al, bl, groups, float(v[0]), n_levels, prob.solves)
+
+    def levels(self, rows: Rows) -> list[list[str]]:
+        """The priority levels this data gives, most important first ("input" = input cost;
+        groups whose rows do not depend on u are left out: their slack is fixed)."""
+        A, b, entry = self._stack(rows)
+        groups = entry.groups
+        ad, c, n = self._scaled(A, b)
+        prob = _Problem(ad.tolist(), c.tolist(), n.tolist(), groups)
+        return [
+            ["input" if g < 0 else self.group_names[g] for g in level]
+            for level in self._levels(prob)
+        ]
+
+    # ------------------------------------------------------------------ data handling
+
+    def _stack(self, rows: Rows) -> tuple[FloatArray, FloatArray, _Entry]:
+        """The rows stacked (A with m columns), with the entry of their layout."""
+        ng = len(self.group_names)
+        if len(rows) != ng:
+            raise self._row_count_error(rows)
+        As: list[FloatArray] = []
+        bs: list[FloatArray] = []
+        key: list[int] = []
+        m = self.m
+        for j in range(ng):
+            Aj, bj = rows[j]
+            a = _asarray(Aj, _f64)
+            bb = _asarray(bj, _f64)
+            sh = bb.shape
+            if a.shape != (*sh, m):
+                if not (m == 1 and a.shape == sh and len(sh) == 1):
+                    raise ConfigError(
+                        f"rows[{j}] ({self.group_names[j]!r}): A must have shape (k, {m}) "
+                        f"and b shape (k,), got {np.shape(Aj)} and {np.shape(bj)}"
+                    )
+                a = a.reshape(-1, 1)
+            As.append(a)
+            bs.append(bb)
+            key.append(sh[0])
+        entry = self._cache.get(tuple(key)) or self._cache_entry(tuple(key))
+        if ng == 1:
+            return As[0], bs[0], entry
+        return _concat(As), _concat(bs), entry
+
+    def _cache_entry(self, key: tuple[int, ...]) -> _Entry:
+        entry = _Entry(key, self.m, self.weights)
+        self._cache[key] = entry
+        return entry
+
+    def _scaled(self, A: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """The rows in v: slopes A D, values at v = 0, and norms |a_i D|."""
+        ad = A * self._D
+        c = b + A.dot(self._mid) if self._has_mid else b
+        return ad, c, np.sqrt(np.einsum("ij,ij->i", ad, ad))
+
+    def _row_count_error(self, rows: Rows) -> ConfigError:
+        ng = len(self.group_names)
+        return ConfigError(
+            f"rows must give (A, b) for each of the {ng} groups {self.group_names}, got {len(rows)}"
+        )
