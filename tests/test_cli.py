@@ -42,13 +42,33 @@ def test_fmu_info_lists_variables(capsys):
 
 def test_simulate_writes_readable_trajectory_and_summary(tmp_path, short_scenario, capsys):
     out = tmp_path / "sim"
-    assert main(["simulate", "--controller", "lbsc", "--scenario", str(short_scenario), "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "lbsc",
+                "--scenario",
+                str(short_scenario),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     table = read_csv(out / "trajectory.csv")
     assert table.dtype.names[0] == "time" and len(table) == 300
     assert {"headway", "u4", "mu_car4", "sigma_car3", "slack_safety"} <= set(table.dtype.names)
     summary = json.loads((out / "summary.json").read_text())
-    assert SUMMARY_KEYS <= set(summary) and summary["status"] == "completed"
-    assert set(summary["phases"][0]) >= {"name", "t_start", "t_end", "mae", "min_headway", "max_headway"}
+    assert set(summary) >= SUMMARY_KEYS and summary["status"] == "completed"
+    assert set(summary["phases"][0]) >= {
+        "name",
+        "t_start",
+        "t_end",
+        "mae",
+        "min_headway",
+        "max_headway",
+    }
 
 
 def test_compare_writes_all_four(tmp_path, short_scenario, capsys):
@@ -58,13 +78,26 @@ def test_compare_writes_all_four(tmp_path, short_scenario, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary["controllers"]) == {"lbsc", "lbsc-n", "cbf-clf-qp", "gpas"}
     for name, s in summary["controllers"].items():
-        assert SUMMARY_KEYS <= set(s) and name in printed
+        assert set(s) >= SUMMARY_KEYS and name in printed
 
 
 def test_bad_scenario_file_is_a_clear_error(tmp_path, capsys):
     bad = tmp_path / "bad.toml"
     bad.write_text('schema = "lbsc-fmi/scenario/1"\nname = "x"\nduraton = 5\n')
-    assert main(["simulate", "--controller", "lbsc", "--scenario", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert (
+        main(
+            [
+                "simulate",
+                "--controller",
+                "lbsc",
+                "--scenario",
+                str(bad),
+                "--out",
+                str(tmp_path / "o"),
+            ]
+        )
+        == 2
+    )
     err = capsys.readouterr().err
     assert "lbsc-fmi: error:" in err and "duraton: unknown key (did you mean 'duration'?)" in err
     assert not (tmp_path / "o").exists()
@@ -80,4 +113,6 @@ def test_bench_plant_json_is_one_line(capsys):
     lines = capsys.readouterr().out.strip().splitlines()
     assert len(lines) == 1
     figures = json.loads(lines[0])
-    assert set(figures) == {"fmi2_s_median", "fmi3_s_median"} and all(v > 0 for v in figures.values())
+    assert set(figures) == {"fmi2_s_median", "fmi3_s_median"} and all(
+        v > 0 for v in figures.values()
+    )
