@@ -14,6 +14,7 @@ import traceback
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.master.cosim import RunResult, run_episode
@@ -149,8 +150,21 @@ def _error(
     )
 
 
+def single_threaded_blas() -> None:
+    """Limit BLAS to one thread for the rest of this worker process.
+
+    Campaign workers already fill every core; an idle OpenBLAS pool that spins after a
+    multi-threaded call steals cycles from the other workers (it halved the scaling from one
+    to two workers).
+    """
+    if not _local.__dict__.get("blas_limited"):
+        threadpool_limits(limits=1, user_api="blas")
+        _local.blas_limited = True
+
+
 def evaluate_task(task: dict[str, Any]) -> dict[str, Any]:
     """Picklable entry point for worker processes and Dask: plain data in, plain data out."""
+    single_threaded_blas()
     from dataclasses import asdict
 
     from lbsc_fmi.verification.catalogue import catalogue_from_dict
