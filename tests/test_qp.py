@@ -14,6 +14,8 @@ adjacent pieces, where J is one quadratic with a rational vertex.
 
 from __future__ import annotations
 
+import dataclasses
+import inspect
 import itertools
 import math
 from collections.abc import Callable
@@ -27,7 +29,8 @@ from hypothesis import strategies as st
 
 import lbsc_fmi.control.qp.outcome as qp_outcome
 import lbsc_fmi.control.qp.stage as qp_stage
-from lbsc_fmi.control.qp import PriorityQP, benchmark_qp
+from lbsc_fmi.control.qp import PriorityQP, QPResult, benchmark_qp
+from lbsc_fmi.control.qp.result import _new_result
 from lbsc_fmi.errors import ConfigError
 
 M = 1650.0
@@ -777,5 +780,17 @@ def test_result_accessors_and_benchmark_smoke() -> None:
     assert res.slack("stability") == res.slacks[1]
     with pytest.raises(ConfigError, match="nope"):
         res.slack("nope")
+    # the solves build results with _new_result (no frozen-dataclass __init__): the same
+    # object as the constructor's, field for field, and still frozen
+    names = [f.name for f in dataclasses.fields(QPResult)]
+    assert list(inspect.signature(_new_result).parameters) == names
+    u = np.array([1.5])
+    made = QPResult(u, (0.0, 2.0), "optimal", 3.5, 3, 1, "msg", ("a", "b"), True)
+    built = _new_result(u, (0.0, 2.0), "optimal", 3.5, 3, 1, "msg", ("a", "b"), True)
+    assert type(built) is QPResult and built == made and repr(built) == repr(made)
+    assert [getattr(built, nm) for nm in names] == [getattr(made, nm) for nm in names]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        built.status = "x"  # type: ignore[misc]
+    assert dataclasses.replace(built, status="x").status == "x"
     stats = benchmark_qp(200)
     assert {"median_us", "p99_us", "fast_path_median_us", "staged_median_us"} <= set(stats)

@@ -113,6 +113,7 @@ class _Config:
             raise ConfigError(f"stage_tol must be in [0, 1e-3), got {stage_tol!r}")
         self.group_names = tuple(names)
         self.weights = tuple(weights)
+        self._log_2k = tuple(math.log(2.0 * w) for w in weights)  # log(2 K_j)
         self.u_min = lo
         self.u_max = hi
         self.rel_accuracy = float(rel_accuracy)

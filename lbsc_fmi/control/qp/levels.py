@@ -39,6 +39,7 @@ input cost always last.
 from __future__ import annotations
 
 import math
+from operator import itemgetter
 
 
 def level_structure(
@@ -58,24 +59,29 @@ def level_structure(
     if priorities is not None:
         ranks = sorted({priorities[j] for j in groups})
         return [[j for j in groups if priorities[j] == r] for r in ranks] + [[-1]]
-    # (log largest curvature, log smallest curvature, index), sorted by the largest
+    # (log largest curvature, log smallest curvature, index), sorted by the largest; a stable
+    # sort keeps ties in index order, the input cost last
     costs = [(log_hi[j], log_lo[j], j) for j in groups]
     costs.append((log_h_hi, log_h_lo, -1))
-    costs.sort(key=lambda c: (-c[0], c[2] if c[2] >= 0 else len(log_hi)))
+    costs.sort(key=itemgetter(0), reverse=True)
     n = len(costs)
-    suffix = [-math.inf] * (n + 1)  # log of the sum of the largest curvatures below
-    for i in range(n - 1, -1, -1):
-        x, y = suffix[i + 1], costs[i][0]
-        suffix[i] = y if x == -math.inf else max(x, y) + math.log1p(math.exp(-abs(x - y)))
+    # suffix[i]: log of the sum of the largest curvatures of costs[i:] (i >= 1)
+    suffix = [0.0] * n
+    x = -math.inf
+    for i in range(n - 1, 0, -1):
+        y = costs[i][0]
+        x = y if x == -math.inf else max(x, y) + math.log1p(math.exp(-abs(x - y)))
+        suffix[i] = x
     # Cut greedily, top down, while the cuts' error fractions r = (sum of the largest
     # curvatures below) / (smallest curvature above) add up to at most the budget.
     budget = 0.99 * rel_accuracy
     used = 0.0
-    levels = [[costs[0][2]]]
-    low = costs[0][1]
+    _, low, j0 = costs[0]
+    levels = [[j0]]
     for i in range(1, n):
         _, lo_i, j = costs[i]
-        r = math.exp(suffix[i] - low) if suffix[i] - low < 0.0 else math.inf
+        d = suffix[i] - low
+        r = math.exp(d) if d < 0.0 else math.inf
         if used + r <= budget:
             used += r
             levels.append([j])

@@ -49,7 +49,7 @@ class _StagedSolve(_QPStage):
     def _levels(self, prob: _Problem) -> list[list[int]]:
         """Levels of cost indices (group j >= 0, input cost -1), most important first.
         Groups whose rows do not depend on u are left out (their slack is fixed)."""
-        prob.normalize(self.weights)
+        prob.normalize(self._log_2k)
         return level_structure(
             prob.log_hi,
             prob.log_lo,

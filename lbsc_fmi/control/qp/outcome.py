@@ -22,6 +22,7 @@ from lbsc_fmi.control.qp.result import (
     STATUS_OPTIMAL,
     FloatArray,
     QPResult,
+    _new_result,
 )
 
 
@@ -103,7 +104,7 @@ class _Outcomes(_Config):
                 slacks.append(s)
             else:
                 slacks.append(0.0)
-        return QPResult(
+        return _new_result(
             u, tuple(slacks), status, J, n_levels, n_solves, message, self.group_names, fast
         )
 

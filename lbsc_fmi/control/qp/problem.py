@@ -19,14 +19,17 @@ _FLAT = 1e-300
 _EPS = 2.0**-52
 
 
-def _log_curvature(norms: list[float], weight: float) -> tuple[float, float]:
-    """log(2 K n^2) for a group's largest and smallest row norm n in v (rows flatter than
-    ``_FLAT`` left out; -inf for both if no row depends on u)."""
-    positive = [x for x in norms if x > _FLAT]
-    if not positive:
+def _log_curvature(norms: list[float], log_2k: float) -> tuple[float, float]:
+    """log(2 K n^2) for a group's largest and smallest row norm n in v, given log(2 K) (rows
+    flatter than ``_FLAT`` left out; -inf for both if no row depends on u)."""
+    hi = max(norms, default=0.0)
+    if not hi > _FLAT:
         return -math.inf, -math.inf
-    log_k = math.log(2.0 * weight)
-    return log_k + 2.0 * math.log(max(positive)), log_k + 2.0 * math.log(min(positive))
+    lo = min(norms)
+    if not lo > _FLAT:
+        lo = min([x for x in norms if x > _FLAT])
+    log_hi = log_2k + 2.0 * math.log(hi)
+    return log_hi, log_hi if lo == hi else log_2k + 2.0 * math.log(lo)
 
 
 class _Problem:
@@ -73,8 +76,9 @@ class _Problem:
         self.log_hi: list[float] = []
         self.log_lo: list[float] = []
 
-    def normalize(self, weights: tuple[float, ...]) -> None:
-        """Per-group normalized rows and log-curvatures log(2 K nu^2) (once per solve)."""
+    def normalize(self, log_2k: tuple[float, ...]) -> None:
+        """Per-group normalized rows and log-curvatures log(2 K nu^2), given the groups'
+        log(2 K) (once per solve)."""
         if self.log_hi:
             return
         adl, cl, nl = self.adl, self.cl, self.nl
@@ -86,7 +90,7 @@ class _Problem:
                 self.cn.append(cl[i] * scale)
                 self.nn.append(nl[i] * scale)
             if nu:
-                hi, lo = _log_curvature(nl[self.groups[g]], weights[g])
+                hi, lo = _log_curvature(nl[self.groups[g]], log_2k[g])
             else:  # the group does not depend on u
                 hi = lo = -math.inf
             self.log_hi.append(hi)

@@ -53,3 +53,39 @@ class QPResult:
             return self.slacks[self.group_names.index(name)]
         except ValueError:
             raise ConfigError(f"no soft group named {name!r} (have {self.group_names})") from None
+
+
+_new, _setattr = object.__new__, object.__setattr__
+
+
+def _new_result(
+    u: FloatArray,
+    slacks: tuple[float, ...],
+    status: str,
+    objective: float,
+    n_levels: int,
+    n_solves: int,
+    message: str,
+    group_names: tuple[str, ...],
+    fast_path: bool,
+) -> QPResult:
+    """``QPResult(...)`` for the solves' hot path: a frozen dataclass's ``__init__`` sets each
+    field by a separate ``object.__setattr__`` (1-2 us here, a tenth of a scalar solve); this
+    sets the instance dict at once. Same object (tests/test_qp.py checks it field by field)."""
+    res = _new(QPResult)
+    _setattr(
+        res,
+        "__dict__",
+        {
+            "u": u,
+            "slacks": slacks,
+            "status": status,
+            "objective": objective,
+            "n_levels": n_levels,
+            "n_solves": n_solves,
+            "message": message,
+            "group_names": group_names,
+            "fast_path": fast_path,
+        },
+    )
+    return res

@@ -12,7 +12,9 @@ the data and about ten times cheaper than quadprog called from Python (whose wra
 costs ~8 us); ``scalar_exact=False`` keeps m = 1 on the quadprog stages (:mod:`.stage`). Both
 are checked against the exact rational reference in tests/test_qp.py.
 
-A group's rows are ``grow``: (slope, value at v = 0) pairs in v.
+A group's rows are ``grow``: (slope, value at v = 0) pairs in v. With a handful of rows and
+candidate points the cost of a solve is interpreter overhead, so the evaluations below are
+plain loops (a list comprehension or a generator per point costs more than its arithmetic).
 """
 
 from __future__ import annotations
@@ -26,15 +28,9 @@ from lbsc_fmi.control.qp.problem import _EPS, _log_curvature
 Rows1D = list[tuple[float, float]]
 
 
-def _rows_in_v(al: list[float], cl: list[float], sl: slice, D0: float) -> Rows1D:
-    """The rows ``sl`` as (slope in v, value at v = 0)."""
-    return [(x * D0, y) for x, y in zip(al[sl], cl[sl], strict=False)]
-
-
-def _kinks(grow: Rows1D, lo: float, hi: float) -> list[float]:
-    """Where a group's slack max(0, max_i (x_i v + y_i)) may bend inside (lo, hi): the rows'
-    roots and the crossings of two rows."""
-    out: list[float] = []
+def _add_kinks(out: list[float], grow: Rows1D, lo: float, hi: float) -> None:
+    """Append where a group's slack max(0, max_i (x_i v + y_i)) may bend inside (lo, hi) to
+    ``out``: the rows' roots and the crossings of two rows."""
     for k, (x1, y1) in enumerate(grow):
         if x1:
             r = -y1 / x1
@@ -45,21 +41,51 @@ def _kinks(grow: Rows1D, lo: float, hi: float) -> list[float]:
                 r = (y2 - y1) / (x1 - x2)
                 if lo < r < hi:
                     out.append(r)
+
+
+def _slacks(grow: Rows1D, vs: list[float]) -> list[float]:
+    """The slack max(0, max_i (x_i v + y_i)) at each v in ``vs`` (the first of equal maxima,
+    as ``max`` takes it)."""
+    out: list[float] = []
+    for v in vs:
+        t = 0.0
+        for x, y in grow:
+            s = x * v + y
+            if s > t:
+                t = s
+        out.append(t)
     return out
+
+
+def _row_scale(grow: Rows1D, v: float) -> float:
+    """max_i |x_i v| + |y_i|: the magnitude of the row terms at v (one ulp of it bounds the
+    rounding of the slack there)."""
+    m = 0.0
+    for x, y in grow:
+        s = abs(x * v) + abs(y)
+        if s > m:
+            m = s
+    return m
 
 
 def _min_slack_interval(grow: Rows1D, lo: float, hi: float) -> tuple[float, float]:
     """The interval of minimizers over [lo, hi] of the slack t(v) = max(0, max_i (x_i v +
     y_i)): convex and piecewise linear, so the least of its values at lo, hi and the kinks
     is its minimum, and its minimizers span the candidates attaining it."""
-    cands = [lo, hi, *_kinks(grow, lo, hi)]
-    vals = [max(0.0, *[x * v + y for x, y in grow]) for v in cands]
-    k_min = min(range(len(cands)), key=vals.__getitem__)
-    t_min, v_min = vals[k_min], cands[k_min]
+    cands = [lo, hi]
+    vals = _slacks(grow, cands)
+    if vals[0] == 0.0 == vals[1]:
+        # zero at both ends: the rule below would find t_min = 0 and keep both ends, and the
+        # kinks lie strictly between them, so it gives (lo, hi) whatever their values
+        return lo, hi
+    _add_kinks(cands, grow, lo, hi)
+    vals += _slacks(grow, cands[2:])
+    t_min = min(vals)
+    v_min = cands[vals.index(t_min)]  # the first candidate attaining it
     # attaining the minimum to the rounding of t (one ulp of the row terms; exact ties, t = 0
     # or a constant row, have no rounding at all): no stage margin is needed
-    cut = t_min + _EPS * max([abs(x * v_min) + abs(y) for x, y in grow])
-    at_min = [v for v, t in zip(cands, vals, strict=False) if t <= cut]
+    cut = t_min + _EPS * _row_scale(grow, v_min)
+    at_min = [v for v, t in zip(cands, vals, strict=True) if t <= cut]
     return min(at_min), max(at_min)
 
 
@@ -74,10 +100,11 @@ class _ScalarClosedForm(_Config):
         :func:`_min_slack_interval`; weighted levels: :meth:`_weighted_level_1d`); finally
         the input cost's minimizer is clipped onto [L, U]. Returns (v, levels resolved)."""
         D0 = self._D0
+        rows = [(x * D0, y) for x, y in zip(al, cl, strict=True)]  # all rows in v
         log_hi: list[float] = []
         log_lo: list[float] = []
-        for j, sl in enumerate(groups):
-            hi_j, lo_j = _log_curvature(nl[sl], self.weights[j])
+        for sl, log_2k in zip(groups, self._log_2k, strict=True):
+            hi_j, lo_j = _log_curvature(nl[sl], log_2k)
             log_hi.append(hi_j)
             log_lo.append(lo_j)
         levels = level_structure(
@@ -85,25 +112,26 @@ class _ScalarClosedForm(_Config):
         )
         lo, hi = -1.0, 1.0
         for depth, level in enumerate(levels):
-            if level == [-1]:
-                v0 = -self._q0 / self._vh0
-                return (lo if v0 < lo else hi if v0 > hi else v0), depth + 1
-            if len(level) > 1:
-                lo, hi = self._weighted_level_1d(level, lo, hi, al, cl, groups)
+            if lo == hi:
+                # u is pinned: over one point every level's minimizer is that point, so the
+                # levels left, down to the input cost's (which ends the solve), keep it
                 if -1 in level:
                     return lo, depth + 1
                 continue
-            lo, hi = _min_slack_interval(_rows_in_v(al, cl, groups[level[0]], D0), lo, hi)
+            g = level[0]
+            if len(level) > 1:
+                lo, hi = self._weighted_level_1d(level, lo, hi, rows, groups)
+                if -1 in level:
+                    return lo, depth + 1
+            elif g < 0:  # the input cost alone
+                v0 = -self._q0 / self._vh0
+                return (lo if v0 < lo else hi if v0 > hi else v0), depth + 1
+            else:
+                lo, hi = _min_slack_interval(rows[groups[g]], lo, hi)
         raise AssertionError("the input cost is in every level structure")  # pragma: no cover
 
     def _weighted_level_1d(
-        self,
-        level: list[int],
-        lo: float,
-        hi: float,
-        al: list[float],
-        cl: list[float],
-        groups: list[slice],
+        self, level: list[int], lo: float, hi: float, rows: Rows1D, groups: list[slice]
     ) -> tuple[float, float]:
         """Minimize a weighted level F(v) = sum_j K_j s_j(v)^2 (+ the input cost if it is in
         the level) over [lo, hi] exactly: F is convex and piecewise quadratic between the
@@ -111,58 +139,60 @@ class _ScalarClosedForm(_Config):
         with a closed-form vertex, and the least of the pieces' minima is the minimum (a few
         dozen pieces at most). Returns the interval of minimizers (a point, unless F is zero
         on an interval)."""
-        D0 = self._D0
         members = [g for g in level if g >= 0]
-        kmax = max(self.weights[g] for g in members)
-        parts = [(self.weights[g] / kmax, _rows_in_v(al, cl, groups[g], D0)) for g in members]
+        kmax = max([self.weights[g] for g in members])
+        parts = [(self.weights[g] / kmax, rows[groups[g]]) for g in members]
         with_input = -1 in level
         h = self._vh0 / kmax if with_input else 0.0
         q = self._q0 / kmax if with_input else 0.0
-        pts = {lo, hi}
+        pts = [lo, hi]
         for _, grow in parts:
-            pts.update(_kinks(grow, lo, hi))
-        bps = sorted(pts)
+            _add_kinks(pts, grow, lo, hi)
+        bps = sorted(set(pts))
 
-        def F(v: float) -> float:
-            val = (0.5 * h * v + q) * v
-            for gam, grow in parts:
-                t = max([x * v + y for x, y in grow])
-                if t > 0.0:
-                    val += gam * t * t
-            return val
+        def F(vs: list[float], slacks: list[list[float]]) -> list[float]:
+            """F / K_max at each v in ``vs``, given each group's slacks there."""
+            fs = [(0.5 * h * v + q) * v for v in vs]
+            for (gam, _), ts in zip(parts, slacks, strict=True):
+                for i, t in enumerate(ts):
+                    if t > 0.0:
+                        fs[i] += gam * t * t
+            return fs
 
-        vals = [F(v) for v in bps]
-        i = min(range(len(bps)), key=vals.__getitem__)
-        best_v, best_f = bps[i], vals[i]
+        at_bps = [_slacks(grow, bps) for _, grow in parts]
+        vals = F(bps, at_bps)
+        best_f = min(vals)
+        best_v = bps[vals.index(best_f)]
         # every piece's vertex (not only the best breakpoint's neighbours: rounding can tie
-        # breakpoints a few ulps apart)
+        # breakpoints a few ulps apart), from the rows active at the piece's middle
+        vertices: list[float] = []
         for p0, p1 in itertools.pairwise(bps):
             mid = 0.5 * (p0 + p1)
             A, B = h, q
             for gam, grow in parts:
-                x, y = grow[
-                    max(range(len(grow)), key=[r[0] * mid + r[1] for r in grow].__getitem__)
-                ]
+                x, y = grow[0]  # the first row of the largest value at mid
+                for x2, y2 in grow:
+                    if x2 * mid + y2 > x * mid + y:
+                        x, y = x2, y2
                 if x * mid + y > 0.0:
                     A += 2.0 * gam * x * x
                     B += 2.0 * gam * x * y
             if A > 0.0:
-                v = min(max(-B / A, p0), p1)
-                f = F(v)
-                if f < best_f or (f == best_f and abs(v) < abs(best_v)):
-                    best_v, best_f = v, f
+                vertices.append(min(max(-B / A, p0), p1))
+        at_vertices = [_slacks(grow, vertices) for _, grow in parts]
+        for v, f in zip(vertices, F(vertices, at_vertices), strict=True):
+            if f < best_f or (f == best_f and abs(v) < abs(best_v)):
+                best_v, best_f = v, f
         if with_input:
             return best_v, best_v
         # F = 0 (every slack zero to the rounding of its rows) on an interval of breakpoints?
-        zero = [
-            v
-            for v in bps
-            if all(
-                max([x * v + y for x, y in grow])
-                <= _EPS * max([abs(x * v) + abs(y) for x, y in grow])
-                for _, grow in parts
-            )
-        ]
+        zero: list[float] = []
+        for i, v in enumerate(bps):
+            for (_, grow), ts in zip(parts, at_bps, strict=True):
+                if ts[i] > _EPS * _row_scale(grow, v):
+                    break
+            else:
+                zero.append(v)
         if not zero:
             return best_v, best_v
         return min(zero), max(zero)

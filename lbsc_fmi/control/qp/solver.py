@@ -177,24 +177,20 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
         groups = entry.groups
         D0 = self._D0
         cl = [x * self._mid0 + y for x, y in zip(al, bl, strict=True)] if self._has_mid else bl
-        # one pass: norms in v, the fast path's rows sign(a) w >= c / n (w = -v), and the
-        # smallest row curvature 2 K n^2
+        # one pass: norms in v, the interval the fast path's rows sign(a) w >= c / n (w = -v)
+        # leave for w, and the smallest row curvature 2 K n^2
         nl: list[float] = []
-        signs: list[float] = [1.0, -1.0]  # the box -1 <= w <= 1 comes first
-        rhs: list[float] = [-1.0, -1.0]
         low = math.inf
-        w_lo, w_hi = -1.0, 1.0  # the interval those rows leave for w
+        w_lo, w_hi = -1.0, 1.0
         for x, y, kk in zip(al, cl, entry.curv, strict=False):  # equal lengths by construction
             nx = abs(x) * D0
             nl.append(nx)
             r = y / nx if nx else math.inf
-            rhs.append(r)
             if x > 0.0:
-                signs.append(1.0)
-                w_lo = r if r > w_lo else w_lo
-            else:
-                signs.append(-1.0)
-                w_hi = -r if -r < w_hi else w_hi
+                if r > w_lo:
+                    w_lo = r
+            elif -r < w_hi:
+                w_hi = -r
             cv = kk * nx * nx
             if cv < low:
                 low = cv
@@ -219,6 +215,13 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
                     return self._finish_scalar(al, bl, groups, -w0, 1, 0, STATUS_OPTIMAL, "", True)
             elif w_lo <= w_hi + 1e-12:
                 solves = 1
+                # those rows for quadprog, after the box -1 <= w <= 1
+                signs = [1.0, -1.0, *[1.0 if x > 0.0 else -1.0 for x in al]]
+                rhs = [
+                    -1.0,
+                    -1.0,
+                    *[y / nx if nx else math.inf for y, nx in zip(cl, nl, strict=True)],
+                ]
                 w1 = self._fast_scalar(signs, rhs)
                 if w1 is not None:
                     return self._finish_scalar(al, bl, groups, -w1, 1, 1, STATUS_OPTIMAL, "", True)

@@ -132,7 +132,7 @@ class _QPStage(_Config):
         Objective: the soft groups' weighted slack cost plus the input cost (``with_input``)
         or the proximal term, all divided by the largest curvature. Raises _Infeasible.
         Returns v and the slacks (original units) of the ``soft`` groups at v."""
-        prob.normalize(self.weights)
+        prob.normalize(self._log_2k)
         m = self.m
         soft = [g for g in soft if prob.nu[g] > 0.0]
         p = len(soft)
