@@ -162,6 +162,27 @@ def test_do_step_error_is_reported(version, clean_tmp):
 
 
 @pytest.mark.parametrize("version", [2, 3])
+def test_do_step_discard_is_reported(version, clean_tmp):
+    """A step whose state overflows is discarded by the FMU: FmuStepError names the status and
+    the FMU's reason, the clock stays, and the instance steps on once the input is sane."""
+    with FmuSlave(fmu_path(version)) as slave:
+        grade = slave.inputs(["g_dtheta"])
+        slave.initialize()
+        slave.step(0.02)
+        grade.values[0] = 1e308
+        grade.write()
+        with pytest.raises(
+            FmuStepError, match=r"DoStep returned Discard \(doStep at t=0.02 s.*became non-finite"
+        ):
+            slave.step(0.02)
+        assert slave.time == 0.02
+        grade.values[0] = 0.0
+        grade.write()
+        slave.step(0.02)
+        assert slave.time == 0.04
+
+
+@pytest.mark.parametrize("version", [2, 3])
 def test_non_finite_outputs_are_refused(version, clean_tmp):
     """An FMU whose fmiGetReal hands back NaN/inf (emulated by wrapping the real call):
     the port names the variables instead of passing the values on."""

@@ -107,6 +107,31 @@ def test_fmu_error_ends_run_cleanly(slave):
     assert "DoStep returned Error" in result.reason and result.trajectory.n == 20
 
 
+def test_fmu_discard_ends_run_cleanly(slave):
+    """An FMU that discards a step mid-run (its state would overflow: a grade of 1e308 forced
+    in after the master set the inputs): the run ends with the FMU's reason, partial record kept."""
+    original = slave.step
+    grade = slave.inputs(["g_dtheta"])
+    calls = {"n": 0}
+
+    def discarding_step(h):
+        calls["n"] += 1
+        if calls["n"] == 30:
+            grade.values[0] = 1e308
+            grade.write()
+        original(h)
+
+    slave.step = discarding_step
+    try:
+        result = run_episode(SHORT, Hold(), slave=slave)
+    finally:
+        del slave.step
+    assert result.status == "fmu-error" and result.failed_step == 29
+    assert "DoStep returned Discard" in result.reason and "non-finite" in result.reason
+    assert result.trajectory.n == 30 and np.isfinite(result.trajectory["p4"]).all()
+    assert run_episode(SHORT, Hold(), slave=slave).completed  # the slave is reusable
+
+
 def test_sensor_noise_and_faults():
     n = 200
     history = np.tile(np.arange(n, dtype=float)[:, None], (1, len(OUTPUTS)))

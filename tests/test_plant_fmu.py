@@ -763,12 +763,13 @@ def test_non_finite_values_are_errors(fmus: dict[int, Path], version: int) -> No
                 plant.set(**{name: bad})
             assert plant.get(name) == before
     assert "Non-finite" in plant.errors()
-    # A finite but absurd input makes the state overflow: the step is rejected, state kept.
+    # A finite but absurd input makes the state overflow: the step is discarded, state kept.
     state = plant.get(*STATES)
     plant.set(g_dtheta=1e308)
-    with pytest.raises(FMICallException):
+    with pytest.raises(FMICallException) as info:
         plant.step(0.02, 0.02)
-    assert "non-finite" in plant.errors()
+    assert info.value.status == 2  # Discard
+    assert any(s == 2 and "became non-finite" in m for s, _, m in plant.messages)
     assert plant.get(*STATES) == state
     plant.set(g_dtheta=0.0)
     assert plant.step(0.02, 0.02) == pytest.approx(0.04)

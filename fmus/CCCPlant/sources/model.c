@@ -80,6 +80,7 @@ void ccc_log(const CCCLogger *logger, CCCStatus status, const char *category,
 }
 
 #define LOG_ERROR(lg, ...) ccc_log((lg), CCC_ERROR, "logStatusError", __VA_ARGS__)
+#define LOG_DISCARD(lg, ...) ccc_log((lg), CCC_DISCARD, "logStatusDiscard", __VA_ARGS__)
 
 /* ------------------------------------------------------------------------------------------
  * Equations
@@ -550,19 +551,21 @@ CCCStatus ccc_do_step(CCCModel *m, const CCCLogger *lg, double current_communica
     if (!all_finite(m->x, CCC_N_STATES) || !all_finite(dx, CCC_N_STATES)) {
         bad = first_non_finite(m->x, CCC_N_STATES);
         if (bad >= 0) {
-            LOG_ERROR(lg,
-                      "doStep from t = %.17g with h = %.17g: state %s became non-finite (%g); "
-                      "the step is rejected and the state kept at t = %.17g.",
-                      tc, H, state_name(bad), m->x[bad], m->time);
+            LOG_DISCARD(lg,
+                        "doStep from t = %.17g with h = %.17g: state %s became non-finite (%g); "
+                        "the step is rejected and the state kept at t = %.17g.",
+                        tc, H, state_name(bad), m->x[bad], m->time);
         } else {
             bad = first_non_finite(dx, CCC_N_STATES);
-            LOG_ERROR(lg,
-                      "doStep from t = %.17g with h = %.17g: %s became non-finite (%g); the "
-                      "step is rejected and the state kept at t = %.17g.",
-                      tc, H, DERIVATIVE_NAMES[bad], dx[bad], m->time);
+            LOG_DISCARD(lg,
+                        "doStep from t = %.17g with h = %.17g: %s became non-finite (%g); the "
+                        "step is rejected and the state kept at t = %.17g.",
+                        tc, H, DERIVATIVE_NAMES[bad], dx[bad], m->time);
         }
+        /* Discard, not Error: the step is not taken, the instance stays usable at t (the
+         * master may retry with other inputs or a smaller step; lastSuccessfulTime = t). */
         memcpy(m->x, x_saved, sizeof x_saved);
-        return CCC_ERROR;
+        return CCC_DISCARD;
     }
 
     /* Drift-free time: t = t_anchor + n * h over a run of equal steps. */
