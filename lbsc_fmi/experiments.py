@@ -196,14 +196,7 @@ def paper_report(
         )
         for name, (result, summary) in results.items()
     }
-    bounds = {
-        "headway_min": scenario.safety.headway_min,
-        "headway_max": scenario.safety.headway_max,
-        "u_min": scenario.plant.u_min,
-        "u_max": scenario.plant.u_max,
-        "desired_velocity": scenario.design.desired_velocity,
-        "c_delta": scenario.design.gp.c_delta,
-    }
+    bounds = scenario.limits()
     prov = provenance(
         seeds={"gpas": scenario.design.gpas.seed, "sensors": scenario.sensors.seed},
         fmi_version=fmi_version,

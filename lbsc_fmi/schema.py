@@ -16,14 +16,16 @@ import dataclasses
 import difflib
 import math
 import re
+import tomllib
 import types
 import typing
 from collections.abc import Mapping
+from pathlib import Path
 from typing import Any, Literal, TypeVar, get_args, get_origin
 
 from lbsc_fmi.errors import ConfigError
 
-__all__ = ["dump", "load", "spec"]
+__all__ = ["dump", "load", "read_toml", "spec"]
 
 T = TypeVar("T")
 
@@ -41,6 +43,19 @@ _UNIT_FACTORS: dict[str, dict[str, float]] = {
     "1": {"1": 1.0, "%": 0.01},
 }
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?inf)\s*(\S.*)?$")
+
+
+def read_toml(path: Path, what: str) -> dict[str, Any]:
+    """The TOML file ``path`` as a dict; ConfigError names the file, what it was read as
+    (``"scenario file"``, ...) and the problem."""
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from exc
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
 
 
 def spec(

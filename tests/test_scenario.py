@@ -147,7 +147,7 @@ def test_lead_car_cannot_climb_against_the_grade_out_of_phase():
 
 
 def test_files(tmp_path):
-    with pytest.raises(ConfigError, match="cannot read scenario file"):
+    with pytest.raises(ConfigError, match="cannot read the scenario file"):
         load_scenario(tmp_path / "missing.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text("duration = = 3")

@@ -11,17 +11,17 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 import tomli_w
 
+from lbsc_fmi._files import atomic_write_text
 from lbsc_fmi._resources import verification_dir
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.plant.parameters import PlantParameters
-from lbsc_fmi.schema import dump, load, spec
+from lbsc_fmi.schema import dump, load, read_toml, spec
 
 __all__ = [
     "ControllerDesign",
@@ -294,6 +294,18 @@ class Scenario:
     def n_steps(self) -> int:
         return round(self.duration / self.control_period)
 
+    def limits(self) -> dict[str, float]:
+        """The limits a run is judged and plotted against: headway bounds, u4 bounds, v_d and
+        the GP band's c_delta."""
+        return {
+            "headway_min": self.safety.headway_min,
+            "headway_max": self.safety.headway_max,
+            "u_min": self.plant.u_min,
+            "u_max": self.plant.u_max,
+            "desired_velocity": self.design.desired_velocity,
+            "c_delta": self.design.gp.c_delta,
+        }
+
     def problems(self) -> list[str]:
         out = [f"plant: {p}" for p in self.plant.problems()]
         steps = self.duration / self.control_period
@@ -340,23 +352,13 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
 
 def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read scenario file: {exc.strerror or exc}") from exc
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
-    return scenario_from_dict(data, source=str(path))
+    return scenario_from_dict(read_toml(path, "scenario file"), source=str(path))
 
 
 def save_scenario(scenario: Scenario, path: str | Path) -> Path:
     """Write atomically (temp file + rename), so a reader never sees half a file."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(tomli_w.dumps(scenario_to_dict(scenario)), encoding="utf-8")
-    tmp.replace(path)
+    atomic_write_text(path, tomli_w.dumps(scenario_to_dict(scenario)))
     return path
 
 

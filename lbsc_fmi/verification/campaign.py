@@ -12,7 +12,6 @@ import dataclasses
 import hashlib
 import json
 import math
-import tomllib
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -25,7 +24,7 @@ from lbsc_fmi._resources import verification_dir
 from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.model import Scenario, load_scenario, scenario_from_dict, scenario_to_dict
-from lbsc_fmi.schema import dump, load, spec
+from lbsc_fmi.schema import dump, load, read_toml, spec
 from lbsc_fmi.verification.catalogue import Catalogue, load_catalogue
 from lbsc_fmi.verification.evaluate import evaluate, evaluate_task, scenario_key
 from lbsc_fmi.verification.executors import WorkerDied, make_executor
@@ -90,12 +89,7 @@ def default_campaign_path() -> Path:
 
 def load_campaign(path: str | Path | None = None) -> tuple[CampaignDefinition, Scenario]:
     path = Path(path) if path is not None else default_campaign_path()
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the campaign file: {exc.strerror or exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    data = read_toml(path, "campaign file")
     if data.pop("schema", None) != SCHEMA:
         raise ConfigError(f"{path}: not a campaign file (expected schema = {SCHEMA!r})")
     try:
@@ -475,12 +469,7 @@ def _with_replay(outcome: ScenarioOutcome, out: Path, catalogue: Catalogue) -> S
 def load_replay(path: str | Path) -> tuple[Scenario, str, list[str]]:
     """A replay file: the scenario, the controller and the requirements it failed."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read the replay file: {exc.strerror or exc}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
+    data = read_toml(path, "replay file")
     replay = data.pop("replay", None)
     if not isinstance(replay, dict) or replay.get("schema") != REPLAY_SCHEMA:
         raise ConfigError(
@@ -505,14 +494,7 @@ def trace(
         for name in TRACE_COLUMNS:
             if name in result.trajectory.index:
                 columns[name] = result.trajectory[name].tolist()
-    bounds = {
-        "headway_min": scenario.safety.headway_min,
-        "headway_max": scenario.safety.headway_max,
-        "u_min": scenario.plant.u_min,
-        "u_max": scenario.plant.u_max,
-        "desired_velocity": scenario.design.desired_velocity,
-        "c_delta": scenario.design.gp.c_delta,
-    }
+    bounds = scenario.limits()
     return TracedCase(outcome=outcome, columns=columns, bounds=bounds, reason=reason)
 
 

@@ -3,14 +3,13 @@ monitors and thresholds, and the operating-envelope assumptions they are claimed
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
 
 from lbsc_fmi._resources import verification_dir
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.schema import dump, load, spec
+from lbsc_fmi.schema import dump, load, read_toml, spec
 
 __all__ = ["Assumption", "Catalogue", "Requirement", "default_catalogue_path", "load_catalogue"]
 
@@ -183,12 +182,4 @@ def default_catalogue_path() -> Path:
 
 def load_catalogue(path: str | Path | None = None) -> Catalogue:
     path = Path(path) if path is not None else default_catalogue_path()
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ConfigError(
-            f"{path}: cannot read the requirement catalogue: {exc.strerror or exc}"
-        ) from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML: {exc}") from exc
-    return catalogue_from_dict(data, source=str(path))
+    return catalogue_from_dict(read_toml(path, "requirement catalogue"), source=str(path))
