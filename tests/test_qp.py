@@ -311,6 +311,16 @@ _FOUND = [
             ([0.0006060606060606061], [2.943]),
         ],
     ),
+    _paper(
+        [1e30, 1e20],
+        [
+            (
+                [0.0006060606060606061, 0.0, 0.0, -1.1837121212121212e-06],
+                [2.943, -5.886, -5.886, -0.005748046874699548],
+            ),
+            ([0.0006060606060606061], [2.943]),
+        ],
+    ),
     {
         "kind": "random",
         "lo": -0.5,
@@ -466,15 +476,13 @@ def test_explicit_priorities_are_lexicographic(problem: dict, scalar_exact: bool
     for rows, s_exact, (A, b) in zip(_exact(groups), slacks, groups, strict=True):
         scale = max(abs(a) * bound + abs(bb) for a, bb in zip(A, b, strict=True))
         assert _slack(rows, u) <= s_exact + Fraction(1e-9) * max(s_exact, Fraction(scale))
-        # the solver lets a decided level exceed its optimum by stage_tol (up to 1e4 x 2.2e-16) of the row
-        # magnitude, which shifts u by up to that much over the row's slope
-        for a, bb in zip(A, b, strict=True):
+        # the solver lets a decided level exceed its optimum by its rounding: up to 1e4 x 2.2e-16
+        # of the group's row magnitude (any row near the optimum can carry that rounding, also
+        # a steep one crossing a flat one there), which shifts u by up to that much over the
+        # slope of the row that is active beside the optimum, at worst the group's flattest
+        for a in A:
             if a:
-                slop += (
-                    Fraction(2e-15)
-                    * (s_exact + Fraction(abs(bb)) + Fraction(abs(a) * bound))
-                    / Fraction(abs(a))
-                )
+                slop += Fraction(2e-15) * (s_exact + Fraction(scale)) / Fraction(abs(a))
     # and the input cost (1/2 H u^2, monotone in |u|) is no worse than the exact
     # lexicographic one (the position of u itself is not asserted: it can be undetermined)
     assert abs(u) <= abs(ustar) + slop
