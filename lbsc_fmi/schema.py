@@ -181,7 +181,7 @@ def _load_value(tp: Any, data: Any, path: str, meta: Mapping[str, Any]) -> Any:
     if tp is int:
         if isinstance(data, bool) or not isinstance(data, int):
             raise _fail(path, f"expected an integer, got {data!r}")
-        _check_bounds(float(data), path, meta)
+        _check_bounds(data, path, meta)
         return data
     if tp is bool:
         if not isinstance(data, bool):

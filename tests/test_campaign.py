@@ -270,3 +270,68 @@ def test_replay_file_of_a_statistical_failure(tmp_path):
     scenario, controller, failing = load_replay(tmp_path / failed[0].replay_file)
     assert scenario_to_dict(scenario) == failed[0].scenario and controller == "cbf-clf-qp"
     assert failing == [rid for rid, v in failed[0].verdicts.items() if v == "fail"]
+
+
+def _spiking_runs(monkeypatch, spikes: list[float], perturb_call: int | None = None) -> list[int]:
+    """Make the k-th episode of evaluate() report ``spikes[k]`` ms more CPU time at step 10
+    (the machine's noise, emulated); ``perturb_call`` changes u4 in that run (not the same
+    work). Returns the list the calls are counted in."""
+    import lbsc_fmi.verification.evaluate as ev
+
+    real, calls = ev.run_episode, []
+
+    def run(scenario, controller, **kwargs):
+        result = real(scenario, controller, **kwargs)
+        k = len(calls)
+        calls.append(k)
+        result.trajectory["step_cpu_us"][10] += 1000.0 * spikes[min(k, len(spikes) - 1)]
+        if k == perturb_call:
+            result.trajectory["u4"][5] += 1.0
+        return result
+
+    monkeypatch.setattr(ev, "run_episode", run)
+    return calls
+
+
+def test_timing_failure_is_remeasured_and_noise_does_not_fail(monkeypatch):
+    catalogue = load_catalogue()
+    _, base = load_campaign(QUICK)
+    scenario = base.replace(duration=2.0, phases=())
+    calls = _spiking_runs(monkeypatch, [50.0, 0.0])  # one spike in the first run only
+    outcome, result = evaluate(scenario, "lbsc", catalogue)
+    assert len(calls) == 2 and outcome.verdicts["RT-BUDGET"] == "pass"
+    again = outcome.metrics["remeasured"]
+    assert again["runs"] == 1 and again["note"] == ""
+    assert again["first_margins"]["RT-BUDGET"] < -29.0  # the spike was seen, and is on record
+    assert outcome.margins["RT-BUDGET"] > 0.0
+    assert result.trajectory["step_cpu_us"].max() < 20_000.0  # least per step over the runs
+    from lbsc_fmi.verification.campaign import _requirement_results
+
+    rt = next(
+        r for r in _requirement_results(catalogue, [outcome], "statistical") if r.id == "RT-BUDGET"
+    )
+    assert "1 scenario(s) over budget in a first run were re-measured" in rt.evidence
+    assert "1 of them were then within it" in rt.evidence
+
+
+def test_a_step_over_budget_every_time_fails_after_the_remeasures(monkeypatch):
+    catalogue = load_catalogue()
+    _, base = load_campaign(QUICK)
+    scenario = base.replace(duration=2.0, phases=())
+    calls = _spiking_runs(monkeypatch, [50.0, 40.0, 30.0])
+    outcome, _ = evaluate(scenario, "lbsc", catalogue)
+    assert len(calls) == 3  # the first run and remeasure = 2 re-runs
+    assert outcome.status == "failed" and outcome.verdicts["RT-BUDGET"] == "fail"
+    assert outcome.metrics["remeasured"]["runs"] == 2
+    assert -10.0 - 0.5 < outcome.margins["RT-BUDGET"] < -10.0 + 0.5  # the least: 30 ms + step
+
+
+def test_a_remeasure_that_does_other_work_keeps_the_first_measurement(monkeypatch):
+    catalogue = load_catalogue()
+    _, base = load_campaign(QUICK)
+    scenario = base.replace(duration=2.0, phases=())
+    _spiking_runs(monkeypatch, [50.0, 0.0], perturb_call=1)
+    outcome, _ = evaluate(scenario, "lbsc", catalogue)
+    assert outcome.verdicts["RT-BUDGET"] == "fail"
+    assert "did not repeat the same trajectory" in outcome.metrics["remeasured"]["note"]
+    assert outcome.metrics["remeasured"]["runs"] == 0

@@ -92,6 +92,14 @@ def _idx(rid: str) -> int:
             lambda d: _req(d, "INP-BOUNDS").update(targt=0.1),
             rf"requirement\[{_idx('INP-BOUNDS')}\] \(INP-BOUNDS\)\.targt: unknown key \(did you mean 'target'\?\)",
         ),
+        (
+            lambda d: _req(d, "GP-COV").update(remeasure=2),
+            rf"requirement\[{_idx('GP-COV')}\] \(GP-COV\): remeasure does not apply to monitor 'gp_coverage'",
+        ),
+        (
+            lambda d: _req(d, "RT-BUDGET").update(remeasure=-1),
+            rf"requirement\[{_idx('RT-BUDGET')}\] \(RT-BUDGET\)\.remeasure: -1 is below the minimum 0",
+        ),
         (lambda d: d.update(schema="other"), r"schema 'other' is not supported"),
     ],
 )

@@ -378,6 +378,19 @@ def _requirement_results(
             extras.append(f"{verdicts.count('outside')} scenario(s) outside its envelope excluded")
         if errors:
             extras.append(f"{errors} scenario(s) ended in an error (listed below, not counted)")
+        if req.remeasure:
+            again = [
+                o
+                for o in judged
+                if req.id in o.metrics.get("remeasured", {}).get("first_margins", {})
+            ]
+            if again:
+                cleared = sum(o.verdicts[req.id] == "pass" for o in again)
+                extras.append(
+                    f"{len(again)} scenario(s) over budget in a first run were re-measured "
+                    f"(least CPU time per step over up to {req.remeasure} re-runs); "
+                    f"{cleared} of them were then within it"
+                )
         results.append(
             RequirementResult(
                 id=req.id,

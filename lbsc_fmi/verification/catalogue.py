@@ -51,7 +51,7 @@ _MONITOR_PARAMS: dict[str, tuple[str, ...]] = {
     "clf_decay": ("tolerance", "slack_tolerance", "active_tolerance"),
     "input_bounds": (),
     "qp_solved": (),
-    "step_budget": ("budget",),
+    "step_budget": ("budget", "remeasure"),
     "gp_coverage": ("delta",),
 }
 
@@ -105,6 +105,9 @@ class Requirement:
     slack_tolerance: float | None = spec(None, ge=0.0)
     active_tolerance: float | None = spec(None, ge=0.0)
     budget: float | None = spec(None, gt=0.0)
+    remeasure: int | None = spec(
+        None, ge=0, le=10, doc="re-runs of a scenario that fails a timing requirement"
+    )
     delta: float | None = spec(None, gt=0.0, lt=1.0)
 
     def problems(self) -> list[str]:

@@ -110,6 +110,10 @@ def evaluate(
             verdicts[req.id] = "n/a"
         else:
             verdicts[req.id] = "fail" if m < 0 else "pass"
+    metrics = _metrics(result)
+    remeasured = _remeasure(scenario, controller, catalogue, fmi_version, result, margins, verdicts)
+    if remeasured:
+        metrics["remeasured"] = remeasured
     if "fail" in verdicts.values():
         status = "failed"
     elif "outside" in verdicts.values():
@@ -123,10 +127,61 @@ def evaluate(
         margins=margins,
         verdicts=verdicts,
         envelope_violations=envelope,
-        metrics=_metrics(result),
+        metrics=metrics,
         wall_time=time.perf_counter() - start,
     )
     return outcome, result
+
+
+def _remeasure(
+    scenario: Scenario,
+    controller: str,
+    catalogue: Catalogue,
+    fmi_version: int,
+    result: RunResult,
+    margins: dict[str, float | None],
+    verdicts: dict[str, str],
+) -> dict[str, Any] | None:
+    """Re-run a scenario that failed a timing requirement (``remeasure`` times at most) and
+    judge each step by the least CPU time measured for it: the runs do the same work (the
+    trajectory is bit-identical, checked), and noise from the machine only ever adds time.
+    Updates ``margins``, ``verdicts`` and the run's ``step_cpu_us`` column in place; returns
+    what was done, for the outcome (None when nothing was re-run)."""
+    timing = [
+        r
+        for r in catalogue.requirement
+        if r.monitor == "step_budget" and r.remeasure and verdicts.get(r.id) == "fail"
+    ]
+    if not timing:
+        return None
+    first = {r.id: margins[r.id] for r in timing}
+    cpu = result.trajectory["step_cpu_us"]
+    work = [c for c in result.trajectory.columns if not c.endswith("_us")]
+    runs, note = 0, ""
+    while runs < max(r.remeasure or 0 for r in timing):
+        try:
+            again = run_episode(
+                scenario, make_controller(controller, scenario), slave=_slave(fmi_version)
+            )
+        except Exception as exc:
+            note = f"re-run failed: {type(exc).__name__}: {exc}"
+            break
+        same = again.completed and again.trajectory.n == result.trajectory.n
+        if not same or any(
+            not np.array_equal(again.trajectory[c], result.trajectory[c], equal_nan=True)
+            for c in work
+        ):
+            note = "re-run did not repeat the same trajectory; the first measurement stands"
+            break
+        runs += 1
+        np.minimum(cpu, again.trajectory["step_cpu_us"], out=cpu)
+        for r in timing:
+            m = margin(r, result.trajectory, scenario)
+            margins[r.id] = m
+            verdicts[r.id] = "fail" if m is not None and m < 0 else "pass"
+        if all(verdicts[r.id] == "pass" for r in timing):
+            break
+    return {"runs": runs, "first_margins": first, "note": note}
 
 
 def _error(
