@@ -171,7 +171,7 @@ def _remeasure(
             not np.array_equal(again.trajectory[c], result.trajectory[c], equal_nan=True)
             for c in work
         ):
-            note = "re-run did not repeat the same trajectory; the first measurement stands"
+            note = "a re-run did not repeat the same trajectory; the measurements before it stand"
             break
         runs += 1
         np.minimum(cpu, again.trajectory["step_cpu_us"], out=cpu)
