@@ -8,7 +8,7 @@ from fmpy.util import read_csv
 
 from lbsc_fmi.control.base import Decision
 from lbsc_fmi.control.ccc import CccProblem
-from lbsc_fmi.master.cosim import plant_session, record_columns, run_episode
+from lbsc_fmi.master.cosim import RunResult, plant_session, record_columns, run_episode
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.sensors import V2V_SIGNALS, SensorModel
 from lbsc_fmi.plant.parameters import OUTPUTS
@@ -87,22 +87,32 @@ def test_non_finite_input_is_caught_before_the_fmu(slave):
     assert "non-finite input" in result.reason and result.trajectory.n == 5
 
 
-def test_fmu_error_ends_run_cleanly(slave):
-    """An FMU whose doStep fails mid-run (the wrong communication point, forced)."""
+def _run_with_fault(slave, at: int, fault) -> RunResult:
+    """An episode in which ``fault()`` runs just before the ``at``-th doStep (1-based), after
+    the master has set that step's inputs."""
     original = slave.step
     calls = {"n": 0}
 
-    def failing_step(h):
+    def step(h):
         calls["n"] += 1
-        if calls["n"] == 20:
-            slave.time += 1.0  # the FMU refuses a doStep from a wrong point
+        if calls["n"] == at:
+            fault()
         original(h)
 
-    slave.step = failing_step
+    slave.step = step
     try:
-        result = run_episode(SHORT, Hold(), slave=slave)
+        return run_episode(SHORT, Hold(), slave=slave)
     finally:
         del slave.step
+
+
+def test_fmu_error_ends_run_cleanly(slave):
+    """An FMU whose doStep fails mid-run (the wrong communication point, forced)."""
+
+    def wrong_point():
+        slave.time += 1.0  # the FMU refuses a doStep from a wrong point
+
+    result = _run_with_fault(slave, 20, wrong_point)
     assert result.status == "fmu-error" and result.failed_step == 19
     assert "DoStep returned Error" in result.reason and result.trajectory.n == 20
 
@@ -110,22 +120,13 @@ def test_fmu_error_ends_run_cleanly(slave):
 def test_fmu_discard_ends_run_cleanly(slave):
     """An FMU that discards a step mid-run (its state would overflow: a grade of 1e308 forced
     in after the master set the inputs): the run ends with the FMU's reason, partial record kept."""
-    original = slave.step
     grade = slave.inputs(["g_dtheta"])
-    calls = {"n": 0}
 
-    def discarding_step(h):
-        calls["n"] += 1
-        if calls["n"] == 30:
-            grade.values[0] = 1e308
-            grade.write()
-        original(h)
+    def overflowing_grade():
+        grade.values[0] = 1e308
+        grade.write()
 
-    slave.step = discarding_step
-    try:
-        result = run_episode(SHORT, Hold(), slave=slave)
-    finally:
-        del slave.step
+    result = _run_with_fault(slave, 30, overflowing_grade)
     assert result.status == "fmu-error" and result.failed_step == 29
     assert "DoStep returned Discard" in result.reason and "non-finite" in result.reason
     assert result.trajectory.n == 30 and np.isfinite(result.trajectory["p4"]).all()
