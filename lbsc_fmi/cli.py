@@ -8,38 +8,58 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from lbsc_fmi.errors import LbscError
+
+if TYPE_CHECKING:
+    from lbsc_fmi.binding import ProblemBinding
 
 __all__ = ["main"]
 
 
-def _scenario(path: str | None):  # type: ignore[no-untyped-def]
-    from lbsc_fmi.scenario.model import load_scenario, paper_scenario
+def _binding(args: argparse.Namespace) -> ProblemBinding:
+    from lbsc_fmi.binding import load_problem
 
-    return paper_scenario() if path is None else load_scenario(path)
+    return load_problem(args.problem)
+
+
+def _scenario(args: argparse.Namespace, binding: ProblemBinding) -> Any:
+    """The ``--scenario`` file, or the problem's built-in scenario."""
+    return binding.load_scenario(args.scenario)
+
+
+def _cmd_problems(args: argparse.Namespace) -> int:
+    from lbsc_fmi.binding import available_problems
+
+    for info in available_problems():
+        print(f"{info.name:<8} {info.title}\n         {info.origin}; FMU: {info.fmu}")
+    print("\nAny command takes --problem NAME or --problem path/to/problem.py")
+    return 0
 
 
 def _cmd_fmu_build(args: argparse.Namespace) -> int:
-    from lbsc_fmi.plant.build import build_fmus
+    from lbsc_fmi.plant.build import BUILTIN_MODELS, build_fmus
 
-    for version, path in sorted(build_fmus(force=args.force).items()):
-        print(f"FMI {version}.0: {path}")
+    for model in BUILTIN_MODELS:
+        for version, path in sorted(build_fmus(force=args.force, model=model).items()):
+            print(f"{model} FMI {version}.0: {path}")
     return 0
 
 
 def _cmd_fmu_path(args: argparse.Namespace) -> int:
-    from lbsc_fmi.plant.build import fmu_path
+    from lbsc_fmi.binding import plant_fmu
 
-    print(fmu_path(args.fmi_version))
+    print(plant_fmu(_binding(args), args.fmi_version))
     return 0
 
 
 def _cmd_fmu_info(args: argparse.Namespace) -> int:
-    from lbsc_fmi.plant.build import fmu_path, fmu_variables
+    from lbsc_fmi.binding import plant_fmu
+    from lbsc_fmi.plant.build import fmu_variables
     from lbsc_fmi.plant.fmu import open_fmu
 
-    path = Path(args.path) if args.path else fmu_path(args.fmi_version)
+    path = Path(args.path) if args.path else plant_fmu(_binding(args), args.fmi_version)
     info = open_fmu(path)
     print(f"{path}\nFMI {info.fmi_version}, model {info.model_identifier}, token {info.token}")
     print(f"SHA-256 {info.sha256}\n")
@@ -57,12 +77,17 @@ def _cmd_fmu_info(args: argparse.Namespace) -> int:
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from lbsc_fmi.experiments import simulate
 
+    binding = _binding(args)
     result, summary = simulate(
-        _scenario(args.scenario), args.controller, args.out, fmi_version=args.fmi_version
+        _scenario(args, binding),
+        args.controller,
+        args.out,
+        problem=binding,
+        fmi_version=args.fmi_version,
     )
-    print(
-        json.dumps({k: summary[k] for k in ("controller", "status", "min_headway", "max_headway")})
-    )
+    shown = ("problem", "controller", "status", "mae", "safety_violation_steps")
+    ranges = [k for k in summary if k.startswith(("min_", "max_"))]
+    print(json.dumps({k: summary[k] for k in (*shown, *ranges)}))
     print(f"wrote {Path(args.out) / 'trajectory.csv'} and {Path(args.out) / 'summary.json'}")
     if not result.completed:
         print(f"run ended early at step {result.failed_step}: {result.reason}", file=sys.stderr)
@@ -73,7 +98,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> int:
     from lbsc_fmi.experiments import compare, format_phase_table
 
-    results = compare(_scenario(args.scenario), args.out, fmi_version=args.fmi_version)
+    binding = _binding(args)
+    results = compare(
+        _scenario(args, binding), args.out, problem=binding, fmi_version=args.fmi_version
+    )
     print(format_phase_table({name: summary for name, (_, summary) in results.items()}))
     print(f"\nwrote {Path(args.out) / 'summary.json'}")
     return 0 if all(r.completed for r, _ in results.values()) else 1
@@ -99,6 +127,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         fresh=args.fresh,
         progress=False if args.no_progress else None,
         fmi_version=args.fmi_version,
+        problem=args.problem,
     )
     report = run_campaign(options)
     files = write_campaign_report(report, args.out)
@@ -137,10 +166,14 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from lbsc_fmi.verification.catalogue import load_catalogue
     from lbsc_fmi.verification.evaluate import evaluate
 
-    scenario, controller, failing = load_replay(args.file)
-    catalogue = load_catalogue(args.catalogue)
+    binding, scenario, controller, failing = load_replay(args.file, args.problem)
+    catalogue = load_catalogue(args.catalogue, binding)
     outcome, _ = evaluate(
-        scenario, args.controller or controller, catalogue, fmi_version=args.fmi_version
+        scenario,
+        args.controller or controller,
+        catalogue,
+        problem=binding,
+        fmi_version=args.fmi_version,
     )
     print(f"{scenario.name}: controller {args.controller or controller}, status {outcome.status}")
     if outcome.error:
@@ -164,15 +197,15 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from lbsc_fmi.experiments import format_phase_table, paper_report
+    from lbsc_fmi.experiments import format_phase_table, problem_report
 
-    if not args.paper:
-        print(
-            "lbsc-fmi report: only --paper is available (campaign reports come from `lbsc-fmi verify`)",
-            file=sys.stderr,
-        )
-        return 2
-    result = paper_report(args.out, scenario=_scenario(args.scenario), fmi_version=args.fmi_version)
+    binding = _binding(args)
+    result = problem_report(
+        args.out,
+        problem=binding,
+        scenario=_scenario(args, binding),
+        fmi_version=args.fmi_version,
+    )
     print(format_phase_table(result["summaries"]))
     print()
     for claim in result["claims"]:
@@ -185,7 +218,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from lbsc_fmi import bench
 
-    figures = bench.run(args.target, repeats=args.repeats)
+    figures = bench.run(args.target, repeats=args.repeats, problem=args.problem)
     if args.json:
         print(json.dumps(figures))
     else:
@@ -200,22 +233,34 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="lbsc-fmi", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
+    def problem_arg(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--problem",
+            help="a problem name (`lbsc-fmi problems`) or a problem file; default: ccc",
+        )
+
     fmu = sub.add_parser("fmu", help="build and inspect the plant FMU").add_subparsers(
         dest="fmu_command", required=True
     )
     p = fmu.add_parser("build", help="build both FMUs (cached) and print their paths")
     p.add_argument("--force", action="store_true", help="rebuild even if cached")
     p.set_defaults(func=_cmd_fmu_build)
-    p = fmu.add_parser("path", help="print the path of the built FMU, nothing else")
+    p = fmu.add_parser("path", help="print the path of the problem's plant FMU, nothing else")
+    problem_arg(p)
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
     p.set_defaults(func=_cmd_fmu_path)
     p = fmu.add_parser("info", help="variables with causality, unit and start value")
-    p.add_argument("path", nargs="?", help="an FMU file (default: the built plant FMU)")
+    p.add_argument("path", nargs="?", help="an FMU file (default: the problem's plant FMU)")
+    problem_arg(p)
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
     p.set_defaults(func=_cmd_fmu_info)
 
+    p = sub.add_parser("problems", help="list the available problems")
+    p.set_defaults(func=_cmd_problems)
+
     def scenario_args(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--scenario", help="scenario TOML file (default: the paper scenario)")
+        problem_arg(p)
+        p.add_argument("--scenario", help="scenario TOML file (default: the problem's own)")
         p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
         p.add_argument("--out", required=True, help="output directory")
 
@@ -239,12 +284,9 @@ def _parser() -> argparse.ArgumentParser:
         "--workers", type=int, default=os.cpu_count() or 1, help="local worker processes"
     )
     p.add_argument("--scheduler", help="address of a Dask scheduler to run on instead")
-    p.add_argument(
-        "--campaign", help="campaign file (default: verification/campaigns/default.toml)"
-    )
-    p.add_argument(
-        "--catalogue", help="requirement catalogue (default: verification/requirements.toml)"
-    )
+    problem_arg(p)
+    p.add_argument("--campaign", help="campaign file (default: the problem's)")
+    p.add_argument("--catalogue", help="requirement catalogue (default: the problem's)")
     p.add_argument("--seed", type=int, help="override the campaign's seed")
     p.add_argument("--duration", type=float, help="override the episode length [s] (quick runs)")
     p.add_argument("--database", help="hypothesis example database (default: .lbsc-fmi/hypothesis)")
@@ -258,21 +300,23 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser("replay", help="re-run one counterexample and print its margins")
     p.add_argument("file", help="a replay file written by `lbsc-fmi verify`")
     p.add_argument("--controller", choices=CONTROLLERS, help="override the file's controller")
-    p.add_argument(
-        "--catalogue", help="requirement catalogue (default: verification/requirements.toml)"
-    )
+    p.add_argument("--problem", help="override the file's problem (a name or a problem file)")
+    p.add_argument("--catalogue", help="requirement catalogue (default: the problem's)")
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
     p.set_defaults(func=_cmd_replay)
 
-    p = sub.add_parser("report", help="the paper-reproduction report")
+    p = sub.add_parser("report", help="the reproduction report of a problem's scenario")
     p.add_argument(
-        "--paper", action="store_true", help="run the four controllers on the paper scenario"
+        "--paper",
+        action="store_true",
+        help="the problem's built-in scenario (the default; for ccc, the paper's)",
     )
     scenario_args(p)
     p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("bench", help="speed figures (run on demand)")
-    p.add_argument("target", choices=("plant", "controller", "campaign"))
+    p.add_argument("target", choices=("plant", "controller", "campaign", "qp"))
+    problem_arg(p)
     p.add_argument("--json", action="store_true", help="one JSON line")
     p.add_argument("--repeats", type=int, default=5)
     p.set_defaults(func=_cmd_bench)

@@ -162,6 +162,15 @@ def _load_value(tp: Any, data: Any, path: str, meta: Mapping[str, Any]) -> Any:
             hint = f" (did you mean {close[0]!r}?)" if close else ""
             raise _fail(path, f"{data!r} is not one of {list(choices)}{hint}")
         return data
+    if origin is dict:
+        key_type, value_type = get_args(tp)
+        if key_type is not str:
+            raise TypeError(f"schema: mapping keys must be str at {path}")
+        if not isinstance(data, Mapping):
+            raise _fail(path, f"expected a table, got {type(data).__name__}")
+        return {
+            str(k): _load_value(value_type, v, _join(path, str(k)), meta) for k, v in data.items()
+        }
     if origin is tuple:
         args = get_args(tp)
         if not isinstance(data, list | tuple):

@@ -17,14 +17,27 @@ from pathlib import Path
 import pytest
 import tomli_w
 
-from lbsc_fmi.scenario.model import scenario_to_dict
-from lbsc_fmi.verification.campaign import CampaignOptions, load_campaign, load_replay, run_campaign
-from lbsc_fmi.verification.catalogue import default_catalogue_path, load_catalogue
+from lbsc_fmi.problems.ccc import binding
+from lbsc_fmi.scenario import scenario_to_dict
+from lbsc_fmi.verification.campaign import CampaignOptions, load_replay, run_campaign
+from lbsc_fmi.verification.campaign import load_campaign as _load_campaign
+from lbsc_fmi.verification.catalogue import load_catalogue as _load_catalogue
 from lbsc_fmi.verification.evaluate import evaluate, evaluate_task
 from lbsc_fmi.verification.executors import LocalExecutor, WorkerDied
+from lbsc_fmi.verification.tasks import EvaluationTask
+from lbsc_fmi.verification.verdicts import requirement_results
 
 QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
 CLI = [sys.executable, "-m", "lbsc_fmi.cli"]
+CCC = binding()
+
+
+def load_catalogue(path=None):
+    return _load_catalogue(path, CCC)
+
+
+def load_campaign(path=None):
+    return _load_campaign(path, CCC)
 
 
 def _cli(*args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
@@ -67,7 +80,7 @@ def test_weakened_controller_fails_search_with_shrunk_replayable_counterexample(
     command = run.stdout.splitlines()[run.stdout.splitlines().index(line) + 1].strip()
     assert command.startswith("lbsc-fmi replay ")
     replay_file = command.split(" ", 2)[2]
-    scenario, controller, failing = load_replay(replay_file)
+    _, scenario, controller, failing = load_replay(replay_file)
     assert controller == "cbf-clf-qp" and "SAF-H1" in failing
     # shrunk: one lead segment at most, no faults, no noise
     assert len(scenario.lead) <= 1 and not scenario.sensors.faults
@@ -95,7 +108,7 @@ def test_weakened_controller_fails_search_with_shrunk_replayable_counterexample(
 def _deterministic_catalogue(tmp_path: Path) -> Path:
     """The default catalogue without its wall-clock requirement (RT-BUDGET): counts that
     depend on how loaded the machine is cannot be compared between two runs."""
-    data = tomllib.loads(default_catalogue_path().read_text())
+    data = tomllib.loads(CCC.catalogue.read_text())
     data["requirement"] = [r for r in data["requirement"] if r.get("deterministic", True)]
     path = tmp_path / "requirements.toml"
     path.write_text(tomli_w.dumps(data))
@@ -202,7 +215,7 @@ def test_dask_local_cluster_gives_the_local_results(tmp_path):
 
 def test_an_error_is_recorded_and_the_campaign_goes_on(tmp_path, monkeypatch):
     catalogue = load_catalogue()
-    _, base = load_campaign(QUICK)
+    _, _, base = load_campaign(QUICK)
     scenario = base.replace(duration=2.0, phases=())
 
     class Boom:
@@ -222,14 +235,16 @@ def test_an_error_is_recorded_and_the_campaign_goes_on(tmp_path, monkeypatch):
     assert result is not None and result.trajectory.n == 0
     # a task whose scenario is broken: an error outcome, not an exception
     broken = evaluate_task(
-        {
-            "key": "k",
-            "controller": "lbsc",
-            "scenario": {"name": "x", "duration": -1},
-            "catalogue": catalogue.to_dict(),
-        }
+        EvaluationTask(
+            key="k",
+            index=3,
+            controller="lbsc",
+            scenario={"name": "x", "duration": -1},
+            catalogue=catalogue.to_dict(),
+        )
     )
-    assert broken["status"] == "error" and "duration" in broken["error"]
+    assert broken.status == "error" and broken.error and "duration" in broken.error
+    assert (broken.key, broken.name, broken.index) == ("k", "x", 3)
 
 
 def _die_or_echo(task: dict) -> dict:
@@ -267,7 +282,7 @@ def test_replay_file_of_a_statistical_failure(tmp_path):
     )
     failed = [o for o in report.scenarios if o.status == "failed"]
     assert failed, "the nominal-model controller should fail some of these scenarios"
-    scenario, controller, failing = load_replay(tmp_path / failed[0].replay_file)
+    _, scenario, controller, failing = load_replay(tmp_path / failed[0].replay_file)
     assert scenario_to_dict(scenario) == failed[0].scenario and controller == "cbf-clf-qp"
     assert failing == [rid for rid, v in failed[0].verdicts.items() if v == "fail"]
 
@@ -295,7 +310,7 @@ def _spiking_runs(monkeypatch, spikes: list[float], perturb_call: int | None = N
 
 def test_timing_failure_is_remeasured_and_noise_does_not_fail(monkeypatch):
     catalogue = load_catalogue()
-    _, base = load_campaign(QUICK)
+    _, _, base = load_campaign(QUICK)
     scenario = base.replace(duration=2.0, phases=())
     calls = _spiking_runs(monkeypatch, [50.0, 0.0])  # one spike in the first run only
     outcome, result = evaluate(scenario, "lbsc", catalogue)
@@ -305,10 +320,8 @@ def test_timing_failure_is_remeasured_and_noise_does_not_fail(monkeypatch):
     assert again["first_margins"]["RT-BUDGET"] < -29.0  # the spike was seen, and is on record
     assert outcome.margins["RT-BUDGET"] > 0.0
     assert result.trajectory["step_cpu_us"].max() < 20_000.0  # least per step over the runs
-    from lbsc_fmi.verification.campaign import _requirement_results
-
     rt = next(
-        r for r in _requirement_results(catalogue, [outcome], "statistical") if r.id == "RT-BUDGET"
+        r for r in requirement_results(catalogue, [outcome], "statistical") if r.id == "RT-BUDGET"
     )
     assert "1 scenario(s) over budget in a first run were re-measured" in rt.evidence
     assert "1 of them were then within it" in rt.evidence
@@ -316,7 +329,7 @@ def test_timing_failure_is_remeasured_and_noise_does_not_fail(monkeypatch):
 
 def test_a_step_over_budget_every_time_fails_after_the_remeasures(monkeypatch):
     catalogue = load_catalogue()
-    _, base = load_campaign(QUICK)
+    _, _, base = load_campaign(QUICK)
     scenario = base.replace(duration=2.0, phases=())
     calls = _spiking_runs(monkeypatch, [50.0, 40.0, 30.0])
     outcome, _ = evaluate(scenario, "lbsc", catalogue)
@@ -328,7 +341,7 @@ def test_a_step_over_budget_every_time_fails_after_the_remeasures(monkeypatch):
 
 def test_a_remeasure_that_does_other_work_keeps_the_first_measurement(monkeypatch):
     catalogue = load_catalogue()
-    _, base = load_campaign(QUICK)
+    _, _, base = load_campaign(QUICK)
     scenario = base.replace(duration=2.0, phases=())
     _spiking_runs(monkeypatch, [50.0, 0.0], perturb_call=1)
     outcome, _ = evaluate(scenario, "lbsc", catalogue)

@@ -9,7 +9,8 @@ import pytest
 from fmpy.util import read_csv
 
 from lbsc_fmi.cli import main
-from lbsc_fmi.scenario.model import paper_scenario, save_scenario
+from lbsc_fmi.problems.ccc import paper_scenario
+from lbsc_fmi.scenario import save_scenario
 
 SUMMARY_KEYS = {
     "phases", "min_headway", "max_headway", "safety_violation_steps", "gp_coverage",

@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from lbsc_fmi import ConfigError
-from lbsc_fmi.control.ccc import CccProblem
 from lbsc_fmi.control.constraints import AffineModel, Barrier, ControlLyapunovFunction, ErrorBound
 from lbsc_fmi.control.lbsc import LbscController
 from lbsc_fmi.control.problem import model_error
 from lbsc_fmi.plant.parameters import OUTPUTS
-from lbsc_fmi.scenario.model import GpDesign, paper_scenario
+from lbsc_fmi.problems.ccc import CccProblem, paper_scenario
+from lbsc_fmi.scenario import GpDesign
 
 PAPER = paper_scenario()
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import glob
 import multiprocessing
 import os
+import re
 import shutil
 import tempfile
 import zipfile
@@ -14,6 +15,7 @@ import numpy as np
 import pytest
 
 from lbsc_fmi import (
+    ConfigError,
     FmuError,
     FmuFileError,
     FmuStepError,
@@ -258,3 +260,41 @@ def test_copy_of_fmu_is_independent(tmp_path, clean_tmp):
         a.step(1.0)
         b.step(1.0)
         assert ya.read()[0] > yb.read()[0]
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_directional_derivative_refusals_are_named(version, clean_tmp):
+    """What getDirectionalDerivative refuses reaches the caller as one clear error each."""
+    with FmuSlave(fmu_path(version)) as slave:
+        with pytest.raises(FmuStepError, match="must not be called in Instantiated"):
+            slave.jacobian(["a4"], ["u4"])
+        slave.initialize()
+        jac = slave.jacobian(["F4", "a4", "p4"], ["u4"])
+        np.testing.assert_array_equal(jac, [[1.0], [1.0 / PlantParameters().M], [0.0]])
+        with pytest.raises(ConfigError, match="one seed value per known"):
+            slave.directional_derivative(["a4"], ["u4", "v4"], [1.0])
+        with pytest.raises(FmuVariableError, match="'u9'"):
+            slave.jacobian(["a4"], ["u9"])
+        with pytest.raises(FmuStepError, match=r"known M .*not a continuous state"):
+            slave.jacobian(["a4"], ["M"])
+        with pytest.raises(FmuStepError, match=r"unknown u4 .*not a state, an output"):
+            slave.jacobian(["u4"], ["v4"])
+        with pytest.raises(FmuStepError, match="non-finite seed"):
+            slave.directional_derivative(["a4"], ["u4"], [np.nan])
+        assert slave.jacobian([], ["u4"]).shape == (0, 1)
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_fmu_without_directional_derivatives(version, tmp_path, clean_tmp):
+    """The capability flag is honoured: no FMI call when the FMU does not declare it."""
+    with zipfile.ZipFile(fmu_path(version)) as z:
+        md = re.sub(
+            rb'providesDirectionalDerivatives?="true"',
+            lambda match: match.group(0).replace(b"true", b"false"),
+            z.read("modelDescription.xml"),
+        )
+    bad = _rewrite(fmu_path(version), tmp_path / "no-dd.fmu", replace={"modelDescription.xml": md})
+    with FmuSlave(bad) as slave:
+        slave.initialize()
+        with pytest.raises(FmuError, match="does not provide directional derivatives"):
+            slave.jacobian(["a4"], ["u4"])

@@ -7,12 +7,14 @@ import pytest
 from fmpy.util import read_csv
 
 from lbsc_fmi.control.base import Decision
-from lbsc_fmi.control.ccc import CccProblem
-from lbsc_fmi.master.cosim import RunResult, plant_session, record_columns, run_episode
+from lbsc_fmi.master.cosim import RunResult, plant_session, run_episode
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.master.sensors import V2V_SIGNALS, SensorModel
+from lbsc_fmi.master.sensors import SensorModel
 from lbsc_fmi.plant.parameters import OUTPUTS
-from lbsc_fmi.scenario.model import Fault, Sensors, paper_scenario
+from lbsc_fmi.problems.ccc import V2V_SIGNALS, CccProblem, binding, paper_scenario
+from lbsc_fmi.scenario import Fault, Sensors
+
+CCC = binding()
 
 SHORT = paper_scenario().replace(duration=4.0, phases=())
 
@@ -141,7 +143,7 @@ def test_sensor_noise_and_faults():
         Fault(kind="stuck", start=2.0, duration=0.4, signal="v4"),
         Fault(kind="delay", start=3.0, duration=0.5, delay=0.1),
     )
-    model = SensorModel(Sensors(faults=faults), n, 0.02)
+    model = SensorModel(Sensors(faults=faults), CCC.measurements, n, 0.02)
     v2v = [OUTPUTS.index(s) for s in V2V_SIGNALS]
     v4 = OUTPUTS.index("v4")
     y = model.measure(60, history)  # inside the dropout (steps 50..74): frozen at step 49
@@ -151,7 +153,7 @@ def test_sensor_noise_and_faults():
     y = model.measure(160, history)  # V2V 5 steps late
     assert np.all(y[v2v] == 155) and y[v4] == 160
     assert np.all(model.measure(199, history) == 199)
-    noisy = SensorModel(Sensors(velocity_noise=0.5, seed=3), n, 0.02)
+    noisy = SensorModel(Sensors(velocity_noise=0.5, seed=3), CCC.measurements, n, 0.02)
     samples = np.array([noisy.measure(k, np.zeros((n, len(OUTPUTS)))) for k in range(n)])
     assert samples[:, v4].std() == pytest.approx(0.5, rel=0.15)
     assert np.all(samples[:, OUTPUTS.index("p3")] == 0.0)  # positions carry no velocity noise
@@ -170,7 +172,7 @@ def test_controller_sees_measurements_master_records_truth(slave):
 
 
 def test_trajectory_csv_round_trip(tmp_path):
-    traj = Trajectory(record_columns(CccProblem(SHORT)), 3)
+    traj = Trajectory(CCC.record_schema(CccProblem(SHORT)).columns, 3)
     traj.data[:] = np.arange(3 * len(traj.columns)).reshape(3, -1) / 7.0
     traj.n = 3
     back = Trajectory.from_csv(traj.to_csv(tmp_path / "t.csv"))

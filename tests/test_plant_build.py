@@ -1,4 +1,5 @@
-"""lbsc_fmi.plant.build: cached, concurrent-safe, source-keyed compilation of the plant FMUs."""
+"""lbsc_fmi.plant.build: cached, concurrent-safe, source-keyed compilation of the plant FMUs
+(every built-in model, FMI 2.0 and 3.0)."""
 
 from __future__ import annotations
 
@@ -16,9 +17,11 @@ from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
 import lbsc_fmi.plant.build as build
+import lbsc_fmi.plant.fmu_sources as fmu_sources
 from lbsc_fmi._resources import fmu_sources_dir
 from lbsc_fmi.errors import BuildError, ConfigError
 from lbsc_fmi.plant.parameters import PlantParameters
+from lbsc_fmi.problems.acc.plant import AccPlantParameters
 
 
 @pytest.fixture
@@ -32,7 +35,7 @@ def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
 def sources(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """A private copy of fmus/ that the build reads instead of the real one."""
     copy = Path(shutil.copytree(fmu_sources_dir(), tmp_path / "fmus"))
-    monkeypatch.setattr(build, "fmu_sources_dir", lambda: copy)
+    monkeypatch.setattr(fmu_sources, "fmu_sources_dir", lambda: copy)
     return copy
 
 
@@ -40,10 +43,15 @@ def _sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
-def test_rejects_unknown_fmi_versions() -> None:
+def test_rejects_unknown_fmi_versions_and_models() -> None:
     for bad in (1, 4, True, "2"):
         with pytest.raises(ConfigError, match="fmi_version"):
             build.fmu_path(bad)  # type: ignore[arg-type]
+    for model in ("NoSuchPlant", "common", "../fmus", "", "third_party"):
+        with pytest.raises(ConfigError, match="model"):
+            build.fmu_path(2, model)
+    with pytest.raises(ConfigError, match="CCCPlant"):  # the error lists the models there are
+        build.build_fmus(model="NoSuchPlant")
 
 
 def test_cache_location(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
@@ -64,56 +72,79 @@ def test_platform_names_match_fmpy() -> None:
     assert build.binary_platform(3) == fmpy.platform_tuple
 
 
-def test_builds_both_versions_into_the_cache(cache: Path) -> None:
+def test_builds_every_model_and_version_into_the_cache(cache: Path) -> None:
     paths = build.build_fmus()
-    assert sorted(paths) == [2, 3]
-    for version, path in paths.items():
+    assert build.BUILTIN_MODELS == ("CCCPlant", "ACCPlant")
+    assert sorted(paths) == sorted((m, v) for m in build.BUILTIN_MODELS for v in (2, 3))
+    for (model, version), path in paths.items():
         assert path.is_file() and cache in path.parents
-        assert f"fmi{version}" in path.parent.name
+        assert path.name == f"{model}.fmu" and path.parent.name.startswith(f"{model}-fmi{version}-")
         assert validate_fmu(str(path)) == []
-        assert build.fmu_path(version) == path
+        assert read_model_description(str(path)).guid == build.instantiation_token(model)
+        assert build.fmu_path(version, model) == path
+        assert build.build_fmus(model=model)[version] == path
+    assert build.fmu_path(3) == paths["CCCPlant", 3]  # the default model
+    assert len({build.instantiation_token(m) for m in build.BUILTIN_MODELS}) == 2
     # Nothing half-built or temporary is left behind.
     leftovers = [p.name for p in cache.rglob("*") if p.name.startswith(".build-")]
     assert leftovers == []
 
 
-def test_build_is_reproducible(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.parametrize("model", ["CCCPlant", "ACCPlant"])
+def test_build_is_reproducible(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, model: str) -> None:
     monkeypatch.setenv("LBSC_FMI_CACHE", str(tmp_path / "one"))
-    first = build.build_fmus()
+    first = build.build_fmus(model=model)
     monkeypatch.setenv("LBSC_FMI_CACHE", str(tmp_path / "two"))
-    second = build.build_fmus()
+    second = build.build_fmus(model=model)
     for version in (2, 3):
         assert first[version] != second[version]
         assert _sha256(first[version]) == _sha256(second[version])
 
 
 def test_force_rebuilds_atomically(cache: Path) -> None:
-    path = build.fmu_path(2)
+    path = build.fmu_path(2, "ACCPlant")
     inode = path.stat().st_ino
-    again = build.build_fmus(force=True)[2]
+    again = build.build_fmus(force=True, model="ACCPlant")[2]
     assert again == path
     assert path.stat().st_ino != inode  # replaced by rename, not rewritten in place
     assert validate_fmu(str(path)) == []
 
 
-def test_changed_sources_rebuild_with_a_new_token(cache: Path, sources: Path) -> None:
-    old_token = build.instantiation_token()
+@pytest.mark.parametrize(
+    ("changed", "rebuilt"),
+    [
+        ("CCCPlant/sources/model.c", {"CCCPlant"}),
+        ("ACCPlant/sources/model.c", {"ACCPlant"}),
+        ("common/sources/fmu_core.c", {"CCCPlant", "ACCPlant"}),
+    ],
+)
+def test_changed_sources_rebuild_with_a_new_token(
+    cache: Path, sources: Path, changed: str, rebuilt: set[str]
+) -> None:
+    """Each model's token covers its own files and the shared ones, and only those."""
+    models = build.BUILTIN_MODELS
+    old_tokens = {m: build.instantiation_token(m) for m in models}
     old = build.build_fmus()
-    model_c = sources / "CCCPlant" / "sources" / "model.c"
-    model_c.write_text(model_c.read_text() + "\n/* a harmless change */\n")
-    new_token = build.instantiation_token()
-    assert new_token != old_token
+    source = sources / changed
+    source.write_text(source.read_text() + "\n/* a harmless change */\n")
+    new_tokens = {m: build.instantiation_token(m) for m in models}
+    assert {m for m in models if new_tokens[m] != old_tokens[m]} == rebuilt
     new = build.build_fmus()
-    for version in (2, 3):
-        assert new[version] != old[version]
-        md = read_model_description(str(new[version]))
-        assert md.guid == new_token
-        with zipfile.ZipFile(new[version]) as zf:
-            assert f'"{new_token}"' in zf.read("sources/CCCPlant_token.h").decode()
-            assert "a harmless change" in zf.read("sources/model.c").decode()
-        assert validate_fmu(str(new[version])) == []
-        # The old FMU is still intact in its own cache entry.
-        assert read_model_description(str(old[version])).guid == old_token
+    for model in models:
+        for version in (2, 3):
+            key = (model, version)
+            assert (new[key] != old[key]) == (model in rebuilt)
+            if model not in rebuilt:
+                continue
+            md = read_model_description(str(new[key]))
+            assert md.guid == new_tokens[model]
+            with zipfile.ZipFile(new[key]) as zf:
+                header = zf.read(f"sources/{model}_token.h").decode()
+                assert f'"{new_tokens[model]}"' in header
+                assert "a harmless change" in zf.read(f"sources/{Path(changed).name}").decode()
+            assert validate_fmu(str(new[key])) == []
+            # The old FMU is still intact in its own cache entry.
+            assert read_model_description(str(old[key])).guid == old_tokens[model]
 
 
 def test_missing_compiler_is_a_build_error(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -134,12 +165,16 @@ def test_compile_error_names_command_and_stderr(
     assert "error" in message  # the compiler's stderr
     assert not list(cache.rglob("*.fmu"))  # no half-written FMU
     assert not [p for p in cache.iterdir() if p.is_dir()]  # nor an empty cache entry
+    assert validate_fmu(str(build.fmu_path(3, "ACCPlant"))) == []  # another model builds
 
 
 def test_incomplete_sources_are_a_build_error(cache: Path, sources: Path) -> None:
     (sources / "third_party" / "fmi" / "fmi3Functions.h").unlink()
     with pytest.raises(BuildError, match=r"fmi3Functions\.h"):
         build.build_fmus()
+    (sources / "ACCPlant" / "buildDescription.xml").unlink()
+    with pytest.raises(BuildError, match=r"ACCPlant FMU sources are incomplete.*buildDescription"):
+        build.fmu_path(2, "ACCPlant")
 
 
 def test_concurrent_builds_share_one_result(cache: Path) -> None:
@@ -147,7 +182,7 @@ def test_concurrent_builds_share_one_result(cache: Path) -> None:
         """
         from lbsc_fmi.plant.build import build_fmus
         paths = build_fmus()
-        print(paths[2], paths[3])
+        print(*sorted(map(str, paths.values())))
         """
     )
     env = dict(os.environ, LBSC_FMI_CACHE=str(cache))
@@ -160,7 +195,7 @@ def test_concurrent_builds_share_one_result(cache: Path) -> None:
     assert all(out == outputs[0] for out in outputs)
     for path in outputs[0]:
         assert validate_fmu(path) == []
-    assert len(list(cache.rglob("*.fmu"))) == 2
+    assert len(list(cache.rglob("*.fmu"))) == 4
     assert not [p for p in cache.rglob("*") if p.name.startswith(".build-")]
 
 
@@ -174,6 +209,9 @@ def test_variable_table(cache: Path) -> None:
     assert rows["time"].causality == "independent"
     names2 = [row.name for row in build.fmu_variables(build.fmu_path(2))]
     assert "time" not in names2 and "der(v4)" in names2
+    acc = {row.name: row for row in build.fmu_variables(fmi_version=2, model="ACCPlant")}
+    assert acc["v_lead"].causality == "input" and acc["v_lead"].start == 13.89
+    assert acc["m"].unit == "kg" and acc["m"].start == AccPlantParameters().m
 
 
 def test_variable_table_of_a_non_fmu_is_an_fmu_file_error(tmp_path: Path) -> None:

@@ -1,62 +1,111 @@
-"""Cross-check of the plant FMU against an independent reference (fmi-cross-check style).
+"""Cross-check of the plant FMUs against independent references (fmi-cross-check style).
 
-``fmus/CCCPlant/CCCPlant_in.csv`` (inputs) and ``CCCPlant_ref.opt`` (experiment) are the
-cross-check case; ``CCCPlant_ref.csv`` is produced by an independent Python model of the plant.
-When it exists, the FMU's result must match it within 1e-6 m and 1e-7 m/s. The rule by which
-fmpy applies the CSV inputs to a co-simulation FMU is written down in ``fmus/README.md`` and
-checked here against what the FMU actually received.
+``fmus/<Model>/<Model>_in.csv`` (inputs) and ``<Model>_ref.opt`` (experiment) are each model's
+cross-check case; ``<Model>_ref.csv`` is produced by an independent Python model of the plant
+(lbsc_fmi.plant.reference, lbsc_fmi.problems.acc.reference). The FMU's result must match it
+within 1e-6 m and 1e-7 m/s. The rule by which fmpy applies the CSV inputs to a co-simulation
+FMU is written down in ``fmus/README.md`` and checked here against what the FMU received.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import pytest
 from fmpy import simulate_fmu
 from fmpy.util import read_csv
+from plant_cases import ACC, CCC, PlantCase
 
 from lbsc_fmi._resources import fmu_sources_dir
 from lbsc_fmi.plant.build import fmu_path
 from lbsc_fmi.plant.crosscheck import input_rule, read_opt, reference_table
-from lbsc_fmi.plant.parameters import INPUTS, OUTPUTS, PlantParameters
+from lbsc_fmi.plant.parameters import INPUTS, PlantParameters
+from lbsc_fmi.problems.acc.reference import crosscheck_inputs, crosscheck_reference
 
-CASE = fmu_sources_dir() / "CCCPlant"
-IN_CSV = CASE / "CCCPlant_in.csv"
-REF_OPT = CASE / "CCCPlant_ref.opt"
-REF_CSV = CASE / "CCCPlant_ref.csv"
 P = PlantParameters()
 
 # Tolerances against the reference (absolute, per unit).
-TOLERANCES = {"p": 1e-6, "headway": 1e-6, "v": 1e-7, "a": 1e-6, "F": 1e-3}
+TOLERANCES = {"m": 1e-6, "m/s": 1e-7, "m/s2": 1e-6, "N": 1e-3}
 
 
-def simulate(fmi_version: int) -> np.ndarray:
-    opt = read_opt()
+def _ccc_held_inputs(table: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """The documented rule (fmus/README.md) at t_k, as lbsc_fmi.plant.crosscheck states it."""
+    return np.array([input_rule(table, 0.0)] + [input_rule(table, t) for t in times[:-1]])
+
+
+def _acc_held_inputs(table: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """What the ACC reference model is fed (fmpy's own rule, row 0 the first CSV row)."""
+    del table
+    _, inputs = crosscheck_inputs()
+    assert len(inputs) == len(times) - 1
+    return np.vstack([inputs[:1], inputs])
+
+
+@dataclass(frozen=True)
+class Case:
+    plant: PlantCase
+    held_inputs: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    fresh_reference: Callable[[], np.ndarray]
+
+    @property
+    def model(self) -> str:
+        return self.plant.model
+
+    def file(self, suffix: str) -> Path:
+        return fmu_sources_dir() / self.model / f"{self.model}{suffix}"
+
+    def __str__(self) -> str:
+        return self.model
+
+
+CASES = (
+    Case(CCC, _ccc_held_inputs, reference_table),
+    Case(ACC, _acc_held_inputs, crosscheck_reference),
+)
+each_case = pytest.mark.parametrize("case", CASES, ids=str)
+
+
+def simulate(case: Case, fmi_version: int) -> np.ndarray:
+    opt = read_opt(case.file("_ref.opt"))
     return simulate_fmu(
-        str(fmu_path(fmi_version)),
+        str(fmu_path(fmi_version, case.model)),
         fmi_type="CoSimulation",
-        input=read_csv(IN_CSV),
+        input=read_csv(case.file("_in.csv")),
         start_time=opt["StartTime"],
         stop_time=opt["StopTime"],
         step_size=opt["StepSize"],
         relative_tolerance=opt["RelTol"],
         output_interval=opt["OutputInterval"],
-        output=[*OUTPUTS, *INPUTS],
+        output=[*case.plant.outputs, *case.plant.inputs],
     )
 
 
-@pytest.fixture(scope="module")
-def result() -> np.ndarray:
-    return simulate(2)
+_RESULTS: dict[str, np.ndarray] = {}
 
 
-def test_case_files_are_well_formed() -> None:
-    assert IN_CSV.stat().st_size < 100_000
-    assert IN_CSV.read_text().splitlines()[0] == "time," + ",".join(INPUTS)
-    table = read_csv(IN_CSV)
-    opt = read_opt()
-    assert opt == {
+def fmi2_result(case: Case) -> np.ndarray:
+    """The FMI 2.0 run of the case (once per model)."""
+    if case.model not in _RESULTS:
+        _RESULTS[case.model] = simulate(case, 2)
+    return _RESULTS[case.model]
+
+
+@pytest.fixture
+def result(case: Case) -> np.ndarray:
+    return fmi2_result(case)
+
+
+@each_case
+def test_case_files_are_well_formed(case: Case) -> None:
+    assert case.file("_in.csv").stat().st_size < 100_000
+    header = case.file("_in.csv").read_text().splitlines()[0]
+    assert header == "time," + ",".join(case.plant.inputs)
+    table = read_csv(case.file("_in.csv"))
+    assert read_opt(case.file("_ref.opt")) == {
         "StartTime": 0.0,
         "StopTime": 100.0,
         "StepSize": 0.02,
@@ -69,8 +118,12 @@ def test_case_files_are_well_formed() -> None:
     # Jumps are duplicate pairs, never triples, and every row lies on the 0.1 s grid.
     assert not np.any((np.diff(t)[:-1] == 0) & (np.diff(t)[1:] == 0))
     assert np.allclose(np.round(t * 10.0) / 10.0, t, rtol=0, atol=1e-9)
-    for name in INPUTS:
+    for name in case.plant.inputs:
         assert np.all(np.isfinite(table[name]))
+
+
+def test_ccc_case_signals() -> None:
+    table = read_csv(CASES[0].file("_in.csv"))
     assert np.all((table["u4"] > P.u_min) & (table["u4"] < P.u_max))
 
     def at(name: str, time: float) -> float:
@@ -85,18 +138,19 @@ def test_case_files_are_well_formed() -> None:
         assert at("g_dtheta", time) == pytest.approx(2.5 * math.sin(0.5 * time), abs=1e-10)
 
 
-def test_inputs_reach_the_fmu_as_documented(result: np.ndarray) -> None:
-    """The inputs recorded after the step ending at t_(k+1) are the rule's value at t_k."""
-    table = read_csv(IN_CSV)
+@each_case
+def test_inputs_reach_the_fmu_as_documented(case: Case, result: np.ndarray) -> None:
+    """The inputs recorded after the step ending at t_(k+1) are those applied from t_k."""
+    table = read_csv(case.file("_in.csv"))
     times = result["time"]
     assert len(times) == 5001
     np.testing.assert_allclose(times, np.arange(5001) * 0.02, rtol=0, atol=1e-12)
-    applied = np.array([result[name] for name in INPUTS])
-    expected = np.array([input_rule(table, 0.0)] + [input_rule(table, t) for t in times[:-1]]).T
-    np.testing.assert_array_equal(applied, expected)
+    applied = np.array([result[name] for name in case.plant.inputs]).T
+    np.testing.assert_array_equal(applied, case.held_inputs(table, times))
 
 
-def test_scenario_is_the_intended_one(result: np.ndarray) -> None:
+def test_ccc_scenario_is_the_intended_one() -> None:
+    result = fmi2_result(CASES[0])
     t = result["time"]
 
     def v1(time: float) -> float:
@@ -112,13 +166,32 @@ def test_scenario_is_the_intended_one(result: np.ndarray) -> None:
     assert t[-1] == pytest.approx(100.0, abs=1e-12)
 
 
-def test_fmi3_gives_the_same_result(result: np.ndarray) -> None:
-    other = simulate(3)
-    for name in OUTPUTS:
+def test_acc_scenario_is_the_intended_one() -> None:
+    result = fmi2_result(CASES[1])
+    u_min, u_max = ACC.parameters.u_min, ACC.parameters.u_max
+
+    def at(name: str, time: float) -> float:
+        return float(result[name][round(time / 0.02)])
+
+    # The force saturates at the start and in both bursts, and follows F_w in between.
+    for time, force in [(0.5, u_max), (41.0, u_max), (70.5, u_min), (71.0, u_min)]:
+        assert at("F", time) == force, time
+    inside = (result["F_w"] > u_min) & (result["F_w"] < u_max)
+    assert 0.5 < np.mean(inside) < 1.0
+    np.testing.assert_array_equal(result["F"][inside], result["F_w"][inside])
+    # The lead's speed jumps at 80 s; the follower stays behind it and keeps moving.
+    assert at("v_lead", 80.0) == 10.0 and at("v_lead", 80.02) == 15.0
+    assert np.all((result["z"] > 0.0) & (result["z"] < 150.0)) and np.all(result["v"] > 0.0)
+
+
+@each_case
+def test_fmi3_gives_the_same_result(case: Case, result: np.ndarray) -> None:
+    other = simulate(case, 3)
+    for name in case.plant.outputs:
         np.testing.assert_array_equal(other[name], result[name])
 
 
-def compare_with_reference(result: np.ndarray, reference: np.ndarray) -> list[str]:
+def compare_with_reference(case: Case, result: np.ndarray, reference: np.ndarray) -> list[str]:
     """Assert the FMU result matches a reference table at the reference's times (the
     reference may hold every n-th row); return the compared columns."""
     rows = np.searchsorted(result["time"], reference["time"] - 1e-9)
@@ -126,41 +199,45 @@ def compare_with_reference(result: np.ndarray, reference: np.ndarray) -> list[st
     np.testing.assert_allclose(result["time"][rows], reference["time"], rtol=0, atol=1e-9)
     compared = []
     for name in reference.dtype.names:
-        if name == "time" or name not in OUTPUTS:
+        if name == "time" or name not in case.plant.outputs:
             continue
-        kind = "headway" if name == "headway" else name[0]
+        tolerance = TOLERANCES[case.plant.units[name]]
         np.testing.assert_allclose(
-            result[name][rows], reference[name], rtol=0, atol=TOLERANCES[kind], err_msg=name
+            result[name][rows], reference[name], rtol=0, atol=tolerance, err_msg=name
         )
         compared.append(name)
-    assert {f"p{i}" for i in range(1, 6)} | {f"v{i}" for i in range(1, 6)} <= set(compared)
+    assert set(case.plant.states) <= set(compared)
     return compared
 
 
-def test_comparison_detects_a_deviation(result: np.ndarray) -> None:
+@each_case
+def test_comparison_detects_a_deviation(case: Case, result: np.ndarray) -> None:
     """The comparator itself: a copy passes, a 1e-5 m error in one position fails."""
-    names = ["time", *OUTPUTS]
+    names = ["time", *case.plant.outputs]
     reference = np.array(
         list(zip(*(result[n] for n in names), strict=True)),
         dtype=[(n, np.float64) for n in names],
     )
-    assert len(compare_with_reference(result, reference)) == len(OUTPUTS)
-    reference["p3"][2500] += 1e-5
-    with pytest.raises(AssertionError, match="p3"):
-        compare_with_reference(result, reference)
+    assert len(compare_with_reference(case, result, reference)) == len(case.plant.outputs)
+    position = case.plant.states[min(2, len(case.plant.states) - 1)]
+    reference[position][2500] += 1e-5
+    with pytest.raises(AssertionError, match=position):
+        compare_with_reference(case, result, reference)
 
 
-def test_matches_the_independent_reference(result: np.ndarray) -> None:
+@each_case
+def test_matches_the_independent_reference(case: Case, result: np.ndarray) -> None:
     """The committed reference (independent SciPy model), every 0.5 s over 100 s."""
-    reference = read_csv(REF_CSV)
+    reference = read_csv(case.file("_ref.csv"))
     assert len(reference) == 201
-    compare_with_reference(result, reference)
+    compare_with_reference(case, result, reference)
 
 
-def test_reference_file_is_what_the_reference_model_gives() -> None:
-    """The committed CCCPlant_ref.csv is reproducible from the independent model."""
-    committed = read_csv(REF_CSV)
-    fresh = reference_table()
+@each_case
+def test_reference_file_is_what_the_reference_model_gives(case: Case) -> None:
+    """The committed <Model>_ref.csv is reproducible from the independent model."""
+    committed = read_csv(case.file("_ref.csv"))
+    fresh = case.fresh_reference()
     assert fresh.shape == (len(committed), len(committed.dtype.names))
     for j, name in enumerate(committed.dtype.names):
         np.testing.assert_allclose(

@@ -11,8 +11,8 @@ from lbsc_fmi.plant.crosscheck import case_dir, input_rule
 from lbsc_fmi.plant.fmu import FmuSlave
 from lbsc_fmi.plant.parameters import INPUTS, OUTPUTS
 from lbsc_fmi.plant.reference import simulate_reference
-from lbsc_fmi.scenario.model import paper_scenario
-from lbsc_fmi.scenario.signals import exogenous_inputs
+from lbsc_fmi.problems.ccc import paper_scenario
+from lbsc_fmi.problems.ccc.inputs import exogenous_inputs
 
 SCENARIO = paper_scenario()
 
@@ -26,7 +26,7 @@ def inputs() -> np.ndarray:
     t = exo.time[:-1]
     u4 = np.array([input_rule(table, tk)[0] for tk in t])
     u4[(t >= 50.0) & (t < 52.0)] += 6000.0
-    return np.column_stack([u4, exo.stacked()])
+    return np.column_stack([u4, exo.values])
 
 
 @pytest.fixture(scope="module")

@@ -20,6 +20,7 @@ import itertools
 import math
 from collections.abc import Callable
 from fractions import Fraction
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -802,3 +803,138 @@ def test_result_accessors_and_benchmark_smoke() -> None:
     assert dataclasses.replace(built, status="x").status == "x"
     stats = benchmark_qp(200)
     assert {"median_us", "p99_us", "fast_path_median_us", "staged_median_us"} <= set(stats)
+
+
+# --------------------------------------------------------------------- golden outputs
+
+GOLDEN = Path(__file__).parent / "data" / "qp_golden.npz"
+_RESULT_FIELDS = ("objective", "n_levels", "n_solves", "fast_path")
+
+
+def golden_cases() -> list[tuple[dict, list, dict]]:
+    """~250 seeded problems over every path of the solver: (constructor kwargs, rows, solve
+    kwargs). m = 1 of the paper's shape (LBSC, LBSC-N), random magnitudes and weights,
+    declared priorities, both ``scalar_exact``; m = 2 and 3 with weighted and strict levels;
+    non-finite and overflowing data; a per-call H."""
+    rng = np.random.default_rng(20240611)
+    cases: list[tuple[dict, list, dict]] = []
+
+    def col(x: np.ndarray) -> np.ndarray:
+        return x.reshape(-1, 1)
+
+    for i in range(100):  # the paper's shape (benchmark_qp's problems, with a zero row or two)
+        exact = i % 3 != 2
+        K_eta = 1e30 if i % 5 == 0 else 1e20
+        r1, r2 = sorted(rng.uniform(-1.5 * U_MAX, 1.5 * U_MAX, size=2))
+        s = rng.uniform(0.5, 2.0)
+        dv = rng.uniform(-10.0, 10.0) if i % 7 else 0.0
+        A_s, b_s = np.array([-s / M, s / M]), np.array([s * r1 / M, -s * r2 / M])
+        A_c, b_c = np.array([dv / M]), np.array([-dv * rng.uniform(-1.5, 1.5) * U_MAX / M])
+        if i % 11 == 0:
+            A_c, b_c = np.r_[A_c, 0.0], np.r_[b_c, rng.normal()]
+        kw = {"groups": [("safety", 1e30), ("stability", K_eta)], "scalar_exact": exact}
+        kw |= {"H": H_PAPER, "u_min": U_MIN, "u_max": U_MAX}
+        rows = [(col(A_s) if i % 2 else A_s, b_s), (col(A_c), b_c)]
+        cases.append((kw, rows, {"fallback": [100.0]} if i % 4 == 0 else {}))
+    for i in range(50):  # random magnitudes, weights, row counts; some priorities
+        ng = int(rng.integers(1, 4))
+        mag = 10 ** rng.uniform(-3.0, 4.0)
+        lo, hi = -mag * rng.uniform(0.01, 2.0), mag * rng.uniform(0.01, 2.0)
+        rows = []
+        for _ in range(ng):
+            k = int(rng.integers(0 if i % 9 == 0 else 1, 5))
+            a = 10 ** rng.uniform(-6.0, 3.0) * rng.choice([-1.0, 1.0], size=k)
+            a[rng.uniform(size=k) < 0.1] = 0.0
+            b = -a * (lo + (hi - lo) * rng.uniform(-0.5, 1.5, size=k)) + 1e-3 * rng.normal(size=k)
+            rows.append((col(a), b))
+        weights = 10 ** rng.uniform(-3.0, 30.0, size=ng)
+        kw = {"groups": [(f"g{j}", float(w)) for j, w in enumerate(weights)]}
+        kw |= {"H": 10 ** rng.uniform(-8.0, 3.0), "u_min": lo, "u_max": hi}
+        kw["scalar_exact"] = bool(i % 2)
+        if i % 5 == 0:
+            kw["priorities"] = [int(p) for p in rng.integers(0, 2, size=ng)]
+        cases.append((kw, rows, {}))
+    for i in range(80):  # m = 2, 3
+        m = 2 if i < 60 else 3
+        R = rng.normal(size=(m, m))
+        H = R @ R.T + np.eye(m)
+        lo, hi = -rng.uniform(1.0, 5.0, size=m), rng.uniform(1.0, 5.0, size=m)
+        if i % 4 == 1:
+            lo, hi = lo + 3.0, hi + 3.0
+        K = [1e30, 1e20] if i % 3 == 0 else list(rng.uniform(1.0, 100.0, size=2))
+        rows = []
+        for _ in range(2):
+            k = int(rng.integers(1, 4))
+            rows.append((rng.normal(size=(k, m)), rng.normal(size=k) * (3.0 if i % 2 else 0.5)))
+        kw = {"groups": [("a", float(K[0])), ("b", float(K[1]))], "H": H}
+        kw |= {"u_min": lo, "u_max": hi}
+        if i % 10 == 7:
+            kw["priorities"] = [0, 1]
+        cases.append((kw, rows, {"H": H + np.eye(m)} if i % 13 == 5 else {}))
+    for i in range(60):  # three strict levels (m = 1 on quadprog, m = 2), one group (m = 2)
+        m = 1 if i < 30 else 2
+        ng = 1 if i >= 52 else 3
+        rows = []
+        for _ in range(ng):
+            k = int(rng.integers(1, 4))
+            A = rng.normal(size=(k, m)) * 10 ** rng.uniform(-1.0, 1.0) / M
+            A[rng.uniform(size=k) < 0.2] = 0.0
+            roots = rng.uniform(-1.5, 1.5, size=(k, m)) * U_MAX
+            rows.append((A, -np.einsum("ij,ij->i", A, roots) - 1e-3 * rng.uniform(size=k)))
+        kw = {"groups": [("a", 1e30), ("b", 1e20), ("c", 1e10)][:ng], "H": np.eye(m) * H_PAPER}
+        kw |= {"u_min": np.full(m, U_MIN), "u_max": np.full(m, U_MAX), "scalar_exact": False}
+        cases.append((kw, rows, {}))
+    for problem in _FOUND:  # the counterexamples hypothesis found, on both paths
+        for exact in (True, False):
+            kw = {"groups": [(f"g{j}", w) for j, w in enumerate(problem["weights"])]}
+            kw |= {"H": problem["H"], "u_min": problem["lo"], "u_max": problem["hi"]}
+            cases.append(({**kw, "scalar_exact": exact}, _as_rows(problem["groups"]), {}))
+    paper = {"groups": [("safety", 1e30), ("stability", 1e20)], "H": H_PAPER}
+    paper |= {"u_min": U_MIN, "u_max": U_MAX}
+    rows2 = [(np.ones((2, 2)), np.array([0.5, math.nan])), (np.ones((1, 2)), np.zeros(1))]
+    cases.append(({**paper, "H": np.eye(2), "u_min": [-1.0, -1.0], "u_max": [1.0, 1.0]}, rows2, {}))
+    for exact in (True, False):
+        for bad in (math.nan, math.inf):  # invalid data
+            (A_s, b_s), (A_c, b_c) = _paper_rows()
+            cases.append(({**paper, "scalar_exact": exact}, [(A_s, b_s), (A_c, b_c * bad)], {}))
+        for mag in (1e-250, 1e100, 1e130, 1e200):  # sums that overflow or underflow
+            rows = [(np.array([[mag], [-mag], [1e-9 * mag]]), np.array([0.3, 0.2, 0.5]) * mag)]
+            rows.append((np.array([[2.0], [1e-12]]), np.array([1.0, 3e-12])))
+            kw = {"groups": [("a", 1e30), ("b", 1e20)], "H": 0.7, "u_min": -3.0, "u_max": 2.0}
+            cases.append(({**kw, "scalar_exact": exact}, rows, {}))
+        cases.append(({**paper, "scalar_exact": exact}, _paper_rows(), {"H": 2.0 * H_PAPER}))
+    return cases
+
+
+def golden_results() -> dict[str, np.ndarray]:
+    """The solver's outputs on :func:`golden_cases`, as flat arrays."""
+    out: dict[str, list] = {k: [] for k in ("u", "u_len", "slacks", "slacks_len", "status")}
+    out |= {k: [] for k in _RESULT_FIELDS}
+    for kw, rows, solve_kw in golden_cases():
+        kw = dict(kw)
+        res = PriorityQP(kw.pop("groups"), kw.pop("H"), kw.pop("u_min"), kw.pop("u_max"), **kw)
+        res = res.solve(rows, **solve_kw)
+        out["u"] += res.u.tolist()
+        out["u_len"].append(res.u.size)
+        out["slacks"] += list(res.slacks)
+        out["slacks_len"].append(len(res.slacks))
+        out["status"].append(res.status)
+        for k in _RESULT_FIELDS:
+            out[k].append(getattr(res, k))
+    return {k: np.array(v, dtype=str if k == "status" else None) for k, v in out.items()}
+
+
+def test_bit_identical_to_golden_outputs() -> None:
+    """u, slacks and the rest of every result are bit for bit those the solver gave before it
+    was restructured (tests/data/capture_qp_golden.py wrote them, at commit 02b757d)."""
+    want = np.load(GOLDEN)
+    got = golden_results()
+    assert set(got) == set(want.files)
+    assert len(got["status"]) >= 200
+    for k, v in got.items():
+        assert v.dtype == want[k].dtype and v.shape == want[k].shape, k
+        if v.dtype.kind == "f":
+            bad = np.flatnonzero(v.view(np.uint64) != want[k].view(np.uint64))
+            assert bad.size == 0, (k, bad[:10], v[bad[:10]], want[k][bad[:10]])
+        else:
+            assert np.array_equal(v, want[k]), k

@@ -13,6 +13,7 @@ import html5lib
 import numpy as np
 import pytest
 
+from lbsc_fmi.problems.ccc import binding, paper_scenario
 from lbsc_fmi.report import (
     PaperRun,
     campaign_summary,
@@ -42,14 +43,7 @@ PHASES = [
     {"name": "phase 2", "start": 20.0, "end": 70.0},
     {"name": "phase 3", "start": 70.0, "end": 100.0},
 ]
-BOUNDS = {
-    "headway_min": 25.0,
-    "headway_max": 100.0,
-    "u_min": -4855.95,
-    "u_max": 4855.95,
-    "desired_velocity": 20.0,
-    "c_delta": 3.0,
-}
+LAYOUT = binding().report_layout(paper_scenario())  # headway [25, 100] m, u4 +-4855.95 N
 
 
 # ---------------------------------------------------------------- fake data (realistic shapes)
@@ -228,14 +222,15 @@ def _outcomes() -> tuple[ScenarioOutcome, ...]:
 def _report(traced: int = 3, n: int = 5000) -> CampaignReport:
     outcomes = _outcomes()
     cases = [
-        TracedCase(outcomes[3], _columns(n, 1), BOUNDS, "counterexample (shrunk)"),
+        TracedCase(outcomes[3], _columns(n, 1), LAYOUT.traced, 3.0, "counterexample (shrunk)"),
         TracedCase(
             outcomes[9],
             _columns(n, 2, car3_predicts=False),
-            BOUNDS,
+            LAYOUT.traced,
+            3.0,
             "counterexample with an external replay file",
         ),
-        TracedCase(outcomes[20], _columns(n, 3), BOUNDS, "worst margin of SAF-H2"),
+        TracedCase(outcomes[20], _columns(n, 3), LAYOUT.traced, 3.0, "worst margin of SAF-H2"),
     ][:traced]
     return CampaignReport(
         title="LBSC safety campaign & friends <v1>",
@@ -244,6 +239,7 @@ def _report(traced: int = 3, n: int = 5000) -> CampaignReport:
         requirements=_requirements(),
         scenarios=outcomes,
         traced=tuple(cases),
+        layout=LAYOUT,
         comparison=(
             ControllerComparison("LBSC", 200, 0.015, 0.6, 0.42),
             ControllerComparison("LBSC-N", 200, 0.31, 4.2, 0.35),
@@ -342,7 +338,7 @@ def campaign_dom(campaign_html: str) -> ET.Element:
 def paper_html() -> str:
     return render_paper_report(
         _paper_runs(),
-        bounds=BOUNDS,
+        layout=LAYOUT,
         claims=PAPER_CLAIMS,
         provenance={"code": {"git": "54b0723"}, "seed": 0},
     )
@@ -547,7 +543,7 @@ def test_empty_traced_and_no_comparison_render() -> None:
 def test_paper_report_files(tmp_path: Path) -> None:
     runs = _paper_runs(n=800)
     paths = write_paper_report(
-        runs, tmp_path, bounds=BOUNDS, claims=PAPER_CLAIMS, provenance={"seed": 0}
+        runs, tmp_path, layout=LAYOUT, claims=PAPER_CLAIMS, provenance={"seed": 0}
     )
     summary = json.loads(paths["summary"].read_text())
     assert list(summary["controllers"]) == list(runs)
@@ -566,7 +562,7 @@ def test_paper_report_without_gp_run() -> None:
     runs = {k: v for k, v in _paper_runs(n=300).items() if k == "GPAS"}
     runs["GPAS"].columns["mu_car4"] = [math.nan] * 300
     runs["GPAS"].columns["mu_car3"] = [math.nan] * 300
-    dom = _parse(render_paper_report(runs, bounds={}, gp_controller="LBSC"))
+    dom = _parse(render_paper_report(runs, layout=LAYOUT, gp_controller="LBSC"))
     assert "No run of LBSC" in _text(dom)
 
 

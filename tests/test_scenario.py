@@ -10,15 +10,14 @@ import pytest
 import tomli_w
 
 from lbsc_fmi import ConfigError
-from lbsc_fmi.scenario.model import (
-    load_scenario,
-    paper_scenario,
-    paper_scenario_path,
-    save_scenario,
-    scenario_from_dict,
-    scenario_to_dict,
-)
-from lbsc_fmi.scenario.signals import exogenous_inputs, lead_force
+from lbsc_fmi.problems.ccc import binding, paper_scenario, paper_scenario_path
+from lbsc_fmi.problems.ccc.inputs import ccc_inputs as exogenous_inputs
+from lbsc_fmi.problems.ccc.inputs import lead_force
+from lbsc_fmi.scenario import save_scenario, scenario_to_dict
+
+CCC = binding()
+scenario_from_dict = CCC.scenario_from_dict
+load_scenario = CCC.load_scenario
 
 
 def _paper_dict() -> dict:

@@ -10,34 +10,40 @@ import pytest
 from scipy.stats import binomtest
 
 from lbsc_fmi import ConfigError
-from lbsc_fmi.control.ccc import CccProblem
-from lbsc_fmi.master.cosim import record_columns
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.scenario.model import Fault, Sensors, paper_scenario
-from lbsc_fmi.verification.catalogue import (
-    catalogue_from_dict,
-    default_catalogue_path,
-    load_catalogue,
-)
-from lbsc_fmi.verification.envelope import violation
-from lbsc_fmi.verification.monitors import margin
+from lbsc_fmi.problems.ccc import CccProblem, binding, paper_scenario
+from lbsc_fmi.problems.ccc.generator import CccGenerator, ScenarioSpace, draw_scenario
+from lbsc_fmi.scenario import Fault, Sensors
+from lbsc_fmi.verification import monitors
+from lbsc_fmi.verification.catalogue import catalogue_from_dict, load_catalogue
+from lbsc_fmi.verification.envelope import EnvelopeContext, check_kinds
 from lbsc_fmi.verification.stats import clopper_pearson, verdict
-from lbsc_fmi.verification.strategies import (
-    HypothesisDraw,
-    NumpyDraw,
-    ScenarioSpace,
-    draw_scenario,
-    sample_scenario,
-)
+from lbsc_fmi.verification.strategies import HypothesisDraw, NumpyDraw
+from lbsc_fmi.verification.strategies import sample_scenario as _sample
 
-CATALOGUE = load_catalogue()
+CCC = binding()
+CATALOGUE = load_catalogue(None, CCC)
 REQ = {r.id: r for r in CATALOGUE.requirement}
 ENV = {a.id: a for a in CATALOGUE.assumption}
 PAPER = paper_scenario()
 
 
+def sample_scenario(space, base, seed, index):
+    return _sample(CccGenerator(), space, base, seed, index)
+
+
+def violation(assumption, scenario):
+    """What the assumption finds violated (initial outputs from the FMU)."""
+    check = check_kinds(CCC)[assumption.check]
+    return check.check(assumption.params, EnvelopeContext(CCC, scenario))
+
+
+def margin(requirement, trajectory, scenario):
+    return monitors.margin(requirement, trajectory, scenario, CCC)
+
+
 def _catalogue_data() -> dict:
-    return tomllib.loads(default_catalogue_path().read_text())
+    return tomllib.loads(CCC.catalogue.read_text())
 
 
 # -- catalogue -------------------------------------------------------------------------------
@@ -46,8 +52,7 @@ def _catalogue_data() -> dict:
 def test_catalogue_has_the_required_requirements():
     monitors = {r.monitor for r in CATALOGUE.requirement}
     assert {
-        "barrier_min",
-        "barrier_max",
+        "barrier",
         "clf_decay",
         "input_bounds",
         "qp_solved",
@@ -73,8 +78,17 @@ def _idx(rid: str) -> int:
             rf"requirement\[{_idx('STB-CLF')}\] \(STB-CLF\): tolerance is required for monitor 'clf_decay'",
         ),
         (
-            lambda d: _req(d, "SAF-H1").update(monitor="barier_min"),
-            r"requirement\[0\] \(SAF-H1\)\.monitor: 'barier_min' is not one of .*did you mean 'barrier_min'",
+            lambda d: _req(d, "SAF-H1").update(monitor="barier"),
+            r"requirement\[0\] \(SAF-H1\): monitor 'barier' is not one of .*did you mean 'barrier'",
+        ),
+        (
+            lambda d: _req(d, "SAF-H1").pop("barrier"),
+            r"requirement\[0\] \(SAF-H1\): barrier is required for monitor 'barrier'",
+        ),
+        (
+            lambda d: d["assumption"][1].update(check="initial_safe_sets"),
+            r"assumption\[1\] \(ENV-INIT\)\.check: 'initial_safe_sets' is not a check "
+            r".*did you mean 'initial_safe_set'",
         ),
         (
             lambda d: _req(d, "SAF-H2").update(assumptions=["ENV-NOPE"]),
@@ -107,7 +121,7 @@ def test_malformed_entries_are_named(edit, message):
     data = _catalogue_data()
     edit(data)
     with pytest.raises(ConfigError, match=message):
-        catalogue_from_dict(data)
+        catalogue_from_dict(data, CCC)
 
 
 # -- statistics ------------------------------------------------------------------------------
@@ -159,7 +173,7 @@ def test_envelope_violations_are_named():
         ENV["ENV-LEAD"], hard_brake
     )
     close = PAPER.replace(plant=PAPER.plant.replace(p0_4=100.0))  # headway 20 m < 25 m
-    assert "h1(0) = -5 m < 0" in violation(ENV["ENV-INIT"], close)
+    assert "h1(0) = -5 < 0" in violation(ENV["ENV-INIT"], close)
     closing = PAPER.replace(plant=PAPER.plant.replace(v0_4=40.0))  # psi_h1 = -22 + 0.5*35 < 0
     assert "psi_h1(0)" in violation(ENV["ENV-INIT"], closing)
     heavy = PAPER.replace(plant=PAPER.plant.replace(M=2000.0))
@@ -170,14 +184,14 @@ def test_envelope_violations_are_named():
         )
     )
     found = violation(ENV["ENV-SENSOR"], noisy)
-    assert "velocity_noise 0.5 > 0.1" in found and "V2V dropout of 2 s" in found
+    assert "velocity_noise 0.5 > 0.1" in found and "link dropout of 2 s" in found
 
 
 # -- monitors ------------------------------------------------------------------------------------
 
 
 def _trajectory(n: int = 6, **columns) -> Trajectory:
-    traj = Trajectory(record_columns(CccProblem(PAPER)), n)
+    traj = Trajectory(CCC.record_schema(CccProblem(PAPER)).columns, n)
     traj.n = n
     traj.data[:] = 0.0
     traj.data[:, 0] = np.arange(n) * PAPER.control_period
@@ -186,11 +200,13 @@ def _trajectory(n: int = 6, **columns) -> Trajectory:
     return traj
 
 
-def test_barrier_monitors_read_the_true_headway():
-    traj = _trajectory(headway=[60, 40, 24.5, 30, 99, 101.5])
+def test_barrier_monitors_read_the_true_state():
+    """The barriers' own h on the true positions (the recorded h columns, what the
+    controller computed from its measurements, do not count)."""
+    traj = _trajectory(p3=np.array([60, 40, 24.5, 30, 99, 101.5]) + 7.0, p4=7.0, h1=5.0)
     assert margin(REQ["SAF-H1"], traj, PAPER) == pytest.approx(-0.5)
     assert margin(REQ["SAF-H2"], traj, PAPER) == pytest.approx(-1.5)
-    ok = _trajectory(headway=[60, 40, 25.0, 30, 99, 100.0])
+    ok = _trajectory(p3=[60, 40, 25.0, 30, 99, 100.0], h1=-3.0)
     assert margin(REQ["SAF-H1"], ok, PAPER) == 0.0 and margin(REQ["SAF-H2"], ok, PAPER) == 0.0
 
 

@@ -3,6 +3,7 @@
   <BuildConfiguration modelIdentifier="CCCPlant" description="Shared library with the FMI 3.0 Model Exchange and Co-Simulation interfaces">
     <SourceFileSet language="C99">
       <SourceFile name="model.c"/>
+      <SourceFile name="fmu_core.c"/>
       <SourceFile name="fmi3Functions.c"/>
       <IncludeDirectory name="."/>
     </SourceFileSet>

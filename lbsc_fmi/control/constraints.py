@@ -12,6 +12,11 @@ The controller's belief at a state is control affine with a learned error:
 * ES-CLF (paper eq. 15): ``L_f V + L_g V u + L_mu V + c_delta |L_sigma V| + c V <= 0``.
 
 The worst case of ``coef . d`` over the box is ``coef . mu -+ c_delta sum_j |coef_j| sigma_j``.
+
+A problem may also state bounded exogenous disturbances, ``x' = ... + D w`` with
+``|w_i| <= w_max_i`` (known bounds, not learned: e.g. the lead car's acceleration in ACC);
+every row then takes the worst case ``-+ sum_i |coef . D_i| w_max_i`` too, whatever the
+controller learns.
 """
 
 from __future__ import annotations
@@ -47,21 +52,42 @@ class AffineModel:
     derivatives along all three come from one product (this runs every control step).
     """
 
-    __slots__ = ("B", "f", "f_jacobian", "fgB", "g", "m")
+    __slots__ = ("B", "D", "f", "f_jacobian", "fgB", "g", "m", "w_max")
 
-    def __init__(self, fgB: FloatArray, m: int, f_jacobian: FloatArray | None = None) -> None:
+    def __init__(
+        self,
+        fgB: FloatArray,
+        m: int,
+        f_jacobian: FloatArray | None = None,
+        D: FloatArray | None = None,
+        w_max: FloatArray | None = None,
+    ) -> None:
         self.fgB = fgB
         self.m = m
         self.f = fgB[:, 0]
         self.g = fgB[:, 1 : 1 + m]
         self.B = fgB[:, 1 + m :]
         self.f_jacobian = f_jacobian  # (n, n); needed by relative-degree-2 barriers
+        self.D = D  # (n, r) bounded exogenous disturbances, |w_i| <= w_max_i
+        self.w_max = w_max
 
     @classmethod
     def from_parts(
-        cls, f: FloatArray, g: FloatArray, B: FloatArray, f_jacobian: FloatArray | None = None
+        cls,
+        f: FloatArray,
+        g: FloatArray,
+        B: FloatArray,
+        f_jacobian: FloatArray | None = None,
+        D: FloatArray | None = None,
+        w_max: FloatArray | None = None,
     ) -> AffineModel:
-        return cls(np.column_stack([f, g, B]), np.shape(g)[1], f_jacobian)
+        return cls(np.column_stack([f, g, B]), np.shape(g)[1], f_jacobian, D, w_max)
+
+    def disturbance_spread(self, coef: FloatArray) -> float:
+        """``sum_i |coef . D_i| w_max_i``: how far the disturbances can move ``coef . x'``."""
+        if self.D is None or self.w_max is None:
+            return 0.0
+        return float(np.abs(coef @ self.D) @ self.w_max)
 
 
 @dataclass(frozen=True)
@@ -133,6 +159,7 @@ class Barrier:
         if self.relative_degree == 1:
             terms = (grad @ model.fgB).tolist()
             extra = self.alpha1 * h
+            spread = model.disturbance_spread(grad)
         else:
             if model.f_jacobian is None:
                 raise ConfigError(
@@ -144,8 +171,9 @@ class Barrier:
                 grad_lf_h = grad_lf_h + self.hessian(x) @ model.f
             terms = (grad_lf_h @ model.fgB).tolist()
             extra = self.alpha1 * lf_h + self.alpha2 * (lf_h + self.alpha1 * h)
+            spread = model.disturbance_spread(grad_lf_h)
         # -(drift + lg u + worst case of coef . d + extra) <= slack
-        worst = bound.worst(terms[1 + m :], -1.0)
+        worst = bound.worst(terms[1 + m :], -1.0) - spread
         return Row(A=[-a for a in terms[1 : 1 + m]], b=-(terms[0] + worst + extra), value=h)
 
     def psi(self, x: FloatArray, model: AffineModel) -> float:
@@ -182,7 +210,9 @@ class ControlLyapunovFunction:
 
     def row(self, x: FloatArray, model: AffineModel, bound: ErrorBound) -> Row:
         V = float(self.V(x))
-        terms = (self.gradient(x) @ model.fgB).tolist()
+        grad = self.gradient(x)
+        terms = (grad @ model.fgB).tolist()
         m = model.m
-        b = terms[0] + bound.worst(terms[1 + m :], 1.0) + self.rate * V
+        b = terms[0] + bound.worst(terms[1 + m :], 1.0) + model.disturbance_spread(grad)
+        b += self.rate * V
         return Row(A=terms[1 : 1 + m], b=b, value=V)

@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from lbsc_fmi.control.base import QP_STATUS, Decision
 from lbsc_fmi.control.learning import ChannelLearners, warm_up
 from lbsc_fmi.control.problem import ControlProblem
-from lbsc_fmi.scenario.model import GpasDesign, GpDesign
+from lbsc_fmi.scenario.design import GpasDesign, GpDesign
 
 __all__ = ["GpasController"]
 
@@ -61,7 +61,7 @@ class GpasController:
         cost = d.tracking_weight * problem.clf.V(future).sum(axis=1)
         for barrier in problem.barriers:
             violation = np.minimum(barrier.h(future), 0.0)
-            cost += d.headway_weight * (violation**2).sum(axis=1)
+            cost += d.barrier_weight * (violation**2).sum(axis=1)
         scale = 1.0 / (problem.u_max - problem.u_min)
         previous = np.broadcast_to(self.u_prev_, (len(controls), 1, len(scale)))
         steps = np.diff(np.concatenate([previous, controls], axis=1), axis=1)

@@ -20,7 +20,7 @@ from lbsc_fmi.control.learning import ChannelLearners, warm_up
 from lbsc_fmi.control.problem import ControlProblem
 from lbsc_fmi.control.qp import PriorityQP
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.scenario.model import GpDesign
+from lbsc_fmi.scenario.design import GpDesign
 
 __all__ = ["LbscController"]
 

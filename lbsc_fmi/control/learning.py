@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from lbsc_fmi.control.constraints import AffineModel
 from lbsc_fmi.control.gp import SlidingWindowGP
 from lbsc_fmi.control.problem import ControlProblem, model_error
-from lbsc_fmi.scenario.model import GpDesign
+from lbsc_fmi.scenario.design import GpDesign
 
 __all__ = ["ChannelLearners", "warm_up"]
 

@@ -1,7 +1,8 @@
 """What a controller needs to know about a plant: the interface every control problem offers.
 
 The library's controllers (LBSC, CBF-CLF-QP, GPAS) are written against this protocol only;
-the connected-cruise-control benchmark (:mod:`lbsc_fmi.control.ccc`) is one instance.
+the problems of :mod:`lbsc_fmi.problems` are instances, and
+:class:`~lbsc_fmi.control.affine.ControlAffineProblem` is a base to write one from f, g, h, V.
 """
 
 from __future__ import annotations
@@ -30,7 +31,11 @@ class ControlProblem(Protocol):
     channel_names: tuple[str, ...]  # learned model-error channels
     barriers: tuple[Barrier, ...]
     clf: ControlLyapunovFunction
-    error_map: FloatArray  # (q, n) a left inverse of B: channel errors from x' residuals
+    @property
+    def error_map(self) -> FloatArray:
+        """(q, n) a left inverse of B: channel errors from x' residuals."""
+        ...
+
     u_min: FloatArray  # (m,)
     u_max: FloatArray  # (m,)
     H: FloatArray  # (m, m) input cost of the QP

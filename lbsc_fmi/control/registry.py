@@ -6,12 +6,12 @@ from lbsc_fmi.control.base import CONTROLLERS, Controller
 from lbsc_fmi.control.gpas import GpasController
 from lbsc_fmi.control.lbsc import LbscController
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.scenario.model import Scenario
+from lbsc_fmi.scenario.base import ScenarioBase
 
 __all__ = ["CONTROLLERS", "make_controller"]
 
 
-def make_controller(name: str, scenario: Scenario) -> Controller:
+def make_controller(name: str, scenario: ScenarioBase) -> Controller:
     design = scenario.design
     if name == "lbsc":
         return LbscController(name=name, K_eps=design.K_eps, K_eta=design.K_eta, gp=design.gp)

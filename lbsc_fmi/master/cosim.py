@@ -1,10 +1,12 @@
-"""The co-simulation master: steps the plant FMU at the controller period and closes the loop.
+"""The co-simulation master: steps a problem's plant FMU at the control period and closes the
+loop.
 
 Per step k at ``t_k = k h``: set the scenario's exogenous inputs for ``[t_k, t_k + h)``, read
-the plant's outputs (they now describe the car on the current road), let the sensor model turn
-them into measurements, ask the controller for ``u4``, set it, ``doStep``. The record keeps the
-true outputs, the input, each barrier value, V, the slacks, the GP mean and sigma and the true
-model error per channel, the QP status and the controller's compute time.
+the plant's outputs (they now describe the plant under the current inputs), let the sensor
+model turn them into measurements, ask the controller for u, set it, ``doStep``. The record
+(:class:`~lbsc_fmi.binding.RecordSchema`) keeps the true outputs, the input, each barrier
+value, V, the slacks, the GP mean and sigma and the true model error per channel, the QP
+status and the controller's compute time.
 
 A controller exception, a non-finite input, or an FMU that returns Discard/Error ends the run
 cleanly: the status and reason are recorded with the step, and the rows so far are kept.
@@ -18,29 +20,29 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from threadpoolctl import threadpool_limits
 
+from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.binding.registry import load_problem, plant_fmu
 from lbsc_fmi.control.base import Controller
-from lbsc_fmi.control.ccc import CccProblem
 from lbsc_fmi.control.problem import model_error
 from lbsc_fmi.errors import FmuError, NonFiniteOutputError
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.sensors import SensorModel
 from lbsc_fmi.plant.fmu import FmuSlave
-from lbsc_fmi.plant.parameters import EXOGENOUS_INPUTS, OUTPUTS
-from lbsc_fmi.scenario.model import Scenario
-from lbsc_fmi.scenario.signals import exogenous_inputs
 
-__all__ = ["RunResult", "plant_session", "record_columns", "run_episode"]
+__all__ = ["RunResult", "initial_outputs", "plant_session", "run_episode"]
 
 COMPLETED = "completed"
 
 
 @dataclass(frozen=True)
 class RunResult:
-    scenario: Scenario
+    scenario: Any
     controller: str
     trajectory: Trajectory
     status: str  # "completed", "controller-error", "fmu-error", "non-finite"
@@ -51,29 +53,20 @@ class RunResult:
     fmu_token: str
     fmi_version: str
     wall_time: float
+    problem: str = ""
 
     @property
     def completed(self) -> bool:
         return self.status == COMPLETED
 
 
-def record_columns(problem: CccProblem) -> list[str]:
-    cols = ["time", *OUTPUTS, *EXOGENOUS_INPUTS, *problem.input_names]
-    cols += [b.name for b in problem.barriers]
-    cols += [problem.clf.name, "slack_safety", "slack_stability", "safety_residual"]
-    for ch in problem.channel_names:
-        cols += [f"mu_{ch}", f"sigma_{ch}", f"error_{ch}"]
-    cols += ["qp_status", "step_time_us", "step_cpu_us", "qp_time_us"]
-    return cols
-
-
 @contextmanager
-def plant_session(fmi_version: int = 2, fmu: str | Path | None = None) -> Iterator[FmuSlave]:
-    """An instantiated plant FMU (built on first use), closed on exit."""
+def plant_session(
+    fmi_version: int = 2, fmu: str | Path | None = None, *, problem: ProblemBinding | None = None
+) -> Iterator[FmuSlave]:
+    """An instantiated plant FMU of ``problem`` (default: the paper's), closed on exit."""
     if fmu is None:
-        from lbsc_fmi.plant.build import fmu_path
-
-        fmu = fmu_path(fmi_version)
+        fmu = plant_fmu(load_problem(problem), fmi_version)
     slave = FmuSlave(fmu)
     try:
         yield slave
@@ -81,44 +74,59 @@ def plant_session(fmi_version: int = 2, fmu: str | Path | None = None) -> Iterat
         slave.close()
 
 
+def initial_outputs(
+    binding: ProblemBinding, scenario: Any, slave: FmuSlave | None = None
+) -> NDArray[np.float64]:
+    """The plant's measured outputs at t = 0 for the scenario's start values and inputs."""
+    if slave is None:
+        with plant_session(problem=binding) as own:
+            return initial_outputs(binding, scenario, own)
+    if slave.initialized:
+        slave.reset()
+    slave.initialize(binding.start_values(scenario))
+    exo = binding.exogenous_inputs(scenario)
+    if exo.names:
+        port = slave.inputs(exo.names)
+        port.values[:] = exo.values[0]
+        port.write()
+    return slave.outputs(binding.measurement_names).read().copy()
+
+
 def run_episode(
-    scenario: Scenario,
+    scenario: Any,
     controller: Controller,
     *,
+    problem: ProblemBinding | None = None,
     slave: FmuSlave | None = None,
     fmi_version: int = 2,
 ) -> RunResult:
     """One closed-loop episode. Pass ``slave`` to reuse an FMU instance across episodes."""
+    binding = load_problem(problem)
     if slave is None:
-        with plant_session(fmi_version) as own:
-            return run_episode(scenario, controller, slave=own)
-    problem = CccProblem(scenario)
+        with plant_session(fmi_version, problem=binding) as own:
+            return run_episode(scenario, controller, problem=binding, slave=own)
+    control = binding.control_problem(scenario)
     n, h = scenario.n_steps, scenario.control_period
-    exo = exogenous_inputs(scenario)
-    exo_values = exo.stacked()
-    columns = record_columns(problem)
-    traj = Trajectory(columns, n)
+    exo = binding.exogenous_inputs(scenario)
+    exo_values = exo.values
+    schema = binding.record_schema(control)
+    traj = Trajectory(schema.columns, n)
     data = traj.data
-    n_out, n_exo, n_u = len(OUTPUTS), len(EXOGENOUS_INPUTS), len(problem.input_names)
-    c_out, c_exo = 1, 1 + n_out
-    c_u = c_exo + n_exo
-    c_h = c_u + n_u
-    nb, nq = len(problem.barriers), len(problem.channel_names)
-    c_v = c_h + nb
-    c_ch = c_v + 4
-    c_end = c_ch + 3 * nq
-    history = data[:, c_out : c_out + n_out]  # true outputs per step, for the sensor model
-    sensors = SensorModel(scenario.sensors, n, h)
-    i_force = [OUTPUTS.index(f"F{name[1:]}") for name in problem.input_names]
+    s_out, s_exo, s_u, s_h = schema.outputs, schema.exogenous, schema.inputs, schema.barriers
+    s_mu, s_sigma, s_err = schema.mu, schema.sigma, schema.error
+    history = data[:, s_out]  # true outputs per step, for the sensor model
+    sensors = SensorModel(scenario.sensors, binding.measurements, n, h)
+    names = binding.measurement_names
 
     status, reason, failed = COMPLETED, None, None
     start_wall = _time.perf_counter()
     if slave.initialized:
         slave.reset()
-    slave.initialize(scenario.plant.start_values())
-    exo_port = slave.inputs(EXOGENOUS_INPUTS)
-    u_port = slave.inputs(problem.input_names)
-    y_port = slave.outputs(OUTPUTS)
+    slave.initialize(binding.start_values(scenario))
+    exo_port = slave.inputs(binding.exogenous_names)
+    u_port = slave.inputs(binding.input_names)
+    y_port = slave.outputs(names)
+    u_applied = u_port.read().copy()  # the input's start value: what the plant ran with so far
     k = 0
     # Single-threaded BLAS: the controller's matrices are tiny, and BLAS worker threads stall
     # (hundreds of ms) whenever the other cores are busy, e.g. with parallel campaign workers.
@@ -130,19 +138,21 @@ def run_episode(
     gc.collect()
     gc.disable()
     try:
-        controller.start(problem)
+        controller.start(control)
         clock, cpu = _time.perf_counter, _time.thread_time
         for k in range(n):
-            exo_port.values[:] = exo_values[k]
-            exo_port.write()
+            if exo_values.shape[1]:
+                exo_port.values[:] = exo_values[k]
+                exo_port.write()
             y_true = y_port.read()
             row = data[k]
             row[0] = exo.time[k]
-            row[c_out:c_exo] = y_true
-            row[c_exo:c_u] = exo_values[k]
-            row[c_ch + 2 : c_end : 3] = model_error(
-                problem, problem.model(y_true), y_true, y_true[i_force]
-            )
+            row[s_out] = y_true
+            row[s_exo] = exo_values[k]
+            # the true model error against the command the plant ran with up to now: what the
+            # controller's model (and its QP) take as u; saturation the controller does not
+            # know of (a heavier car's smaller force bound) is part of the error
+            row[s_err] = model_error(control, control.model(y_true), y_true, u_applied)
             y = sensors.measure(k, history)
             t0, c0 = clock(), cpu()
             try:
@@ -157,18 +167,19 @@ def run_episode(
                 break
             u_port.values[:] = u
             u_port.write()
-            row[c_u:c_h] = u
-            row[c_h:c_v] = d.barrier_values
-            row[c_v] = d.clf_value
-            row[c_v + 1] = d.slack_safety
-            row[c_v + 2] = d.slack_stability
-            row[c_v + 3] = d.safety_residual
-            row[c_ch:c_end:3] = d.mu
-            row[c_ch + 1 : c_end : 3] = d.sigma
-            row[c_end] = d.qp_status
-            row[c_end + 1] = (t1 - t0) * 1e6
-            row[c_end + 2] = (c1 - c0) * 1e6
-            row[c_end + 3] = d.qp_time * 1e6
+            u_applied = u
+            row[s_u] = u
+            row[s_h] = d.barrier_values
+            row[schema.clf] = d.clf_value
+            row[schema.slack_safety] = d.slack_safety
+            row[schema.slack_stability] = d.slack_stability
+            row[schema.safety_residual] = d.safety_residual
+            row[s_mu] = d.mu
+            row[s_sigma] = d.sigma
+            row[schema.qp_status] = d.qp_status
+            row[schema.step_time] = (t1 - t0) * 1e6
+            row[schema.step_cpu] = (c1 - c0) * 1e6
+            row[schema.qp_time] = d.qp_time * 1e6
             traj.n = k + 1
             slave.step(h)
     except NonFiniteOutputError as exc:
@@ -191,4 +202,5 @@ def run_episode(
         fmu_token=slave.file.token,
         fmi_version=slave.file.fmi_version,
         wall_time=_time.perf_counter() - start_wall,
+        problem=binding.name,
     )

@@ -1,5 +1,5 @@
-"""The figures of one run: per-phase tracking MAE (paper eq. 24), headway extremes, safety
-violations, GP band coverage, compute times."""
+"""The figures of one run: per-phase tracking MAE (paper eq. 24), the range of each safety
+quantity, barrier violations, GP band coverage, compute times."""
 
 from __future__ import annotations
 
@@ -7,8 +7,10 @@ from typing import Any
 
 import numpy as np
 
+from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.master.cosim import RunResult
-from lbsc_fmi.scenario.model import Phase
+from lbsc_fmi.master.truth import band_coverage, barrier_values
 
 __all__ = ["summarize"]
 
@@ -24,15 +26,29 @@ def _finite(x: Any) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
-def summarize(result: RunResult) -> dict[str, Any]:
-    """SUMMARY of the issue: phases, headway, violations, coverage, times, status."""
+def _ranges(binding: ProblemBinding, traj: Any, mask: np.ndarray) -> dict[str, float | None]:
+    """``min_<q>`` and ``max_<q>`` of each safety quantity q over the masked steps."""
+    out: dict[str, float | None] = {}
+    for trace in binding.safety_traces:
+        values = traj[trace.column][mask]
+        out[f"min_{trace.column}"] = _finite(values.min()) if values.size else None
+        out[f"max_{trace.column}"] = _finite(values.max()) if values.size else None
+    return out
+
+
+def summarize(result: RunResult, problem: ProblemBinding | None = None) -> dict[str, Any]:
+    binding = load_problem(problem or result.problem or None)
     sc = result.scenario
     traj = result.trajectory
-    t, v4, headway = traj["time"], traj["v4"], traj["headway"]
-    lo, hi = sc.safety.headway_min, sc.safety.headway_max
-    phases = sc.phases or (Phase(name="episode", start=0.0, end=sc.duration),)
+    t = traj["time"]
+    tracked = traj[binding.tracked.column]
+    reference = binding.reference(sc)
+    violated = np.zeros(traj.n, dtype=bool)
+    if traj.n:
+        for h in barrier_values(binding, binding.control_problem(sc), traj).values():
+            violated |= h < 0.0
     rows = []
-    for phase in phases:
+    for phase in sc.episode_phases():
         mask = (t >= phase.start) & (t < phase.end)
         rows.append(
             {
@@ -40,24 +56,15 @@ def summarize(result: RunResult) -> dict[str, Any]:
                 "t_start": phase.start,
                 "t_end": phase.end,
                 "samples": int(mask.sum()),
-                "mae": _finite(np.mean(np.abs(v4[mask] - sc.design.desired_velocity)))
-                if mask.any()
-                else None,
-                "min_headway": _finite(headway[mask].min()) if mask.any() else None,
-                "max_headway": _finite(headway[mask].max()) if mask.any() else None,
-                "safety_violation_steps": int(np.sum((headway[mask] < lo) | (headway[mask] > hi))),
+                "mae": _finite(np.mean(np.abs(tracked[mask] - reference))) if mask.any() else None,
+                **_ranges(binding, traj, mask),
+                "safety_violation_steps": int(np.sum(violated[mask])),
             }
         )
-    coverage: dict[str, float | None] = {}
-    c_delta = sc.design.gp.c_delta
-    for ch in (c[3:] for c in traj.columns if c.startswith("mu_")):
-        mu, sigma, err = traj[f"mu_{ch}"], traj[f"sigma_{ch}"], traj[f"error_{ch}"]
-        ok = np.isfinite(mu) & np.isfinite(sigma)
-        coverage[ch] = (
-            float(np.mean(np.abs(err[ok] - mu[ok]) <= c_delta * sigma[ok])) if ok.any() else None
-        )
+    everything = np.ones(traj.n, dtype=bool)
     status_codes = traj["qp_status"]
     return {
+        "problem": binding.name,
         "scenario": sc.name,
         "controller": result.controller,
         "status": result.status,
@@ -66,11 +73,12 @@ def summarize(result: RunResult) -> dict[str, Any]:
         "steps": traj.n,
         "steps_planned": sc.n_steps,
         "phases": rows,
-        "mae": _finite(np.mean(np.abs(v4 - sc.design.desired_velocity))) if traj.n else None,
-        "min_headway": _finite(headway.min()) if traj.n else None,
-        "max_headway": _finite(headway.max()) if traj.n else None,
-        "safety_violation_steps": int(np.sum((headway < lo) | (headway > hi))),
-        "gp_coverage": coverage,
+        "tracked": binding.tracked.column,
+        "reference": reference,
+        "mae": _finite(np.mean(np.abs(tracked - reference))) if traj.n else None,
+        **_ranges(binding, traj, everything),
+        "safety_violation_steps": int(np.sum(violated)),
+        "gp_coverage": band_coverage(traj, sc.design.gp.c_delta),
         "qp_fallback_steps": int(np.sum(status_codes == 1) + np.sum(status_codes == 2)),
         "step_time_us": _quantiles(traj["step_time_us"]),
         "step_cpu_us": _quantiles(traj["step_cpu_us"]),

@@ -1,47 +1,52 @@
-"""Build the plant FMUs (``CCCPlant``, FMI 2.0 and FMI 3.0) from the C sources in ``fmus/``.
+"""Build the plant FMUs (FMI 2.0 and FMI 3.0, co-simulation and model exchange in one binary)
+of any model in ``fmus/`` (``CCCPlant``, ``ACCPlant``, ...) from their C sources.
 
 The build needs only a C99 compiler (``$CC``, default ``cc``): no CMake, no network. Each FMU is
-compiled once per set of (sources, compiler, FMI version) and kept in a cache directory
+compiled once per set of (model, sources, compiler, FMI version) and kept in a cache directory
 (``$LBSC_FMI_CACHE``, else ``$XDG_CACHE_HOME/lbsc-fmi``, else ``~/.cache/lbsc-fmi``). Several
 processes may build at once: an ``fcntl`` lock serializes them, and an FMU is assembled in a
 temporary directory and moved into place with an atomic rename, so a half-written ``.fmu`` is
-never visible.
-
-The instantiation token (FMI 2.0 ``guid``, FMI 3.0 ``instantiationToken``) is derived from the
-SHA-256 of the sources, written into ``modelDescription.xml`` and into the generated header
-``CCCPlant_token.h`` that is packed with the sources, so any change of the sources gives a new
-token and a binary and a model description from different builds refuse to work together.
-
-Layout of the sources (see ``fmus/README.md``)::
-
-    fmus/third_party/fmi/               official FMI 2.0 / 3.0 headers
-    fmus/CCCPlant/sources/             model.c, model.h, fmi2Functions.c, fmi3Functions.c
-    fmus/CCCPlant/modelDescription_fmi2.xml.in, modelDescription_fmi3.xml.in
-    fmus/CCCPlant/buildDescription.xml (FMI 3.0 sources/buildDescription.xml)
+never visible. Which files define a model and how its instantiation token is made is in
+:mod:`lbsc_fmi.plant.fmu_sources`; compiler, platform and cache in
+:mod:`lbsc_fmi.plant.toolchain`.
 """
 
 from __future__ import annotations
 
 import contextlib
-import functools
-import hashlib
 import os
-import platform
-import shlex
 import shutil
-import struct
-import subprocess
-import sys
 import tempfile
 import zipfile
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+from typing import overload
 
-from lbsc_fmi._resources import fmu_sources_dir
-from lbsc_fmi.errors import BuildError, ConfigError, FmuFileError
+from lbsc_fmi.errors import BuildError, FmuFileError
+from lbsc_fmi.plant.fmu_sources import (
+    BUILTIN_MODELS,
+    FMI_VERSIONS,
+    MODEL_IDENTIFIER,
+    check_model,
+    check_version,
+    instantiation_token,
+    model_description,
+    source_digest,
+    sources_root,
+    stage_sources,
+)
+from lbsc_fmi.plant.toolchain import (
+    binary_platform,
+    cache_dir,
+    cache_key,
+    compile_library,
+    compiler,
+    locked,
+    shared_library_suffix,
+)
 
 __all__ = [
+    "BUILTIN_MODELS",
     "FMI_VERSIONS",
     "MODEL_IDENTIFIER",
     "FmuVariable",
@@ -54,33 +59,8 @@ __all__ = [
     "source_digest",
 ]
 
-MODEL_IDENTIFIER = "CCCPlant"
-FMI_VERSIONS = (2, 3)
-
-#: Bumped when the way an FMU is assembled changes (part of the cache key, not of the token).
-_LAYOUT_VERSION = "1"
-_TOKEN_HEADER = "CCCPlant_token.h"
-_TOKEN_PLACEHOLDER = "@INSTANTIATION_TOKEN@"
-_CFLAGS = ("-std=c99", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra")
-_LDFLAGS = ("-lm",)
-_FMI_HEADERS = {
-    2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
-    3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h"),
-}
-_MODEL_SOURCES = ("model.c", "model.h")
-_COMPILE_TIMEOUT_S = 300.0
-
-# Paths relative to fmus/ of every file that defines the FMUs (the token hashes all of them).
-_DEFINING_FILES = (
-    *(f"third_party/fmi/{name}" for version in FMI_VERSIONS for name in _FMI_HEADERS[version]),
-    *(f"{MODEL_IDENTIFIER}/sources/{name}" for name in _MODEL_SOURCES),
-    *(f"{MODEL_IDENTIFIER}/sources/fmi{version}Functions.c" for version in FMI_VERSIONS),
-    *(f"{MODEL_IDENTIFIER}/modelDescription_fmi{version}.xml.in" for version in FMI_VERSIONS),
-    f"{MODEL_IDENTIFIER}/buildDescription.xml",
-)
-
-# Built FMUs of this process: (fmi_version, cache key, cache root) -> path.
-_BUILT: dict[tuple[int, str, str], Path] = {}
+# Built FMUs of this process: (model, fmi_version, cache key, cache root) -> path.
+_BUILT: dict[tuple[str, int, str, str], Path] = {}
 
 
 @dataclass(frozen=True)
@@ -98,212 +78,8 @@ class FmuVariable:
 
 
 # ----------------------------------------------------------------------------------------------
-# Sources, token, platform, cache
-# ----------------------------------------------------------------------------------------------
-
-
-def _check_version(fmi_version: int) -> int:
-    if isinstance(fmi_version, bool) or fmi_version not in FMI_VERSIONS:
-        raise ConfigError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
-    return int(fmi_version)
-
-
-def _sources_root() -> Path:
-    root = fmu_sources_dir()
-    missing = [name for name in _DEFINING_FILES if not (root / name).is_file()]
-    if missing:
-        raise BuildError(f"the plant FMU sources are incomplete in {root}: missing {missing}")
-    return root
-
-
-def source_digest() -> str:
-    """SHA-256 (hex) of every file that defines the FMUs: C sources, FMI headers, templates."""
-    root = _sources_root()
-    digest = hashlib.sha256()
-    for name in _DEFINING_FILES:
-        data = (root / name).read_bytes()
-        digest.update(name.encode() + b"\0" + str(len(data)).encode() + b"\0" + data)
-    return digest.hexdigest()
-
-
-def instantiation_token() -> str:
-    """The GUID / instantiation token of the current sources, ``{8-4-4-4-12}`` hex digits."""
-    h = source_digest()[:32]
-    return f"{{{h[:8]}-{h[8:12]}-{h[12:16]}-{h[16:20]}-{h[20:32]}}}"
-
-
-def _token_header(token: str) -> str:
-    return (
-        "/* Generated by lbsc_fmi.plant.build: the instantiation token of these sources\n"
-        " * (first 128 bits of the SHA-256 of the CCCPlant sources, FMI headers and model-\n"
-        " * description templates). It must equal the guid / instantiationToken in\n"
-        " * modelDescription.xml. Do not edit. */\n"
-        "#ifndef CCCPLANT_TOKEN_H\n"
-        "#define CCCPLANT_TOKEN_H\n"
-        f'#define CCC_INSTANTIATION_TOKEN "{token}"\n'
-        "#endif\n"
-    )
-
-
-def binary_platform(fmi_version: int = 2) -> str:
-    """Name of the ``binaries/`` sub-directory for this machine.
-
-    FMI 2.0 uses ``linux64``, ``darwin64``, ``win64`` (``...32`` on 32-bit x86), FMI 3.0 the
-    platform tuple ``<arch>-<os>`` such as ``x86_64-linux`` or ``aarch64-darwin``.
-    """
-    version = _check_version(fmi_version)
-    if sys.platform.startswith("linux"):
-        system = "linux"
-    elif sys.platform == "darwin":
-        system = "darwin"
-    elif sys.platform.startswith(("win", "cygwin")):
-        system = "windows"
-    else:
-        raise BuildError(f"unsupported operating system for the plant FMU: {sys.platform}")
-    machine = platform.machine().lower()
-    bits = struct.calcsize("P") * 8
-    if machine in {"aarch64", "arm64"}:
-        arch = "aarch64"
-    elif machine in {"x86_64", "amd64", "i386", "i686", "x86", "x86pc"}:
-        arch = "x86_64" if bits == 64 else "x86"
-    else:
-        raise BuildError(f"unsupported machine architecture for the plant FMU: {machine}")
-    if version == 3:
-        return f"{arch}-{system}"
-    return {"linux": "linux", "darwin": "darwin", "windows": "win"}[system] + str(bits)
-
-
-def _shared_library_suffix() -> str:
-    if sys.platform == "darwin":
-        return ".dylib"
-    if sys.platform.startswith(("win", "cygwin")):
-        return ".dll"
-    return ".so"
-
-
-def cache_dir() -> Path:
-    """Root of the FMU build cache (created on demand)."""
-    explicit = os.environ.get("LBSC_FMI_CACHE")
-    if explicit:
-        return Path(explicit).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    if xdg:
-        return Path(xdg).expanduser() / "lbsc-fmi"
-    return Path.home() / ".cache" / "lbsc-fmi"
-
-
-def _compiler() -> list[str]:
-    """The C compiler command (``$CC`` split like a shell would, default ``cc``), resolved."""
-    spec = os.environ.get("CC", "").strip() or "cc"
-    try:
-        argv = shlex.split(spec)
-    except ValueError as exc:
-        raise BuildError(f"cannot parse $CC={spec!r}: {exc}") from exc
-    resolved = shutil.which(argv[0])
-    if resolved is None:
-        raise BuildError(
-            f"no C compiler found: {argv[0]!r} is not on PATH (command {shlex.join(argv)}); "
-            "install a C99 compiler (e.g. gcc or clang) or set $CC"
-        )
-    return [resolved, *argv[1:]]
-
-
-@functools.lru_cache(maxsize=8)
-def _compiler_identity(argv: tuple[str, ...], mtime_ns: int) -> str:
-    """First line of ``<cc> --version`` (part of the cache key); the mtime invalidates it."""
-    del mtime_ns
-    try:
-        out = subprocess.run(
-            [*argv, "--version"], capture_output=True, text=True, timeout=60, check=False
-        )
-    except (OSError, subprocess.SubprocessError):
-        return ""
-    lines = (out.stdout or out.stderr).strip().splitlines()
-    return lines[0] if lines else ""
-
-
-def _cache_key(fmi_version: int, compiler: list[str]) -> str:
-    try:
-        mtime = os.stat(compiler[0]).st_mtime_ns
-    except OSError:
-        mtime = 0
-    parts = [
-        _LAYOUT_VERSION,
-        source_digest(),
-        shlex.join(compiler),
-        _compiler_identity(tuple(compiler), mtime),
-        shlex.join(_CFLAGS + _LDFLAGS),
-        str(fmi_version),
-        binary_platform(fmi_version),
-    ]
-    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
-
-
-@contextlib.contextmanager
-def _locked(lock_file: Path) -> Iterator[None]:
-    """An exclusive inter-process lock (``fcntl.flock``; no-op where fcntl does not exist)."""
-    lock_file.parent.mkdir(parents=True, exist_ok=True)
-    with open(lock_file, "a+b") as handle:
-        try:
-            import fcntl
-        except ImportError:  # pragma: no cover - Windows
-            yield
-            return
-        fcntl.flock(handle.fileno(), fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
-
-
-# ----------------------------------------------------------------------------------------------
 # Building
 # ----------------------------------------------------------------------------------------------
-
-
-def _stage_sources(root: Path, fmi_version: int, token: str, sources: Path) -> list[str]:
-    """Copy the sources of one FMI version (flat) into ``sources``; return the .c file names."""
-    sources.mkdir(parents=True)
-    model_dir = root / MODEL_IDENTIFIER / "sources"
-    wrapper = f"fmi{fmi_version}Functions.c"
-    for name in (*_MODEL_SOURCES, wrapper):
-        shutil.copyfile(model_dir / name, sources / name)
-    for name in _FMI_HEADERS[fmi_version]:
-        shutil.copyfile(root / "third_party" / "fmi" / name, sources / name)
-    (sources / _TOKEN_HEADER).write_text(_token_header(token), encoding="utf-8")
-    if fmi_version == 3:
-        shutil.copyfile(
-            root / MODEL_IDENTIFIER / "buildDescription.xml", sources / "buildDescription.xml"
-        )
-    return ["model.c", wrapper]
-
-
-def _compile(compiler: list[str], c_files: list[str], sources: Path, output: Path) -> None:
-    """Compile ``c_files`` (names relative to ``sources``, the working directory, so that no
-    temporary path ends up in the binary) into the shared library ``output``."""
-    output.parent.mkdir(parents=True, exist_ok=True)
-    command = [*compiler, *_CFLAGS, "-I.", *c_files, "-o", str(output), *_LDFLAGS]
-    try:
-        result = subprocess.run(
-            command,
-            capture_output=True,
-            text=True,
-            timeout=_COMPILE_TIMEOUT_S,
-            check=False,
-            cwd=sources,
-        )
-    except FileNotFoundError as exc:
-        raise BuildError(
-            f"no C compiler found: cannot run {shlex.join(command)}: {exc}; "
-            "install a C99 compiler or set $CC"
-        ) from exc
-    except (OSError, subprocess.SubprocessError) as exc:
-        raise BuildError(f"cannot run the C compiler: {shlex.join(command)}: {exc}") from exc
-    if result.returncode != 0 or not output.is_file():
-        raise BuildError(
-            f"compiling the plant FMU failed (exit status {result.returncode}):\n"
-            f"  {shlex.join(command)}\n{result.stderr.strip() or result.stdout.strip()}"
-        )
 
 
 def _zip_directory(directory: Path, archive: Path) -> None:
@@ -317,30 +93,22 @@ def _zip_directory(directory: Path, archive: Path) -> None:
             zf.writestr(info, path.read_bytes())
 
 
-def _assemble(fmi_version: int, compiler: list[str], destination: Path) -> None:
+def _assemble(model: str, fmi_version: int, command: list[str], destination: Path) -> None:
     """Build the FMU in a temporary directory next to ``destination``, then rename it there."""
-    root = _sources_root()
-    token = instantiation_token()
+    root = sources_root(model)
+    token = instantiation_token(model)
     destination.parent.mkdir(parents=True, exist_ok=True)
     work = Path(tempfile.mkdtemp(prefix=".build-", dir=destination.parent))
     try:
         tree = work / "fmu"
-        c_files = _stage_sources(root, fmi_version, token, tree / "sources")
-        template = root / MODEL_IDENTIFIER / f"modelDescription_fmi{fmi_version}.xml.in"
-        text = template.read_text(encoding="utf-8")
-        if _TOKEN_PLACEHOLDER not in text:
-            raise BuildError(f"{template} has no {_TOKEN_PLACEHOLDER} placeholder")
+        c_files = stage_sources(root, model, fmi_version, token, tree / "sources")
         (tree / "modelDescription.xml").write_text(
-            text.replace(_TOKEN_PLACEHOLDER, token), encoding="utf-8"
+            model_description(root, model, fmi_version, token), encoding="utf-8"
         )
-        binary = (
-            tree
-            / "binaries"
-            / binary_platform(fmi_version)
-            / (MODEL_IDENTIFIER + _shared_library_suffix())
-        )
-        _compile(compiler, c_files, tree / "sources", binary)
-        archive = work / f"{MODEL_IDENTIFIER}.fmu"
+        library = model + shared_library_suffix()
+        binary = tree / "binaries" / binary_platform(fmi_version) / library
+        compile_library(command, c_files, tree / "sources", binary)
+        archive = work / f"{model}.fmu"
         _zip_directory(tree, archive)
         os.replace(archive, destination)
     finally:
@@ -350,43 +118,62 @@ def _assemble(fmi_version: int, compiler: list[str], destination: Path) -> None:
                 destination.parent.rmdir()  # only when empty: a failed first build
 
 
-def _build(fmi_version: int, *, force: bool) -> Path:
-    version = _check_version(fmi_version)
-    compiler = _compiler()
-    key = _cache_key(version, compiler)
+def _build(model: str, fmi_version: int, *, force: bool) -> Path:
+    version = check_version(fmi_version)
+    model = check_model(model)
+    command = compiler()
+    key = cache_key(model, version, command)
     root = cache_dir()
-    memo = (version, key, str(root))
+    memo = (model, version, key, str(root))
     if not force and memo in _BUILT and _BUILT[memo].is_file():
         return _BUILT[memo]
-    name = f"{MODEL_IDENTIFIER}-fmi{version}-{key}"
-    destination = root / name / f"{MODEL_IDENTIFIER}.fmu"
+    name = f"{model}-fmi{version}-{key}"
+    destination = root / name / f"{model}.fmu"
     try:
-        with _locked(root / f"{name}.lock"):
+        with locked(root / f"{name}.lock"):
             if force or not destination.is_file():
-                _assemble(version, compiler, destination)
+                _assemble(model, version, command, destination)
     except OSError as exc:
-        raise BuildError(f"cannot write the plant FMU to the cache {root}: {exc}") from exc
+        raise BuildError(f"cannot write the {model} FMU to the cache {root}: {exc}") from exc
     _BUILT[memo] = destination
     return destination
 
 
-def build_fmus(*, force: bool = False) -> dict[int, Path]:
-    """Build the FMI 2.0 and FMI 3.0 plant FMUs (cached) and return ``{2: path, 3: path}``.
+@overload
+def build_fmus(*, force: bool = False, model: str) -> dict[int, Path]: ...
 
-    With ``force=True`` both are rebuilt even when the cache holds them. Raises
+
+@overload
+def build_fmus(*, force: bool = False, model: None = None) -> dict[tuple[str, int], Path]: ...
+
+
+def build_fmus(
+    *, force: bool = False, model: str | None = None
+) -> dict[int, Path] | dict[tuple[str, int], Path]:
+    """Build the FMI 2.0 and FMI 3.0 FMUs of ``model`` (cached): ``{2: path, 3: path}``; with
+    ``model=None`` those of every built-in model: ``{(model, version): path}``.
+
+    With ``force=True`` they are rebuilt even when the cache holds them. Raises
     :class:`~lbsc_fmi.errors.BuildError` naming the compiler command and its output when the
-    build fails (no compiler, compile error, unwritable cache).
+    build fails (no compiler, compile error, unwritable cache), and
+    :class:`~lbsc_fmi.errors.ConfigError` for an unknown model.
     """
-    return {version: _build(version, force=force) for version in FMI_VERSIONS}
+    if model is not None:
+        return {version: _build(model, version, force=force) for version in FMI_VERSIONS}
+    return {
+        (name, version): _build(name, version, force=force)
+        for name in BUILTIN_MODELS
+        for version in FMI_VERSIONS
+    }
 
 
-def fmu_path(fmi_version: int = 2) -> Path:
-    """Path of the built plant FMU for ``fmi_version`` (2 or 3), building it on first use.
+def fmu_path(fmi_version: int = 2, model: str = MODEL_IDENTIFIER) -> Path:
+    """Path of the built FMU of ``model`` for ``fmi_version`` (2 or 3), built on first use.
 
-    Raises :class:`~lbsc_fmi.errors.ConfigError` for another version and
+    Raises :class:`~lbsc_fmi.errors.ConfigError` for another version or an unknown model and
     :class:`~lbsc_fmi.errors.BuildError` when the build fails.
     """
-    return _build(_check_version(fmi_version), force=False)
+    return _build(model, check_version(fmi_version), force=False)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -404,9 +191,13 @@ def _start_value(raw: object) -> float | str | None:
 
 
 def fmu_variables(
-    fmu: str | os.PathLike[str] | None = None, *, fmi_version: int = 2
+    fmu: str | os.PathLike[str] | None = None,
+    *,
+    fmi_version: int = 2,
+    model: str = MODEL_IDENTIFIER,
 ) -> list[FmuVariable]:
-    """The variable table of an FMU (default: the plant FMU of ``fmi_version``), in file order.
+    """The variable table of an FMU (default: the FMU of ``model`` for ``fmi_version``), in
+    file order.
 
     Each row has name, causality, variability, unit (the declared type's unit when the variable
     has none), start value (a float when numeric) and description. Raises
@@ -414,7 +205,7 @@ def fmu_variables(
     """
     from fmpy import read_model_description  # fmpy is slow to import: only when needed
 
-    path = Path(fmu) if fmu is not None else fmu_path(fmi_version)
+    path = Path(fmu) if fmu is not None else fmu_path(fmi_version, model)
     try:
         description = read_model_description(str(path), validate=False)
     except Exception as exc:  # fmpy raises bare Exceptions and zip/XML errors

@@ -12,99 +12,32 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
-import hashlib
-import itertools
 import math
 import shutil
 import tempfile
 import weakref
-import zipfile
-from collections import deque
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-from xml.etree import ElementTree
 
 import fmpy
 import numpy as np
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-from fmpy.model_description import ModelDescription, ScalarVariable
+from fmpy.fmi2 import FMU2Slave
+from fmpy.model_description import ScalarVariable
 from numpy.typing import NDArray
 
-from lbsc_fmi.errors import FmuFileError, FmuStepError, FmuVariableError, NonFiniteOutputError
+from lbsc_fmi.errors import (
+    ConfigError,
+    FmuError,
+    FmuStepError,
+    FmuVariableError,
+    NonFiniteOutputError,
+)
+from lbsc_fmi.plant.fmu_file import FmuFile, open_fmu
+from lbsc_fmi.plant.fmu_logging import LogBuffer, fmi2_callbacks, status_label
 
 __all__ = ["FmuFile", "FmuSlave", "RealPort", "open_fmu"]
-
-_SUPPORTED = ("2.0", "3.0")
-_STATUS = ("OK", "Warning", "Discard", "Error", "Fatal", "Pending")
-
-
-@dataclass(frozen=True)
-class FmuFile:
-    """A checked FMU on disk: its model description and what identifies it."""
-
-    path: Path
-    model_description: ModelDescription
-    fmi_version: str
-    model_identifier: str
-    token: str  # FMI 2 guid / FMI 3 instantiationToken
-    sha256: str
-
-    @property
-    def variables(self) -> dict[str, ScalarVariable]:
-        return {v.name: v for v in self.model_description.modelVariables}
-
-
-def open_fmu(path: str | Path) -> FmuFile:
-    """Check that ``path`` is a co-simulation FMU fmpy can run here; FmuFileError says why not."""
-    path = Path(path)
-    if not path.is_file():
-        raise FmuFileError(f"{path}: no such FMU file")
-    if not zipfile.is_zipfile(path):
-        raise FmuFileError(f"{path}: not a zip archive, so not an FMU")
-    with zipfile.ZipFile(path) as archive:
-        names = set(archive.namelist())
-        if "modelDescription.xml" not in names:
-            raise FmuFileError(f"{path}: not an FMU: no modelDescription.xml at the archive's root")
-        try:
-            root = ElementTree.fromstring(archive.read("modelDescription.xml"))
-        except ElementTree.ParseError as exc:
-            raise FmuFileError(
-                f"{path}: modelDescription.xml is broken: not well-formed XML ({exc})"
-            ) from exc
-        version = root.get("fmiVersion")
-        if version not in _SUPPORTED:
-            raise FmuFileError(
-                f"{path}: FMI version {version!r} is not supported (supported: {', '.join(_SUPPORTED)})"
-            )
-        try:
-            md = fmpy.read_model_description(path, validate=True)
-        except Exception as exc:  # fmpy raises lxml errors, ValidationError or plain Exception
-            raise FmuFileError(f"{path}: modelDescription.xml is broken: {exc}") from exc
-        if md.coSimulation is None:
-            raise FmuFileError(f"{path}: the FMU has no co-simulation interface")
-        identifier = md.coSimulation.modelIdentifier
-        platform = fmpy.platform if md.fmiVersion == "2.0" else fmpy.platform_tuple
-        binary = f"binaries/{platform}/{identifier}{fmpy.sharedLibraryExtension}"
-        if binary not in names:
-            present = sorted(
-                {n.split("/")[1] for n in names if n.startswith("binaries/") and n.count("/") >= 2}
-            )
-            raise FmuFileError(
-                f"{path}: no binary for this platform ({binary} is missing; binaries present: "
-                f"{present or 'none'}); compile it from its sources, e.g. `fmpy compile {path.name}`"
-            )
-    token = md.guid if md.fmiVersion == "2.0" else md.instantiationToken
-    return FmuFile(
-        path=path,
-        model_description=md,
-        fmi_version=md.fmiVersion,
-        model_identifier=identifier,
-        token=str(token),
-        sha256=hashlib.sha256(path.read_bytes()).hexdigest(),
-    )
 
 
 class RealPort:
@@ -167,7 +100,7 @@ class FmuSlave:
         self._step_size = 0.0
         self._n_steps = 0
         self._initialized = False
-        self._log = _LogBuffer(maxlen=log_capacity)
+        self._log = LogBuffer(maxlen=log_capacity)
         self._unzipdir = tempfile.mkdtemp(prefix="lbsc-fmi-")
         self._finalizer = weakref.finalize(self, shutil.rmtree, self._unzipdir, True)
         self._fmu: Any = None
@@ -190,7 +123,7 @@ class FmuSlave:
         }
         if self.file.fmi_version == "2.0":
             self._fmu = FMU2Slave(**kwargs)
-            self._callbacks = _fmi2_callbacks(self._log)
+            self._callbacks = fmi2_callbacks(self._log)
             self._check(
                 lambda: self._fmu.instantiate(callbacks=self._callbacks, loggingOn=False),
                 "instantiate",
@@ -199,6 +132,8 @@ class FmuSlave:
             self._get_real = _bind(self._fmu.fmi2GetReal, c)
             self._set_real = _bind(self._fmu.fmi2SetReal, c)
             self._do_step = lambda t, h: self._fmu.fmi2DoStep(c, t, h, 1)
+            dd2 = self._fmu.fmi2GetDirectionalDerivative
+            self._directional = lambda u, nu, k, nk, seed, out: dd2(c, u, nu, k, nk, seed, out)
         else:
             from fmpy.fmi3 import FMU3Slave
 
@@ -212,6 +147,10 @@ class FmuSlave:
             last = ctypes.c_double(0.0)
             refs_out = [ctypes.byref(f) for f in flags] + [ctypes.byref(last)]
             self._do_step = lambda t, h: self._fmu.fmi3DoStep(c, t, h, True, *refs_out)
+            dd3 = self._fmu.fmi3GetDirectionalDerivative
+            self._directional = lambda u, nu, k, nk, seed, out: dd3(
+                c, u, nu, k, nk, seed, nk, out, nu
+            )
         self._variables = {v.name: v for v in md.modelVariables}
 
     def initialize(
@@ -281,13 +220,7 @@ class FmuSlave:
 
     def port(self, names: Sequence[str], *, causality: tuple[str, ...] | None = None) -> RealPort:
         """Resolve ``names`` once; FmuVariableError names every variable the FMU lacks."""
-        missing = [n for n in names if n not in self._variables]
-        if missing:
-            raise FmuVariableError(
-                f"{self.file.path.name}: no variable named {', '.join(map(repr, missing))} "
-                f"(the FMU has {len(self._variables)} variables; see `lbsc-fmi fmu info`)"
-            )
-        variables = [self._variables[n] for n in names]
+        variables = self._resolve(names)
         if causality is not None:
             wrong = [v for v in variables if v.causality not in causality]
             if wrong:
@@ -296,16 +229,74 @@ class FmuSlave:
                     + ", ".join(f"{v.name!r} (causality {v.causality})" for v in wrong)
                     + f"; settable causalities here: {', '.join(causality)}"
                 )
+        return RealPort(self, names, [v.valueReference for v in variables])
+
+    def _resolve(self, names: Sequence[str]) -> list[ScalarVariable]:
+        """The real variables called ``names``; FmuVariableError names every one the FMU lacks
+        and every one that is not real-valued."""
+        missing = [n for n in names if n not in self._variables]
+        if missing:
+            raise FmuVariableError(
+                f"{self.file.path.name}: no variable named {', '.join(map(repr, missing))} "
+                f"(the FMU has {len(self._variables)} variables; see `lbsc-fmi fmu info`)"
+            )
+        variables = [self._variables[n] for n in names]
         not_real = [v.name for v in variables if v.type not in ("Real", "Float64")]
         if not_real:
             raise FmuVariableError(f"{self.file.path.name}: not real-valued: {', '.join(not_real)}")
-        return RealPort(self, names, [v.valueReference for v in variables])
+        return variables
+
+    def _references(self, names: Sequence[str]) -> list[int]:
+        return [v.valueReference for v in self._resolve(names)]
 
     def inputs(self, names: Sequence[str]) -> RealPort:
         return self.port(names, causality=("input",))
 
     def outputs(self, names: Sequence[str]) -> RealPort:
         return self.port(names)
+
+    # -- directional derivatives --------------------------------------------------------------
+
+    def directional_derivative(
+        self, unknowns: Sequence[str], knowns: Sequence[str], seed: Sequence[float]
+    ) -> NDArray[np.float64]:
+        """``J @ seed``, J = d(unknowns)/d(knowns) at the current state and inputs (FMI
+        getDirectionalDerivative): unknowns are outputs, states or derivatives, knowns states
+        or continuous inputs, one seed value per known."""
+        values = np.asarray(seed, dtype=np.float64)
+        if values.shape != (len(knowns),):
+            raise ConfigError(
+                f"directional derivative: one seed value per known ({len(knowns)} knowns), "
+                f"got shape {values.shape}"
+            )
+        return self._derivatives(unknowns, knowns, values[None, :])[0]
+
+    def jacobian(self, unknowns: Sequence[str], knowns: Sequence[str]) -> NDArray[np.float64]:
+        """The matrix d(unknowns)/d(knowns), ``len(unknowns) x len(knowns)``, column by column
+        (one directional derivative per known)."""
+        return self._derivatives(unknowns, knowns, np.eye(len(knowns))).T
+
+    def _derivatives(
+        self, unknowns: Sequence[str], knowns: Sequence[str], seeds: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """One directional derivative per row of ``seeds``; row i of the result is J @ seeds[i]."""
+        if not self.file.provides_directional_derivatives:
+            raise FmuError(
+                f"{self.file.path.name}: the FMU does not provide directional derivatives "
+                "(providesDirectionalDerivative is not true in its model description)"
+            )
+        nu, nk = len(unknowns), len(knowns)
+        u_refs = (ctypes.c_uint32 * nu)(*self._references(unknowns))
+        k_refs = (ctypes.c_uint32 * nk)(*self._references(knowns))
+        seed = (ctypes.c_double * nk)()
+        out = (ctypes.c_double * nu)()
+        what = f"d({', '.join(unknowns)})/d({', '.join(knowns)})"
+        result = np.empty((len(seeds), nu))
+        for i, row in enumerate(seeds):
+            seed[:] = row.tolist()
+            self._check(lambda: self._directional(u_refs, nu, k_refs, nk, seed, out), what)
+            result[i] = out
+        return result
 
     # -- FMU state -------------------------------------------------------------------------
 
@@ -346,10 +337,9 @@ class FmuSlave:
             ) from None
 
     def _call_error(self, exc: FMICallException, what: str) -> FmuStepError:
-        status = exc.status
-        label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
         return FmuStepError(
-            f"{self.file.path.name}: {exc.function} returned {label} ({what}){self._log_tail()}"
+            f"{self.file.path.name}: {exc.function} returned {status_label(exc.status)} "
+            f"({what}){self._log_tail()}"
         )
 
     def _log_tail(self) -> str:
@@ -359,48 +349,7 @@ class FmuSlave:
         return iter(self._log)
 
     def _log_fmi3(self, _env: object, status: int, category: bytes, message: bytes) -> None:
-        self._log.append(
-            f"[{_STATUS[status] if status < 6 else status}] {message.decode(errors='replace')}"
-        )
-
-
-# FMI 2.0 loggers are variadic: fmpy's native proxy formats the message and forwards it to ONE
-# process-wide Python callback. So there is exactly one, alive for the whole process, and it
-# dispatches on the componentEnvironment pointer that each instance's callbacks carry.
-_FMI2_LOGS: weakref.WeakValueDictionary[int, _LogBuffer] = weakref.WeakValueDictionary()
-_fmi2_env_ids = itertools.count(1)
-
-
-class _LogBuffer(deque[str]):
-    """A bounded list of an instance's last log messages (weak-referenceable)."""
-
-
-def _dispatch_fmi2(
-    env: int | None, _name: bytes, status: int, _category: bytes, message: bytes
-) -> None:
-    log = _FMI2_LOGS.get(env or 0)
-    if log is not None:
-        log.append(
-            f"[{_STATUS[status] if 0 <= status < 6 else status}] {message.decode(errors='replace')}"
-        )
-
-
-_FMI2_LOGGER = fmi2CallbackLoggerTYPE(_dispatch_fmi2)
-
-
-def _fmi2_callbacks(log: _LogBuffer) -> fmi2CallbackFunctions:
-    env = next(_fmi2_env_ids)
-    _FMI2_LOGS[env] = log
-    callbacks = fmi2CallbackFunctions()
-    callbacks.logger = _FMI2_LOGGER
-    callbacks.allocateMemory = fmpy.fmi2.fmi2CallbackAllocateMemoryTYPE(fmpy.calloc)
-    callbacks.freeMemory = fmpy.fmi2.fmi2CallbackFreeMemoryTYPE(fmpy.free)
-    callbacks.componentEnvironment = env
-    with contextlib.suppress(Exception):  # without the proxy, messages arrive unformatted
-        from fmpy.logging import addLoggerProxy
-
-        addLoggerProxy(ctypes.byref(callbacks))
-    return callbacks
+        self._log.append(f"[{status_label(status)}] {message.decode(errors='replace')}")
 
 
 def _bind(function: Callable[..., Any], component: object) -> Callable[[Any, int, Any], Any]:

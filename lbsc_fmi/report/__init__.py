@@ -4,7 +4,6 @@ the paper-reproduction report. Self-contained (inline CSS and SVG), no script, n
 from __future__ import annotations
 
 from lbsc_fmi.report.html import (
-    PAPER_TITLE,
     render_campaign_report,
     render_paper_report,
     write_campaign_report,
@@ -15,7 +14,6 @@ from lbsc_fmi.report.paper import PaperRun, paper_summary
 from lbsc_fmi.report.summary import campaign_summary, overall_verdict
 
 __all__ = [
-    "PAPER_TITLE",
     "PaperRun",
     "campaign_summary",
     "junit_xml",

@@ -17,6 +17,7 @@ from lbsc_fmi.report.figures import (
     phase_spans,
     signal_figure,
 )
+from lbsc_fmi.report.paper import mae_label
 from lbsc_fmi.report.summary import overall_verdict, verdict_line
 from lbsc_fmi.verification.results import (
     CampaignReport,
@@ -93,44 +94,29 @@ def _margin_rows(outcome: ScenarioOutcome, reqs: dict[str, RequirementResult]) -
     return rows
 
 
-def _trace_figures(case: TracedCase, controller: str) -> list[Figure]:
+def _trace_figures(
+    case: TracedCase, controller: str, channel_labels: dict[str, str]
+) -> list[Figure]:
     cols = case.columns
     spans = phase_spans(case.outcome.scenario.get("phases") or [])
     runs = {case.outcome.controller or controller: cols}
-    b = case.bounds
     figures = [
         signal_figure(
-            "Headway p3 \u2212 p4 against its bounds",
+            spec.title,
             runs,
-            "headway",
-            "headway [m]",
-            hlines=bound_lines(b, [("headway_max", "max"), ("headway_min", "min")]),
+            spec.column,
+            spec.axis,
+            hlines=bound_lines(spec.lines, [(label, label) for label in spec.lines]),
             spans=spans,
-        ),
-        signal_figure(
-            "Velocity of car 4 against the desired velocity",
-            runs,
-            "v4",
-            "v4 [m/s]",
-            hlines=bound_lines(b, [("desired_velocity", "v_d")]),
-            spans=spans,
-        ),
-        signal_figure(
-            "Wheel force u4 against the input bounds",
-            runs,
-            "u4",
-            "u4 [N]",
-            hlines=bound_lines(b, [("u_max", "max"), ("u_min", "min")]),
-            spans=spans,
-        ),
-        signal_figure("Lyapunov function V", runs, "V", "V [m\u00b2/s\u00b2]", spans=spans),
+        )
+        for spec in case.plots
     ]
-    c_delta = b.get("c_delta")
-    c = float(c_delta) if isinstance(c_delta, int | float) and math.isfinite(c_delta) else None
+    c = case.c_delta if math.isfinite(case.c_delta) else None
     for channel in gp_channels(cols):
+        label = channel_labels.get(channel, channel)
         figures.append(
             gp_figure(
-                f"GP of {channel.replace('car', 'car ')}: mean \u03bc and band "
+                f"GP of {label}: mean \u03bc and band "
                 f"\u03bc \u00b1 c_\u03b4\u03c3 against the true model error",
                 cols,
                 channel,
@@ -166,6 +152,7 @@ def _sort_key(row: ScenarioRow) -> tuple[int, int]:
 def campaign_context(report: CampaignReport) -> dict[str, Any]:
     """Everything ``campaign.html`` renders."""
     reqs = {r.id: r for r in report.requirements}
+    labels = dict(report.layout.channel_labels) if report.layout else {}
     traced = [
         TracedView(
             number=i,
@@ -173,7 +160,7 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
             outcome=case.outcome,
             margins=_margin_rows(case.outcome, reqs),
             replay_href=relative_href(case.outcome.replay_file),
-            figures=_trace_figures(case, report.controller),
+            figures=_trace_figures(case, report.controller, labels),
         )
         for i, case in enumerate(report.traced, start=1)
     ]
@@ -186,4 +173,5 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
         "counts": report.counts(),
         "traced": traced,
         "scenario_rows": rows,
+        "mae_label": mae_label(report.layout) if report.layout else "",
     }

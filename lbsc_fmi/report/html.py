@@ -14,6 +14,7 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 
 from lbsc_fmi._files import atomic_write_text
+from lbsc_fmi.binding.layout import ReportLayout
 from lbsc_fmi.report._json import dumps
 from lbsc_fmi.report._text import clean_text
 from lbsc_fmi.report.campaign import campaign_context
@@ -24,14 +25,11 @@ from lbsc_fmi.report.ticks import format_number
 from lbsc_fmi.verification.results import CampaignReport
 
 __all__ = [
-    "PAPER_TITLE",
     "render_campaign_report",
     "render_paper_report",
     "write_campaign_report",
     "write_paper_report",
 ]
-
-PAPER_TITLE = "LBSC paper reproduction: connected cruise control (paper Sec. V)"
 
 
 def _finalize(value: Any) -> Any:
@@ -126,21 +124,20 @@ def write_campaign_report(report: CampaignReport, out_dir: str | Path) -> dict[s
 def render_paper_report(
     runs: Mapping[str, PaperRun],
     *,
-    bounds: Mapping[str, Any],
+    layout: ReportLayout,
     claims: Sequence[Mapping[str, Any]] = (),
     provenance: Mapping[str, Any] | None = None,
-    title: str = PAPER_TITLE,
     gp_controller: str | None = None,
 ) -> str:
-    """The paper-reproduction report: the paper's Fig. 2-4 panels, per-phase MAE, compute
-    times and the claims table. ``runs`` maps a controller name to its run; the GP plots
-    (Fig. 3) use ``gp_controller`` (default: "LBSC", else the first run with a GP)."""
+    """The reproduction report: the scenario's signals, the GP against the true model error,
+    the controllers compared, per-phase results, compute times and the claims table.
+    ``runs`` maps a controller name to its run; the GP plots use ``gp_controller`` (default:
+    "lbsc", else the first run with a GP)."""
     context = paper_context(
         runs,
-        bounds=bounds,
+        layout=layout,
         claims=claims,
         provenance=provenance or {},
-        title=title,
         gp_controller=gp_controller,
     )
     return _environment().get_template("paper.html").render(context)
@@ -150,26 +147,18 @@ def write_paper_report(
     runs: Mapping[str, PaperRun],
     out_dir: str | Path,
     *,
-    bounds: Mapping[str, Any],
+    layout: ReportLayout,
     claims: Sequence[Mapping[str, Any]] = (),
     provenance: Mapping[str, Any] | None = None,
-    title: str = PAPER_TITLE,
     gp_controller: str | None = None,
 ) -> dict[str, Path]:
     """Write ``report.html`` and ``summary.json`` into ``out_dir`` (each atomically)."""
     out = Path(out_dir)
     paths = {"html": out / "report.html", "summary": out / "summary.json"}
-    summary = paper_summary(
-        runs, bounds=bounds, claims=claims, provenance=provenance or {}, title=title
-    )
+    summary = paper_summary(runs, layout=layout, claims=claims, provenance=provenance or {})
     atomic_write_text(paths["summary"], dumps(summary))
     html = render_paper_report(
-        runs,
-        bounds=bounds,
-        claims=claims,
-        provenance=provenance,
-        title=title,
-        gp_controller=gp_controller,
+        runs, layout=layout, claims=claims, provenance=provenance, gp_controller=gp_controller
     )
     atomic_write_text(paths["html"], html)
     return paths

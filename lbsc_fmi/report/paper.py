@@ -1,5 +1,6 @@
-"""The paper-reproduction report's data: one :class:`PaperRun` per controller on the paper
-scenario, and what the template shows (the paper's Fig. 2-4 panels and tables)."""
+"""The reproduction report's data: one :class:`PaperRun` per controller on a problem's
+scenario, and what the template shows (for the paper's benchmark, its Fig. 2-4 panels and
+tables), laid out by the problem's :class:`~lbsc_fmi.binding.layout.ReportLayout`."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from lbsc_fmi.binding.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report._json import jsonable
 from lbsc_fmi.report.downsample import as_array
 from lbsc_fmi.report.figures import (
@@ -22,16 +24,18 @@ from lbsc_fmi.report.figures import (
 )
 from lbsc_fmi.report.svg import BarSeries, bar_chart
 
-__all__ = ["PaperRun", "paper_context", "paper_summary"]
+__all__ = ["PaperRun", "mae_label", "paper_context", "paper_summary"]
 
-DEFAULT_GP_CONTROLLER = "LBSC"
+Columns = Mapping[str, Sequence[float]]
+
+DEFAULT_GP_CONTROLLER = "lbsc"
 
 
 @dataclass(frozen=True)
 class PaperRun:
-    """One controller's episode on the paper scenario: the master's recorded columns (time,
-    p1..p5, v1..v5, headway, u4, V, mu_car4, ...) and its run summary (phases with MAE,
-    headway extremes, violation steps, GP coverage, compute times, status)."""
+    """One controller's episode on the scenario: the master's recorded columns (time, the
+    plant's outputs, the inputs, V, mu/sigma/error per learned channel, ...) and its run
+    summary (phases with MAE, safety ranges, violation steps, GP coverage, compute times)."""
 
     controller: str
     columns: dict[str, list[float]]
@@ -45,8 +49,7 @@ class PhaseRow:
     t_start: float | None
     t_end: float | None
     mae: float | None
-    min_headway: float | None
-    max_headway: float | None
+    ranges: list[tuple[float | None, float | None]]  # (min, max) per safety quantity
     violation_steps: int | None
 
 
@@ -88,8 +91,8 @@ def _finite_any(cols: Mapping[str, Sequence[float]], name: str) -> bool:
 
 
 def _gp_run(runs: Mapping[str, PaperRun], wanted: str | None) -> PaperRun | None:
-    """The run whose GP is plotted (Fig. 3): ``wanted``, else LBSC, else the first that
-    predicted anything."""
+    """The run whose GP is plotted: ``wanted``, else LBSC, else the first that predicted
+    anything."""
     if wanted is not None:
         return runs.get(wanted)
     if DEFAULT_GP_CONTROLLER in runs:
@@ -100,8 +103,14 @@ def _gp_run(runs: Mapping[str, PaperRun], wanted: str | None) -> PaperRun | None
     return None
 
 
-def _phase_rows(runs: Mapping[str, PaperRun]) -> list[PhaseRow]:
-    """Per controller its phases, then a whole-episode row (no MAE: the paper gives none)."""
+def _ranges(
+    record: Mapping[str, Any], columns: Sequence[str]
+) -> list[tuple[float | None, float | None]]:
+    return [(_num(record.get(f"min_{c}")), _num(record.get(f"max_{c}"))) for c in columns]
+
+
+def _phase_rows(runs: Mapping[str, PaperRun], safety: Sequence[str]) -> list[PhaseRow]:
+    """Per controller its phases, then a whole-episode row."""
     rows = []
     for name, run in runs.items():
         phases = run.summary.get("phases") or []
@@ -113,8 +122,7 @@ def _phase_rows(runs: Mapping[str, PaperRun]) -> list[PhaseRow]:
                     t_start=_num(p.get("t_start")),
                     t_end=_num(p.get("t_end")),
                     mae=_num(p.get("mae")),
-                    min_headway=_num(p.get("min_headway")),
-                    max_headway=_num(p.get("max_headway")),
+                    ranges=_ranges(p, safety),
                     violation_steps=_int(p.get("safety_violation_steps")),
                 )
             )
@@ -126,8 +134,7 @@ def _phase_rows(runs: Mapping[str, PaperRun]) -> list[PhaseRow]:
                 t_start=_num(phases[0].get("t_start")) if phases else None,
                 t_end=_num(phases[-1].get("t_end")) if phases else None,
                 mae=_num(s.get("mae")),
-                min_headway=_num(s.get("min_headway")),
-                max_headway=_num(s.get("max_headway")),
+                ranges=_ranges(s, safety),
                 violation_steps=_int(s.get("safety_violation_steps")),
             )
         )
@@ -153,8 +160,12 @@ def _run_rows(runs: Mapping[str, PaperRun]) -> list[RunRow]:
     return rows
 
 
-def _mae_chart(runs: Mapping[str, PaperRun], styles: Mapping[str, int]) -> Figure:
-    title = "Fig. 4 (d) MAE of v4 \u2212 v_d per phase"
+def _mae_chart(
+    runs: Mapping[str, PaperRun], styles: Mapping[str, int], layout: ReportLayout
+) -> Figure:
+    tracked = layout.tracked
+    reference = ", ".join(tracked.lines) or "its reference"
+    title = layout.mae_figure or f"MAE of {tracked.column} against {reference} per phase"
     phases: list[str] = []
     for run in runs.values():
         for p in run.summary.get("phases") or []:
@@ -168,17 +179,33 @@ def _mae_chart(runs: Mapping[str, PaperRun], styles: Mapping[str, int]) -> Figur
             str(p.get("name", "")): _num(p.get("mae")) for p in run.summary.get("phases") or []
         }
         bars.append(BarSeries(name, [by_phase.get(ph) for ph in phases], styles[name]))
-    svg = bar_chart(phases, bars, title=title, y_label="MAE |v4 \u2212 v_d| [m/s]")
-    return Figure(title, svg=svg, caption="Paper eq. 24, per phase of the scenario.")
+    svg = bar_chart(phases, bars, title=title, y_label=f"MAE {mae_label(layout)}")
+    return Figure(title, svg=svg, caption="Mean absolute tracking error (paper eq. 24), per phase.")
+
+
+def mae_label(layout: ReportLayout) -> str:
+    """``|v4 − v_d| [m/s]``: what the MAE measures, with the unit."""
+    tracked = layout.tracked
+    reference = next(iter(tracked.lines), "reference")
+    unit = tracked.axis[tracked.axis.find("[") :] if "[" in tracked.axis else ""
+    return f"|{tracked.column} \u2212 {reference}| {unit}".strip()
+
+
+def _spec_figure(
+    spec: PlotSpec, runs: Mapping[str, Columns], spans: Any, styles: Mapping[str, int] | None
+) -> Figure:
+    hlines = bound_lines(spec.lines, [(label, label) for label in spec.lines])
+    return signal_figure(
+        spec.figure_title, runs, spec.column, spec.axis, hlines=hlines, spans=spans, styles=styles
+    )
 
 
 def paper_context(
     runs: Mapping[str, PaperRun],
     *,
-    bounds: Mapping[str, Any],
+    layout: ReportLayout,
     claims: Sequence[Mapping[str, Any]],
     provenance: Mapping[str, Any],
-    title: str,
     gp_controller: str | None,
 ) -> dict[str, Any]:
     """Everything ``paper.html`` renders."""
@@ -189,82 +216,37 @@ def paper_context(
     road = {"": first.columns} if first else {}  # one unlabelled series: no legend
     notes: list[str] = []
 
-    fig2 = [
-        signal_figure("Fig. 2 (a) Velocity of the lead car", road, "v1", "v1 [m/s]", spans=spans),
-        signal_figure(
-            "Fig. 2 (b) Rolling-resistance coefficient",
-            road,
-            "f_roll",
-            "f_roll [\u2013]",
-            spans=spans,
-        ),
-        signal_figure(
-            "Fig. 2 (b, cont.) Grade disturbance g\u00b7d\u03b8",
-            road,
-            "g_dtheta",
-            "g\u00b7d\u03b8 [m/s\u00b2]",
-            spans=spans,
-        ),
-    ]
-    if first is not None and len(runs) > 1:
+    inputs = [_spec_figure(spec, road, spans, None) for spec in layout.context]
+    if first is not None and len(runs) > 1 and inputs:
         notes.append(
-            f"Fig. 2 shows the exogenous inputs of the {first.controller} run; "
+            f"The scenario's signals are shown for the {first.controller} run; "
             "they are the same in every run."
         )
 
-    fig3: list[Figure] = []
+    gp_figures: list[Figure] = []
     gp_run = _gp_run(runs, gp_controller)
-    c_delta = _num(bounds.get("c_delta"))
     if gp_run is None:
-        fig3.append(
-            Figure("Fig. 3", note=f"No run of {gp_controller or 'a GP controller'}; no GP to plot.")
+        gp_figures.append(
+            Figure("GP", note=f"No run of {gp_controller or 'a GP controller'}; no GP to plot.")
         )
     else:
-        for letter, channel in zip("abcdefgh", gp_channels(gp_run.columns), strict=False):
-            car = channel.replace("car", "car ")
-            fig3.append(
+        for channel in gp_channels(gp_run.columns):
+            label = layout.channel_labels.get(channel, channel)
+            gp_figures.append(
                 gp_figure(
-                    f"Fig. 3 ({letter}) {car}: GP mean \u03bc and band \u03bc \u00b1 "
+                    f"{label}: GP mean \u03bc and band \u03bc \u00b1 "
                     f"c_\u03b4\u03c3 ({gp_run.controller}) against the true model error",
                     gp_run.columns,
                     channel,
-                    c_delta,
+                    layout.c_delta,
                     spans=spans,
                 )
             )
-        if not fig3:
-            fig3.append(Figure("Fig. 3", note=f"The {gp_run.controller} run recorded no GP."))
+        if not gp_figures:
+            gp_figures.append(Figure("GP", note=f"The {gp_run.controller} run recorded no GP."))
 
-    fig4 = [
-        signal_figure(
-            "Fig. 4 (a) Wheel force u4 of car 4",
-            columns,
-            "u4",
-            "u4 [N]",
-            hlines=bound_lines(bounds, [("u_max", "max"), ("u_min", "min")]),
-            spans=spans,
-            styles=styles,
-        ),
-        signal_figure(
-            "Fig. 4 (b) Velocity v4 of car 4",
-            columns,
-            "v4",
-            "v4 [m/s]",
-            hlines=bound_lines(bounds, [("desired_velocity", "v_d")]),
-            spans=spans,
-            styles=styles,
-        ),
-        signal_figure(
-            "Fig. 4 (c) Headway p3 \u2212 p4",
-            columns,
-            "headway",
-            "headway [m]",
-            hlines=bound_lines(bounds, [("headway_max", "max"), ("headway_min", "min")]),
-            spans=spans,
-            styles=styles,
-        ),
-        _mae_chart(runs, styles),
-    ]
+    comparison = [_spec_figure(spec, columns, spans, styles) for spec in layout.comparison]
+    comparison.append(_mae_chart(runs, styles, layout))
     claim_rows = [
         ClaimRow(
             claim=str(c.get("claim", "")),
@@ -274,16 +256,19 @@ def paper_context(
         for c in claims
     ]
     channels = list(dict.fromkeys(ch for r in _run_rows(runs) for ch in r.coverage))
+    safety = [spec.column for spec in layout.safety]
     return {
-        "title": title,
+        "title": layout.title,
+        "layout": layout,
+        "mae_label": mae_label(layout),
         "runs": runs,
-        "bounds": bounds,
+        "bounds": layout.bounds,
         "claims": claim_rows,
         "provenance": provenance,
-        "fig2": fig2,
-        "fig3": fig3,
-        "fig4": fig4,
-        "phase_rows": _phase_rows(runs),
+        "inputs_figures": inputs,
+        "gp_figures": gp_figures,
+        "comparison_figures": comparison,
+        "phase_rows": _phase_rows(runs, safety),
         "run_rows": _run_rows(runs),
         "coverage_channels": channels,
         "notes": notes,
@@ -293,18 +278,18 @@ def paper_context(
 def paper_summary(
     runs: Mapping[str, PaperRun],
     *,
-    bounds: Mapping[str, Any],
+    layout: ReportLayout,
     claims: Sequence[Mapping[str, Any]],
     provenance: Mapping[str, Any],
-    title: str,
 ) -> dict[str, Any]:
-    """The paper report's summary.json content (JSON-ready)."""
+    """The reproduction report's summary.json content (JSON-ready)."""
     return jsonable(
         {
-            "title": title,
+            "title": layout.title,
+            "problem": layout.problem,
             "controllers": {name: run.summary for name, run in runs.items()},
             "claims": list(claims),
-            "bounds": bounds,
+            "bounds": layout.bounds,
             "provenance": provenance,
         }
     )

@@ -1,29 +1,36 @@
-"""The scenario's exogenous inputs as per-step arrays, and the physics check of the lead car.
+"""Exogenous signals as scenario data, and their per-step values.
 
-Inputs are held over each control period (zero-order hold) — the same values any master, a
-CSV input file or the reference model applies. The lead car's acceleration command over
-``[t_k, t_k + h)`` is ``(v(t_k + h) - v(t_k)) / h``, so its velocity meets the profile exactly
-at every communication point whenever the command is physically possible.
+A :class:`Signal` drives one exogenous FMU input, named by its FMU variable: a constant, a
+profile of segments (hold, ramp at a rate to a target, sine relative to where it starts), a
+sine, a table of (time, value) points, or a CSV file's column (read into a table when the
+scenario file is loaded, so a scenario is self-contained data). Inputs are held over each
+control period (zero-order hold): row k applies over ``[t_k, t_k + h)`` and is the signal's
+value at ``t_k``.
 """
 
 from __future__ import annotations
 
+import csv
+import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
-from lbsc_fmi.plant.parameters import PlantParameters
-from lbsc_fmi.scenario.model import GradeSegment, LeadSegment, Road, Scenario
+from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.schema import spec
 
 __all__ = [
     "ExogenousInputs",
-    "exogenous_inputs",
-    "grade",
-    "lead_velocity",
-    "physical_problems",
-    "rolling_resistance",
+    "Segment",
+    "Signal",
+    "communication_times",
+    "read_csv_signal",
+    "segment_profile",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -31,116 +38,165 @@ FloatArray = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class ExogenousInputs:
-    """Per-step plant inputs: row k applies over ``[time[k], time[k+1])``."""
+    """Per-step exogenous FMU inputs: ``values[k]`` applies over ``[time[k], time[k+1])``."""
 
+    names: tuple[str, ...]
     time: FloatArray  # n_steps + 1 communication points
-    a1_cmd: FloatArray  # n_steps
-    f_roll: FloatArray
-    g_dtheta: FloatArray
-    lead_velocity: FloatArray  # n_steps + 1, the profile at the communication points
+    values: FloatArray  # (n_steps, len(names)), in the order of names
 
-    def stacked(self) -> FloatArray:
-        """(n_steps, 3) in the FMU's exogenous input order a1_cmd, f_roll, g_dtheta."""
-        return np.column_stack([self.a1_cmd, self.f_roll, self.g_dtheta])
+    def column(self, name: str) -> FloatArray:
+        return self.values[:, self.names.index(name)]
 
 
-def lead_velocity(segments: tuple[LeadSegment, ...], v0: float, t: FloatArray) -> FloatArray:
-    """The lead car's velocity profile at times ``t`` (continuous across segments)."""
+def communication_times(n_steps: int, period: float) -> FloatArray:
+    """``k h`` for k = 0..n: products, not sums, so no drift accumulates."""
+    return np.arange(n_steps + 1, dtype=np.float64) * period
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One piece of a profile, active from ``start`` to the next segment's start.
+
+    ``ramp``: moves at ``rate`` (a magnitude per second) to ``target`` and holds it. ``hold``:
+    keeps the value. ``sine``: ``value(start) + amplitude (sin(omega t + phase) - sin(omega
+    start + phase))`` with absolute time t (continuous where it starts).
+    """
+
+    kind: Literal["hold", "ramp", "sine"]
+    start: float = spec(unit="s", ge=0.0)
+    target: float | None = None
+    rate: float | None = spec(None, gt=0.0)
+    amplitude: float | None = None
+    omega: float | None = spec(None, unit="rad/s", gt=0.0)
+    phase: float | None = spec(None, unit="rad")
+
+    def problems(self) -> list[str]:
+        needs = {"hold": (), "ramp": ("target", "rate"), "sine": ("amplitude", "omega", "phase")}
+        wanted = needs[self.kind]
+        out = [
+            f"{n} is required for kind {self.kind!r}" for n in wanted if getattr(self, n) is None
+        ]
+        for name in ("target", "rate", "amplitude", "omega", "phase"):
+            if name not in wanted and getattr(self, name) is not None:
+                out.append(f"{name} does not apply to kind {self.kind!r}")
+        return out
+
+
+def _segment_values(seg: Segment, start_value: float, t: FloatArray) -> FloatArray:
+    if seg.kind == "ramp":
+        assert seg.target is not None and seg.rate is not None
+        dt = t - seg.start
+        if seg.target >= start_value:
+            return np.minimum(start_value + seg.rate * dt, seg.target)
+        return np.maximum(start_value - seg.rate * dt, seg.target)
+    if seg.kind == "sine":
+        assert seg.amplitude is not None and seg.omega is not None and seg.phase is not None
+        return start_value + seg.amplitude * (
+            np.sin(seg.omega * t + seg.phase) - math.sin(seg.omega * seg.start + seg.phase)
+        )
+    return np.full_like(t, start_value)
+
+
+def segment_profile(segments: Sequence[Segment], initial: float, t: FloatArray) -> FloatArray:
+    """A profile of segments at times ``t``, continuous where one segment hands to the next."""
     t = np.asarray(t, dtype=float)
-    v = np.full_like(t, v0)
-    v_start = v0
+    out = np.full_like(t, initial)
+    start_value = initial
     for i, seg in enumerate(segments):
         end = segments[i + 1].start if i + 1 < len(segments) else math.inf
         mask = (t >= seg.start) & (t < end)
-        v_seg = _segment_velocity(seg, v_start, t[mask])
-        v[mask] = v_seg
+        out[mask] = _segment_values(seg, start_value, t[mask])
         if math.isfinite(end):
-            v_start = float(_segment_velocity(seg, v_start, np.array([end]))[0])
-    return v
-
-
-def _segment_velocity(seg: LeadSegment, v_start: float, t: FloatArray) -> FloatArray:
-    dt = t - seg.start
-    if seg.kind in ("accelerate", "brake"):
-        assert seg.target_velocity is not None and seg.acceleration is not None
-        target, rate = seg.target_velocity, seg.acceleration
-        if target >= v_start:
-            return np.minimum(v_start + rate * dt, target)
-        return np.maximum(v_start - rate * dt, target)
-    if seg.kind == "sine":
-        assert seg.amplitude is not None and seg.omega is not None and seg.phase is not None
-        return v_start + seg.amplitude * (
-            np.sin(seg.omega * t + seg.phase) - math.sin(seg.omega * seg.start + seg.phase)
-        )
-    return np.full_like(t, v_start)
-
-
-def rolling_resistance(road: Road, t: FloatArray) -> FloatArray:
-    times = np.array([p[0] for p in road.rolling_resistance])
-    values = np.array([p[1] for p in road.rolling_resistance])
-    idx = np.searchsorted(times, t, side="right") - 1
-    return np.asarray(values[np.clip(idx, 0, None)], dtype=float)
-
-
-def grade(segments: tuple[GradeSegment, ...], t: FloatArray) -> FloatArray:
-    out = np.zeros_like(np.asarray(t, dtype=float))
-    for seg in segments:
-        mask = (t >= seg.start) & (t < seg.end)
-        out[mask] += seg.offset + seg.amplitude * np.sin(seg.omega * t[mask] + seg.phase)
+            start_value = float(_segment_values(seg, start_value, np.array([end]))[0])
     return out
 
 
-def exogenous_inputs(scenario: Scenario) -> ExogenousInputs:
-    n, h = scenario.n_steps, scenario.control_period
-    time = np.arange(n + 1, dtype=np.float64) * h  # start + k*h: no accumulated drift
-    v = lead_velocity(scenario.lead, scenario.plant.v0_1, time)
-    return ExogenousInputs(
-        time=time,
-        a1_cmd=np.diff(v) / h,
-        f_roll=rolling_resistance(scenario.road, time[:-1]),
-        g_dtheta=grade(scenario.road.grade, time[:-1]),
-        lead_velocity=v,
-    )
+@dataclass(frozen=True)
+class Signal:
+    """One exogenous input's time course (see the module docstring for the kinds)."""
+
+    kind: Literal["constant", "segments", "sine", "table"]
+    value: float | None = spec(None, doc="constant value; initial value of segments; sine offset")
+    segments: tuple[Segment, ...] = ()
+    amplitude: float | None = None
+    omega: float | None = spec(None, unit="rad/s", ge=0.0)
+    phase: float | None = spec(None, unit="rad")
+    times: tuple[float, ...] = ()
+    values: tuple[float, ...] = ()
+    interpolation: Literal["linear", "hold"] = "linear"
+
+    def problems(self) -> list[str]:
+        out = []
+        if self.kind in ("constant", "segments", "sine") and self.value is None:
+            out.append(f"value is required for kind {self.kind!r}")
+        if self.kind == "sine" and (self.amplitude is None or self.omega is None):
+            out.append("amplitude and omega are required for kind 'sine'")
+        if self.kind != "segments" and self.segments:
+            out.append(f"segments do not apply to kind {self.kind!r}")
+        starts = [s.start for s in self.segments]
+        if any(b < a for a, b in itertools.pairwise(starts)):
+            out.append("segments must be in order of start time")
+        if self.kind == "table":
+            if len(self.times) != len(self.values) or not self.times:
+                out.append("times and values must be non-empty and of equal length")
+            elif any(b <= a for a, b in zip(self.times, self.times[1:], strict=False)):
+                out.append("times must increase strictly")
+            if any(not math.isfinite(v) for v in (*self.times, *self.values)):
+                out.append("times and values must be finite")
+        elif self.times or self.values:
+            out.append(f"times and values do not apply to kind {self.kind!r}")
+        return out
+
+    def sample(self, t: FloatArray) -> FloatArray:
+        t = np.asarray(t, dtype=float)
+        if self.kind == "constant":
+            assert self.value is not None
+            return np.full_like(t, self.value)
+        if self.kind == "segments":
+            assert self.value is not None
+            return segment_profile(self.segments, self.value, t)
+        if self.kind == "sine":
+            assert self.value is not None and self.amplitude is not None
+            assert self.omega is not None
+            return self.value + self.amplitude * np.sin(self.omega * t + (self.phase or 0.0))
+        times, values = np.array(self.times), np.array(self.values)
+        if self.interpolation == "linear":
+            return np.interp(t, times, values)
+        idx = np.clip(np.searchsorted(times, t, side="right") - 1, 0, None)
+        return np.asarray(values[idx], dtype=float)
 
 
-def lead_force(plant: PlantParameters, inputs: ExogenousInputs) -> tuple[FloatArray, FloatArray]:
-    """Wheel force the lead car needs at the start and at the end of each step [N]."""
-    drag = lambda v: plant.f0 + plant.f1 * v + plant.f2 * v * v  # noqa: E731
-    base = plant.M * (inputs.a1_cmd - inputs.g_dtheta) + inputs.f_roll * plant.M * plant.g
-    v = inputs.lead_velocity
-    return base + drag(v[:-1]), base + drag(v[1:])
-
-
-def physical_problems(scenario: Scenario) -> list[str]:
-    """What the lead car could not physically do in this scenario (empty when all is possible)."""
-    inputs = exogenous_inputs(scenario)
-    plant = scenario.plant
-    problems = []
-    v = inputs.lead_velocity
-    if np.any(v < 0.0):
-        k = int(np.argmax(v < 0.0))
-        problems.append(
-            f"{_lead_key(scenario, inputs.time[k])}: the lead car's velocity falls to "
-            f"{v[k]:.3g} m/s at t={inputs.time[k]:.2f} s (it would drive backwards)"
+def read_csv_signal(entry: dict[str, Any], base_dir: Path, where: str) -> dict[str, Any]:
+    """A ``kind = "csv"`` entry (``file``, ``column``, optional ``time_column`` and
+    ``interpolation``) as the equivalent table entry; the file is relative to ``base_dir``."""
+    known = {"kind", "file", "column", "time_column", "interpolation"}
+    unknown = sorted(set(entry) - known)
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown key(s) {unknown} for kind 'csv'; known: {sorted(known)}"
         )
-    force_start, force_end = lead_force(plant, inputs)
-    tol = 1e-9 * plant.u_max
-    for force in (force_start, force_end):
-        bad = (force > plant.u_max + tol) | (force < plant.u_min - tol)
-        if np.any(bad):
-            k = int(np.argmax(bad))
-            problems.append(
-                f"{_lead_key(scenario, inputs.time[k])}: at t={inputs.time[k]:.2f} s the lead car "
-                f"needs a wheel force of {force[k]:.0f} N (acceleration {inputs.a1_cmd[k]:.3g} m/s2 "
-                f"with grade {inputs.g_dtheta[k]:.3g} m/s2), beyond its bounds "
-                f"[{plant.u_min:.0f}, {plant.u_max:.0f}] N = [-c_d M g, c_a M g]"
-            )
-            break
-    return problems
-
-
-def _lead_key(scenario: Scenario, t: float) -> str:
-    for i in range(len(scenario.lead) - 1, -1, -1):
-        if scenario.lead[i].start <= t:
-            return f"lead[{i}] ({scenario.lead[i].kind} from {scenario.lead[i].start} s)"
-    return "plant.v0_1"
+    for key in ("file", "column"):
+        if not isinstance(entry.get(key), str):
+            raise ConfigError(f"{where}.{key}: required for kind 'csv' (a string)")
+    path = base_dir / entry["file"]
+    time_column = entry.get("time_column", "time")
+    try:
+        with path.open(encoding="utf-8", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as exc:
+        raise ConfigError(f"{where}.file: cannot read {path}: {exc.strerror or exc}") from exc
+    if not rows or entry["column"] not in rows[0] or time_column not in rows[0]:
+        columns = list(rows[0]) if rows else []
+        raise ConfigError(
+            f"{where}: {path} needs columns {time_column!r} and {entry['column']!r}; "
+            f"it has {columns}"
+        )
+    try:
+        times = [float(r[time_column]) for r in rows]
+        values = [float(r[entry["column"]]) for r in rows]
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"{where}: {path}: not a number: {exc}") from None
+    out: dict[str, Any] = {"kind": "table", "times": times, "values": values}
+    if "interpolation" in entry:
+        out["interpolation"] = entry["interpolation"]
+    return out

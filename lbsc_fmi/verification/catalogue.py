@@ -1,59 +1,22 @@
-"""The requirement catalogue (``verification/requirements.toml``): requirements with their
+"""The requirement catalogue (``verification/<problem>/requirements.toml``): requirements with their
 monitors and thresholds, and the operating-envelope assumptions they are claimed under."""
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
-from lbsc_fmi._resources import verification_dir
+from lbsc_fmi.binding.model import CheckKind, ProblemBinding
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.schema import dump, load, read_toml, spec
+from lbsc_fmi.verification.envelope import check_kinds
 
-__all__ = ["Assumption", "Catalogue", "Requirement", "default_catalogue_path", "load_catalogue"]
+__all__ = ["Assumption", "Catalogue", "Requirement", "catalogue_from_dict", "load_catalogue"]
 
 SCHEMA = "lbsc-fmi/requirements/1"
-
-Check = Literal["lead_force_fraction", "initial_safe_set", "plant_ranges", "sensor_limits"]
-Monitor = Literal[
-    "barrier_min",
-    "barrier_max",
-    "clf_decay",
-    "input_bounds",
-    "qp_solved",
-    "step_budget",
-    "gp_coverage",
-]
-
-_CHECK_PARAMS: dict[str, tuple[str, ...]] = {
-    "lead_force_fraction": ("limit",),
-    "initial_safe_set": (),
-    "plant_ranges": (
-        "mass_ratio",
-        "drag_ratio",
-        "human_gain_ratio",
-        "rolling_resistance",
-        "grade_abs_max",
-    ),
-    "sensor_limits": (
-        "position_noise_max",
-        "velocity_noise_max",
-        "acceleration_noise_max",
-        "dropout_max",
-        "delay_max",
-        "allow_stuck",
-    ),
-}
-_MONITOR_PARAMS: dict[str, tuple[str, ...]] = {
-    "barrier_min": (),
-    "barrier_max": (),
-    "clf_decay": ("tolerance", "slack_tolerance", "active_tolerance"),
-    "input_bounds": (),
-    "qp_solved": (),
-    "step_budget": ("budget", "remeasure"),
-    "gp_coverage": ("delta",),
-}
 
 
 def _presence(
@@ -70,25 +33,45 @@ def _presence(
 
 @dataclass(frozen=True)
 class Assumption:
+    """An operating-envelope assumption: a registered check (see
+    :func:`lbsc_fmi.verification.envelope.check_kinds`) and its typed parameters, given in the
+    file as the assumption's other keys."""
+
     id: str
     statement: str
-    check: Check
-    limit: float | None = spec(None, gt=0.0, le=1.0)
-    mass_ratio: tuple[float, float] | None = None
-    drag_ratio: tuple[float, float] | None = None
-    human_gain_ratio: tuple[float, float] | None = None
-    rolling_resistance: tuple[float, float] | None = None
-    grade_abs_max: float | None = spec(None, ge=0.0)
-    position_noise_max: float | None = spec(None, ge=0.0)
-    velocity_noise_max: float | None = spec(None, ge=0.0)
-    acceleration_noise_max: float | None = spec(None, ge=0.0)
-    dropout_max: float | None = spec(None, ge=0.0)
-    delay_max: float | None = spec(None, ge=0.0)
-    allow_stuck: bool | None = None
+    check: str
+    params: Any = None
 
-    def problems(self) -> list[str]:
-        every = tuple(p for params in _CHECK_PARAMS.values() for p in params)
-        return _presence(self, f"check {self.check!r}", _CHECK_PARAMS[self.check], every)
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "id": self.id,
+            "statement": self.statement,
+            "check": self.check,
+            **dump(self.params),
+        }
+
+
+def _load_assumption(data: Any, path: str, kinds: dict[str, CheckKind]) -> Assumption:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a table, got {type(data).__name__}")
+    fields = dict(data)
+    head = {}
+    for key in ("id", "statement", "check"):
+        if not isinstance(fields.get(key), str):
+            raise ConfigError(f"{path}.{key}: required (a string)")
+        head[key] = fields.pop(key)
+    kind = kinds.get(head["check"])
+    if kind is None:
+        close = difflib.get_close_matches(head["check"], kinds, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(
+            f"{path}.check: {head['check']!r} is not a check of this problem{hint}; "
+            f"known: {', '.join(sorted(kinds))}"
+        )
+    params: Any = load(kind.params, fields, path)
+    return Assumption(
+        id=head["id"], statement=head["statement"], check=head["check"], params=params
+    )
 
 
 @dataclass(frozen=True)
@@ -96,7 +79,7 @@ class Requirement:
     id: str
     title: str
     statement: str
-    monitor: Monitor
+    monitor: str
     unit: str
     target: float = spec(ge=0.0, lt=1.0, doc="claimed bound on the violation probability")
     assumptions: tuple[str, ...] = ()
@@ -109,10 +92,17 @@ class Requirement:
         None, ge=0, le=10, doc="re-runs of a scenario that fails a timing requirement"
     )
     delta: float | None = spec(None, gt=0.0, lt=1.0)
+    barrier: str | None = spec(None, doc="the barrier a barrier monitor judges, by name")
 
     def problems(self) -> list[str]:
-        every = tuple(p for params in _MONITOR_PARAMS.values() for p in params)
-        return _presence(self, f"monitor {self.monitor!r}", _MONITOR_PARAMS[self.monitor], every)
+        from lbsc_fmi.verification.monitors import MONITORS
+
+        if self.monitor not in MONITORS:
+            close = difflib.get_close_matches(self.monitor, MONITORS, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            return [f"monitor {self.monitor!r} is not one of {', '.join(MONITORS)}{hint}"]
+        every = tuple(p for kind in MONITORS.values() for p in kind.params)
+        return _presence(self, f"monitor {self.monitor!r}", MONITORS[self.monitor].params, every)
 
 
 @dataclass(frozen=True)
@@ -121,7 +111,8 @@ class Catalogue:
     assumption: tuple[Assumption, ...] = ()
     requirement: tuple[Requirement, ...] = ()
 
-    def problems(self) -> list[str]:
+    def consistency_problems(self) -> list[str]:
+        """Duplicate ids and references to unknown assumptions (checked after loading)."""
         out = []
         if not self.requirement:
             out.append("the catalogue has no requirement")
@@ -147,18 +138,38 @@ class Catalogue:
         return tuple(by_id[name] for name in requirement.assumptions)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"schema": SCHEMA, **dump(self)}
+        return {
+            "schema": SCHEMA,
+            "confidence": self.confidence,
+            "assumption": [a.to_dict() for a in self.assumption],
+            "requirement": dump(self.requirement),
+        }
 
 
-def catalogue_from_dict(data: dict[str, Any], source: str = "catalogue") -> Catalogue:
+def catalogue_from_dict(
+    data: dict[str, Any], binding: ProblemBinding, source: str = "catalogue"
+) -> Catalogue:
+    """Validate a parsed catalogue against the problem's checks; ConfigError names the entry."""
     data = dict(data)
     schema = data.pop("schema", None)
     if schema != SCHEMA:
         raise ConfigError(f"{source}: schema {schema!r} is not supported (expected {SCHEMA!r})")
+    raw = data.pop("assumption", [])
+    if not isinstance(raw, list):
+        raise ConfigError(f"{source}: assumption: expected a list of tables")
+    kinds = check_kinds(binding)
     try:
-        return load(Catalogue, data)
+        assumptions = tuple(
+            _load_assumption(entry, f"assumption[{i}]", kinds) for i, entry in enumerate(raw)
+        )
+        catalogue = load(Catalogue, data)
     except ConfigError as exc:
-        raise ConfigError(f"{source}: {_named(exc, data)}") from None
+        raise ConfigError(f"{source}: {_named(exc, {**data, 'assumption': raw})}") from None
+    catalogue = dataclasses.replace(catalogue, assumption=assumptions)
+    found = catalogue.consistency_problems()
+    if found:
+        raise ConfigError(f"{source}: " + "; ".join(found))
+    return catalogue
 
 
 def _named(exc: ConfigError, data: dict[str, Any]) -> str:
@@ -179,10 +190,7 @@ def _named(exc: ConfigError, data: dict[str, Any]) -> str:
     return message
 
 
-def default_catalogue_path() -> Path:
-    return verification_dir() / "requirements.toml"
-
-
-def load_catalogue(path: str | Path | None = None) -> Catalogue:
-    path = Path(path) if path is not None else default_catalogue_path()
-    return catalogue_from_dict(read_toml(path, "requirement catalogue"), source=str(path))
+def load_catalogue(path: str | Path | None, binding: ProblemBinding) -> Catalogue:
+    """A catalogue file (default: the problem's own)."""
+    path = Path(path) if path is not None else binding.catalogue
+    return catalogue_from_dict(read_toml(path, "requirement catalogue"), binding, str(path))

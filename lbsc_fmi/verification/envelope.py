@@ -1,87 +1,101 @@
 """Operating-envelope checks: is a scenario inside the assumptions a requirement is claimed
-under? A violated assumption is reported with what was violated, never treated as a pass."""
+under? A violated assumption is reported with what was violated, never treated as a pass.
+
+Every check is registered once, as a :class:`~lbsc_fmi.binding.CheckKind` (name, parameter
+dataclass, function). The generic ones are here and work on any problem, built on its
+binding (the barriers' own definitions, the FMU's start values, the exogenous inputs); a
+problem adds its own in its binding's ``checks``.
+"""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
-from lbsc_fmi.plant.parameters import PlantParameters
-from lbsc_fmi.scenario.model import Scenario
-from lbsc_fmi.scenario.signals import exogenous_inputs, lead_force
-from lbsc_fmi.verification.catalogue import Assumption
+from lbsc_fmi.binding.model import CheckKind, ProblemBinding
+from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.schema import spec
 
-__all__ = ["CHECKS", "violation"]
+__all__ = [
+    "GENERIC_CHECKS",
+    "EnvelopeContext",
+    "InitialSafeSet",
+    "ParameterRanges",
+    "SensorLimits",
+    "SignalRate",
+    "check_kinds",
+]
 
-_TABLE_I = PlantParameters()
-
-
-def _lead_force_fraction(a: Assumption, sc: Scenario) -> str | None:
-    assert a.limit is not None
-    exo = exogenous_inputs(sc)
-    start, end = lead_force(sc.plant, exo)
-    force = np.maximum(np.abs(start), np.abs(end))
-    bound = np.where(np.minimum(start, end) < 0, -sc.plant.u_min, sc.plant.u_max)
-    fraction = force / bound
-    k = int(np.argmax(fraction))
-    if fraction[k] > a.limit:
-        return f"the lead car needs {fraction[k]:.0%} of its force bound at t={exo.time[k]:.2f} s (limit {a.limit:.0%})"
-    return None
+FloatArray = NDArray[np.float64]
 
 
-def _initial_safe_set(a: Assumption, sc: Scenario) -> str | None:
-    p, d = sc.plant, sc.design
-    headway = p.p0_3 - p.p0_4 - p.car_length
-    closing = p.v0_3 - p.v0_4
-    lo, hi = sc.safety.headway_min, sc.safety.headway_max
-    problems = []
-    for name, h, dh in (("h1", headway - lo, closing), ("h2", hi - headway, -closing)):
-        psi = dh + d.cbf_alpha1 * h
+class EnvelopeContext:
+    """What a check may look at: the scenario, its binding, and (computed once, on demand)
+    the control problem, the exogenous inputs and the plant's outputs at t = 0."""
+
+    def __init__(
+        self,
+        binding: ProblemBinding,
+        scenario: Any,
+        initial_outputs: Callable[[], FloatArray] | None = None,
+    ) -> None:
+        self.binding = binding
+        self.scenario = scenario
+        self._initial = initial_outputs
+
+    @functools.cached_property
+    def problem(self) -> Any:
+        return self.binding.control_problem(self.scenario)
+
+    @functools.cached_property
+    def exogenous(self) -> Any:
+        return self.binding.exogenous_inputs(self.scenario)
+
+    @functools.cached_property
+    def initial_outputs(self) -> FloatArray:
+        if self._initial is not None:
+            return self._initial()
+        from lbsc_fmi.master.cosim import initial_outputs
+
+        return initial_outputs(self.binding, self.scenario)
+
+
+@dataclass(frozen=True)
+class InitialSafeSet:
+    """No parameters."""
+
+
+def _initial_safe_set(params: InitialSafeSet, ctx: EnvelopeContext) -> str | None:
+    problem, y0 = ctx.problem, ctx.initial_outputs
+    x0 = problem.state(y0)
+    model = problem.model(y0)
+    found = []
+    for barrier in problem.barriers:
+        h = float(barrier.h(x0))
         if h < 0:
-            problems.append(f"{name}(0) = {h:.3g} m < 0")
-        elif psi < 0:
-            problems.append(f"psi_{name}(0) = {psi:.3g} m/s < 0")
-    return "; ".join(problems) or None
+            found.append(f"{barrier.name}(0) = {h:.3g} < 0")
+        elif barrier.relative_degree == 2 and (psi := barrier.psi(x0, model)) < 0:
+            found.append(f"psi_{barrier.name}(0) = {psi:.3g} < 0")
+    return "; ".join(found) or None
 
 
-def _ratio_problem(
-    name: str, value: float, nominal: float, bounds: tuple[float, float] | None
-) -> str | None:
-    if bounds is None or nominal == 0.0:
-        return None
-    ratio = value / nominal
-    if not (bounds[0] <= ratio <= bounds[1]):
-        return f"{name} = {value:g} is {ratio:.3g} x Table I (allowed {bounds[0]:g}..{bounds[1]:g})"
-    return None
+@dataclass(frozen=True)
+class SensorLimits:
+    position_noise_max: float | None = spec(None, ge=0.0)
+    velocity_noise_max: float | None = spec(None, ge=0.0)
+    acceleration_noise_max: float | None = spec(None, ge=0.0)
+    dropout_max: float | None = spec(None, ge=0.0)
+    delay_max: float | None = spec(None, ge=0.0)
+    allow_stuck: bool | None = None
 
 
-def _plant_ranges(a: Assumption, sc: Scenario) -> str | None:
-    p = sc.plant
-    found = [_ratio_problem("M", p.M, _TABLE_I.M, a.mass_ratio)]
-    found += [
-        _ratio_problem(n, getattr(p, n), getattr(_TABLE_I, n), a.drag_ratio)
-        for n in ("f0", "f1", "f2")
-    ]
-    found += [
-        _ratio_problem(n, getattr(p, n), getattr(_TABLE_I, n), a.human_gain_ratio)
-        for n in ("k_b", "k_p")
-    ]
-    if a.rolling_resistance is not None:
-        lo, hi = a.rolling_resistance
-        for t, c in sc.road.rolling_resistance:
-            if not lo <= c <= hi:
-                found.append(f"rolling resistance {c:g} at t={t:g} s outside [{lo:g}, {hi:g}]")
-    if a.grade_abs_max is not None:
-        exo = exogenous_inputs(sc)
-        worst = float(np.max(np.abs(exo.g_dtheta), initial=0.0))
-        if worst > a.grade_abs_max + 1e-12:
-            found.append(f"|g dtheta| reaches {worst:.3g} m/s2 (limit {a.grade_abs_max:g})")
-    return "; ".join(f for f in found if f) or None
-
-
-def _sensor_limits(a: Assumption, sc: Scenario) -> str | None:
-    s = sc.sensors
+def _sensor_limits(a: SensorLimits, ctx: EnvelopeContext) -> str | None:
+    s = ctx.scenario.sensors
     found = []
     for name, limit in (
         ("position_noise", a.position_noise_max),
@@ -93,25 +107,80 @@ def _sensor_limits(a: Assumption, sc: Scenario) -> str | None:
     for fault in s.faults:
         if fault.kind == "dropout" and a.dropout_max is not None and fault.duration > a.dropout_max:
             found.append(
-                f"V2V dropout of {fault.duration:g} s at t={fault.start:g} s (limit {a.dropout_max:g} s)"
+                f"link dropout of {fault.duration:g} s at t={fault.start:g} s (limit {a.dropout_max:g} s)"
             )
         if fault.kind == "delay" and a.delay_max is not None and (fault.delay or 0.0) > a.delay_max:
             found.append(
-                f"V2V delay of {fault.delay:g} s at t={fault.start:g} s (limit {a.delay_max:g} s)"
+                f"link delay of {fault.delay:g} s at t={fault.start:g} s (limit {a.delay_max:g} s)"
             )
         if fault.kind == "stuck" and a.allow_stuck is False:
             found.append(f"stuck {fault.signal} sensor at t={fault.start:g} s")
     return "; ".join(found) or None
 
 
-CHECKS: dict[str, Callable[[Assumption, Scenario], str | None]] = {
-    "lead_force_fraction": _lead_force_fraction,
-    "initial_safe_set": _initial_safe_set,
-    "plant_ranges": _plant_ranges,
-    "sensor_limits": _sensor_limits,
-}
+@dataclass(frozen=True)
+class ParameterRanges:
+    """Absolute ranges of FMU start values (plant parameters, initial state) by name."""
+
+    ranges: dict[str, tuple[float, float]]
 
 
-def violation(assumption: Assumption, scenario: Scenario) -> str | None:
-    """What of ``assumption`` the scenario violates, or None when it holds."""
-    return CHECKS[assumption.check](assumption, scenario)
+def _parameter_ranges(a: ParameterRanges, ctx: EnvelopeContext) -> str | None:
+    values = ctx.binding.start_values(ctx.scenario)
+    found = []
+    for name, (lo, hi) in a.ranges.items():
+        if name not in values:
+            raise ConfigError(f"parameter_ranges: {name!r} is not a start value of the problem")
+        if not lo <= values[name] <= hi:
+            found.append(f"{name} = {values[name]:g} outside [{lo:g}, {hi:g}]")
+    return "; ".join(found) or None
+
+
+@dataclass(frozen=True)
+class SignalRate:
+    """How fast an exogenous input may change between steps (per second)."""
+
+    signal: str
+    rise_max: float | None = spec(None, ge=0.0)
+    fall_max: float | None = spec(None, ge=0.0)
+
+
+def _signal_rate(a: SignalRate, ctx: EnvelopeContext) -> str | None:
+    exo = ctx.exogenous
+    if a.signal not in exo.names:
+        raise ConfigError(f"signal_rate: {a.signal!r} is not an exogenous input ({exo.names})")
+    values = exo.column(a.signal)
+    if len(values) < 2:
+        return None
+    rate = np.diff(values) / ctx.scenario.control_period
+    found = []
+    k = int(np.argmax(rate))
+    if a.rise_max is not None and rate[k] > a.rise_max * (1 + 1e-9):
+        found.append(
+            f"{a.signal} rises at {rate[k]:.3g}/s at t={exo.time[k]:.2f} s (limit {a.rise_max:g})"
+        )
+    k = int(np.argmin(rate))
+    if a.fall_max is not None and -rate[k] > a.fall_max * (1 + 1e-9):
+        found.append(
+            f"{a.signal} falls at {-rate[k]:.3g}/s at t={exo.time[k]:.2f} s (limit {a.fall_max:g})"
+        )
+    return "; ".join(found) or None
+
+
+GENERIC_CHECKS = (
+    CheckKind("initial_safe_set", InitialSafeSet, _initial_safe_set,
+              "h_i(0) >= 0, and psi_i(0) >= 0 for barriers of relative degree 2"),
+    CheckKind("sensor_limits", SensorLimits, _sensor_limits, "noise levels and faults"),
+    CheckKind("parameter_ranges", ParameterRanges, _parameter_ranges, "FMU start values"),
+    CheckKind("signal_rate", SignalRate, _signal_rate, "rate of an exogenous input"),
+)  # fmt: skip
+
+
+def check_kinds(binding: ProblemBinding) -> dict[str, CheckKind]:
+    """The checks a catalogue of this problem may name: the generic ones and the problem's."""
+    kinds = {k.name: k for k in GENERIC_CHECKS}
+    for kind in binding.checks:
+        if kind.name in kinds:
+            raise ConfigError(f"problem {binding.name!r}: check {kind.name!r} is defined twice")
+        kinds[kind.name] = kind
+    return kinds

@@ -6,8 +6,6 @@ Whatever happens inside (the controller raises, the FMU fails, NaN) the outcome 
 
 from __future__ import annotations
 
-import hashlib
-import json
 import threading
 import time
 import traceback
@@ -16,93 +14,97 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.binding.registry import load_problem, plant_fmu
 from lbsc_fmi.control.registry import make_controller
-from lbsc_fmi.master.cosim import RunResult, run_episode
+from lbsc_fmi.master.cosim import RunResult, initial_outputs, run_episode
 from lbsc_fmi.master.summary import summarize
-from lbsc_fmi.plant.build import fmu_path
 from lbsc_fmi.plant.fmu import FmuSlave
-from lbsc_fmi.scenario.model import Scenario, scenario_from_dict, scenario_to_dict
-from lbsc_fmi.verification.catalogue import Catalogue
-from lbsc_fmi.verification.envelope import violation
+from lbsc_fmi.scenario.files import scenario_to_dict
+from lbsc_fmi.verification.catalogue import Catalogue, catalogue_from_dict
+from lbsc_fmi.verification.envelope import EnvelopeContext, check_kinds
 from lbsc_fmi.verification.monitors import margin
 from lbsc_fmi.verification.results import ScenarioOutcome
+from lbsc_fmi.verification.tasks import EvaluationTask, scenario_key
 
 __all__ = ["evaluate", "evaluate_task", "scenario_key"]
 
-_local = threading.local()  # one FMU instance per worker thread and FMI version, reused
+_local = threading.local()  # one FMU instance per worker thread, problem and FMI version
 
 
-def scenario_key(scenario: Scenario, controller: str) -> str:
-    """Content hash of the scenario data and the controller: the identity of a result."""
-    canonical = json.dumps(
-        {"controller": controller, "scenario": scenario_to_dict(scenario)}, sort_keys=True
-    )
-    return hashlib.sha256(canonical.encode()).hexdigest()[:20]
-
-
-def _slave(fmi_version: int) -> FmuSlave:
-    cache: dict[int, FmuSlave] = _local.__dict__.setdefault("slaves", {})
-    if fmi_version not in cache:
-        cache[fmi_version] = FmuSlave(
-            fmu_path(fmi_version), instance_name=f"plant-{threading.get_ident()}"
+def _slave(binding: ProblemBinding, fmi_version: int) -> FmuSlave:
+    cache: dict[tuple[str, int], FmuSlave] = _local.__dict__.setdefault("slaves", {})
+    key = (binding.ref or binding.name, fmi_version)
+    if key not in cache:
+        cache[key] = FmuSlave(
+            plant_fmu(binding, fmi_version), instance_name=f"plant-{threading.get_ident()}"
         )
-    return cache[fmi_version]
+    return cache[key]
 
 
-def _metrics(result: RunResult) -> dict[str, Any]:
-    summary = summarize(result)
-    return {
-        "phases": summary["phases"],
-        "mae": summary["mae"],
-        "min_headway": summary["min_headway"],
-        "max_headway": summary["max_headway"],
-        "safety_violation_steps": summary["safety_violation_steps"],
-        "gp_coverage": summary["gp_coverage"],
-        "step_time_us": summary["step_time_us"],
-        "steps": summary["steps"],
-    }
+_METRICS = ("phases", "mae", "safety_violation_steps", "gp_coverage", "step_time_us", "steps")
+
+
+def _metrics(result: RunResult, binding: ProblemBinding) -> dict[str, Any]:
+    summary = summarize(result, binding)
+    ranges = {k: v for k, v in summary.items() if k.startswith(("min_", "max_"))}
+    return {**{k: summary[k] for k in _METRICS}, **ranges}
+
+
+def envelope_violations(catalogue: Catalogue, context: EnvelopeContext) -> dict[str, str]:
+    """What each assumption of the catalogue finds violated in the scenario, by id."""
+    kinds = check_kinds(context.binding)
+    outside = {}
+    for assumption in catalogue.assumption:
+        found = kinds[assumption.check].check(assumption.params, context)
+        if found:
+            outside[assumption.id] = found
+    return outside
 
 
 def evaluate(
-    scenario: Scenario,
+    scenario: Any,
     controller: str,
     catalogue: Catalogue,
     *,
+    problem: ProblemBinding | None = None,
     fmi_version: int = 2,
     index: int | None = None,
 ) -> tuple[ScenarioOutcome, RunResult | None]:
     """The outcome of one scenario (and the run, when there was one)."""
+    binding = load_problem(problem)
     start = time.perf_counter()
     key = scenario_key(scenario, controller)
     base = {"key": key, "name": scenario.name, "controller": controller, "index": index}
     data = scenario_to_dict(scenario)
-    outside = {}
-    for assumption in catalogue.assumption:
-        found = violation(assumption, scenario)
-        if found:
-            outside[assumption.id] = found
-    envelope = tuple(f"{aid}: {text}" for aid, text in outside.items())
+    envelope: tuple[str, ...] = ()
     try:
+        slave = _slave(binding, fmi_version)
+        context = EnvelopeContext(
+            binding, scenario, lambda: initial_outputs(binding, scenario, slave)
+        )
+        outside = envelope_violations(catalogue, context)
+        envelope = tuple(f"{aid}: {text}" for aid, text in outside.items())
         result = run_episode(
-            scenario, make_controller(controller, scenario), slave=_slave(fmi_version)
+            scenario, make_controller(controller, scenario), problem=binding, slave=slave
         )
     except Exception as exc:  # a scenario must never stop the campaign
         reason = f"{type(exc).__name__}: {exc}"
         return _error(base, data, envelope, reason, start), None
     if not result.completed:
         reason = f"{result.status} at step {result.failed_step}: {result.reason}"
-        return _error(base, data, envelope, reason, start, _metrics(result)), result
+        return _error(base, data, envelope, reason, start, _metrics(result, binding)), result
     margins: dict[str, float | None] = {}
     verdicts: dict[str, str] = {}
     for req in catalogue.requirement:
         try:
-            m = margin(req, result.trajectory, scenario)
+            m = margin(req, result.trajectory, scenario, binding)
         except Exception:
             reason = f"monitor {req.monitor} of {req.id} failed: {traceback.format_exc(limit=3)}"
-            return _error(base, data, envelope, reason, start, _metrics(result)), result
+            return _error(base, data, envelope, reason, start, _metrics(result, binding)), result
         if m is not None and not np.isfinite(m):
             reason = f"monitor {req.monitor} of {req.id} returned {m}"
-            return _error(base, data, envelope, reason, start, _metrics(result)), result
+            return _error(base, data, envelope, reason, start, _metrics(result, binding)), result
         margins[req.id] = m
         if any(a in outside for a in req.assumptions):
             verdicts[req.id] = "outside"
@@ -110,8 +112,10 @@ def evaluate(
             verdicts[req.id] = "n/a"
         else:
             verdicts[req.id] = "fail" if m < 0 else "pass"
-    metrics = _metrics(result)
-    remeasured = _remeasure(scenario, controller, catalogue, fmi_version, result, margins, verdicts)
+    metrics = _metrics(result, binding)
+    remeasured = _remeasure(
+        scenario, controller, catalogue, binding, fmi_version, result, margins, verdicts
+    )
     if remeasured:
         metrics["remeasured"] = remeasured
     if "fail" in verdicts.values():
@@ -121,7 +125,7 @@ def evaluate(
     else:
         status = "passed"
     outcome = ScenarioOutcome(
-        **base,  # type: ignore[arg-type]
+        **base,
         status=status,  # type: ignore[arg-type]
         scenario=data,
         margins=margins,
@@ -134,9 +138,10 @@ def evaluate(
 
 
 def _remeasure(
-    scenario: Scenario,
+    scenario: Any,
     controller: str,
     catalogue: Catalogue,
+    binding: ProblemBinding,
     fmi_version: int,
     result: RunResult,
     margins: dict[str, float | None],
@@ -161,7 +166,10 @@ def _remeasure(
     while runs < max(r.remeasure or 0 for r in timing):
         try:
             again = run_episode(
-                scenario, make_controller(controller, scenario), slave=_slave(fmi_version)
+                scenario,
+                make_controller(controller, scenario),
+                problem=binding,
+                slave=_slave(binding, fmi_version),
             )
         except Exception as exc:
             note = f"re-run failed: {type(exc).__name__}: {exc}"
@@ -176,7 +184,7 @@ def _remeasure(
         runs += 1
         np.minimum(cpu, again.trajectory["step_cpu_us"], out=cpu)
         for r in timing:
-            m = margin(r, result.trajectory, scenario)
+            m = margin(r, result.trajectory, scenario, binding)
             margins[r.id] = m
             verdicts[r.id] = "fail" if m is not None and m < 0 else "pass"
         if all(verdicts[r.id] == "pass" for r in timing):
@@ -217,27 +225,21 @@ def single_threaded_blas() -> None:
         _local.blas_limited = True
 
 
-def evaluate_task(task: dict[str, Any]) -> dict[str, Any]:
-    """Picklable entry point for worker processes and Dask: plain data in, plain data out."""
+def evaluate_task(task: EvaluationTask) -> ScenarioOutcome:
+    """Picklable entry point for worker processes and Dask: a task in, its outcome out."""
     single_threaded_blas()
-    from dataclasses import asdict
-
-    from lbsc_fmi.verification.catalogue import catalogue_from_dict
-
     try:
-        scenario = scenario_from_dict(task["scenario"])
-        catalogue = catalogue_from_dict(task["catalogue"])
+        binding = load_problem(task.problem)
+        scenario = binding.scenario_from_dict(task.scenario)
+        catalogue = catalogue_from_dict(task.catalogue, binding)
     except Exception as exc:
-        return {
-            "key": task.get("key", "?"),
-            "status": "error",
-            "error": f"{type(exc).__name__}: {exc}",
-        }
+        return task.error(f"{type(exc).__name__}: {exc}")
     outcome, _ = evaluate(
         scenario,
-        task["controller"],
+        task.controller,
         catalogue,
-        fmi_version=task.get("fmi_version", 2),
-        index=task.get("index"),
+        problem=binding,
+        fmi_version=task.fmi_version,
+        index=task.index,
     )
-    return asdict(outcome)
+    return outcome

@@ -1,8 +1,9 @@
 """Where campaign tasks run: local worker processes by default, or a Dask cluster.
 
-Both offer ``imap(fn, tasks)`` yielding ``(task, result)`` as tasks finish, in any order. A
-task whose worker process dies is an error outcome (never a crash of the campaign); tasks that
-merely shared the dead pool are run again.
+Both offer ``imap(fn, tasks)`` yielding ``(task, result)`` as tasks finish, in any order; the
+result is what ``fn`` returned, or the exception that ended the task. A task whose worker
+process dies is an error outcome (never a crash of the campaign); tasks that merely shared
+the dead pool are run again.
 """
 
 from __future__ import annotations
@@ -12,11 +13,12 @@ from collections import deque
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 __all__ = ["DaskExecutor", "Executor", "LocalExecutor", "WorkerDied", "make_executor"]
 
-Task = dict[str, Any]
+T = TypeVar("T")  # a task: picklable, since it is sent to another process
+R = TypeVar("R")
 
 
 class WorkerDied(Exception):
@@ -27,8 +29,8 @@ class Executor(Protocol):
     workers: int
 
     def imap(
-        self, fn: Callable[[Task], Any], tasks: Sequence[Task]
-    ) -> Iterator[tuple[Task, Any]]: ...
+        self, fn: Callable[[T], R], tasks: Sequence[T]
+    ) -> Iterator[tuple[T, R | Exception]]: ...
 
     def close(self) -> None: ...
 
@@ -48,14 +50,14 @@ class LocalExecutor:
         )
         return self._pool
 
-    def imap(self, fn: Callable[[Task], Any], tasks: Sequence[Task]) -> Iterator[tuple[Task, Any]]:
+    def imap(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[T, R | Exception]]:
         """Run ``tasks``; when a worker dies, every task that was in flight becomes a suspect
         and is run again alone on a fresh pool, so only the task that kills a worker when it
         runs by itself is reported as :class:`WorkerDied`."""
         pending = deque(tasks)
-        suspects: deque[Task] = deque()
+        suspects: deque[T] = deque()
         pool = self._pool or self._fresh_pool()
-        running: dict[Future[Any], tuple[Task, bool]] = {}
+        running: dict[Future[R], tuple[T, bool]] = {}
         while pending or suspects or running:
             if suspects:
                 if not running:
@@ -110,7 +112,7 @@ class DaskExecutor:
         self._client = client
         self.workers = max(1, sum(client.nthreads().values()))
 
-    def imap(self, fn: Callable[[Task], Any], tasks: Sequence[Task]) -> Iterator[tuple[Task, Any]]:
+    def imap(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[T, R | Exception]]:
         from distributed import as_completed
 
         futures = {self._client.submit(fn, task, pure=False): task for task in tasks}

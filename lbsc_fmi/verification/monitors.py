@@ -2,35 +2,87 @@
 
 ``margin >= 0`` holds, ``margin < 0`` is a violation; ``None`` means the requirement does not
 apply to this run (e.g. no stability slack to explain CLF departures for an MPC, nothing
-learned to cover). Every monitor reads the plant's TRUE outputs, never the measurements.
+learned to cover). Every monitor reads the plant's TRUE outputs, never the measurements, and
+judges them by the problem's own barriers, CLF and input bounds.
+
+Each monitor is registered once (:data:`MONITORS`): its name, the requirement fields it takes
+and its function; the catalogue validates requirements against this table.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.control.base import QP_STATUS
+from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.scenario.model import Scenario
-from lbsc_fmi.verification.catalogue import Requirement
+from lbsc_fmi.master.truth import band_covers, barrier_values, channels, clf_values
 
-__all__ = ["MONITORS", "margin"]
+if TYPE_CHECKING:
+    from lbsc_fmi.verification.catalogue import Requirement
 
-Monitor = Callable[[Requirement, Trajectory, Scenario], float | None]
-
-
-def _barrier_min(req: Requirement, traj: Trajectory, sc: Scenario) -> float:
-    return float(np.min(traj["headway"] - sc.safety.headway_min))
+__all__ = ["MONITORS", "MonitorContext", "MonitorKind", "margin"]
 
 
-def _barrier_max(req: Requirement, traj: Trajectory, sc: Scenario) -> float:
-    return float(np.min(sc.safety.headway_max - traj["headway"]))
+class MonitorContext:
+    def __init__(self, binding: ProblemBinding, scenario: Any, trajectory: Trajectory) -> None:
+        self.binding = binding
+        self.scenario = scenario
+        self.trajectory = trajectory
+
+    @functools.cached_property
+    def problem(self) -> Any:
+        return self.binding.control_problem(self.scenario)
+
+    @functools.cached_property
+    def barriers(self) -> dict[str, np.ndarray]:
+        return barrier_values(self.binding, self.problem, self.trajectory)
+
+    def inputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(n, m) recorded inputs and the (m,) bounds."""
+        u = np.column_stack([self.trajectory[name] for name in self.problem.input_names])
+        return u, np.asarray(self.problem.u_min), np.asarray(self.problem.u_max)
 
 
-def _clf_decay(req: Requirement, traj: Trajectory, sc: Scenario) -> float | None:
+Monitor = Callable[["Requirement", MonitorContext], float | None]
+
+
+@dataclass(frozen=True)
+class MonitorKind:
+    name: str
+    params: tuple[str, ...]  # the Requirement fields it needs
+    monitor: Monitor
+    doc: str = ""
+
+
+def _barrier(req: Requirement, ctx: MonitorContext) -> float:
+    assert req.barrier is not None
+    if req.barrier not in ctx.barriers:
+        raise ConfigError(
+            f"{req.id}: barrier {req.barrier!r} is not a barrier of problem "
+            f"{ctx.binding.name!r} ({', '.join(ctx.barriers)})"
+        )
+    return float(np.min(ctx.barriers[req.barrier]))
+
+
+def _band_covers_all(traj: Trajectory, c_delta: float) -> np.ndarray:
+    """Per step: every learned channel's true error inside mu +- c_delta sigma."""
+    covered = np.ones(traj.n, dtype=bool)
+    for ch in channels(traj):
+        if np.all(np.isfinite(traj[f"mu_{ch}"])):
+            covered &= band_covers(traj, ch, c_delta)
+    return covered
+
+
+def _clf_decay(req: Requirement, ctx: MonitorContext) -> float | None:
+    traj, sc = ctx.trajectory, ctx.scenario
     eta = traj["slack_stability"]
     if traj.n < 2 or not np.all(np.isfinite(eta)):
         return None
@@ -39,19 +91,19 @@ def _clf_decay(req: Requirement, traj: Trajectory, sc: Scenario) -> float | None
         and req.slack_tolerance is not None
         and req.active_tolerance is not None
     )
-    h, c = sc.control_period, sc.design.clf_rate
-    V = 0.5 * (traj["v4"] - sc.design.desired_velocity) ** 2
+    h, c = sc.control_period, ctx.problem.clf.rate
+    V = clf_values(ctx.binding, ctx.problem, traj)
     # decay over each step, up to what the recorded slack explains
     decay = h * np.maximum(eta[:-1], 0.0) + req.tolerance - (V[1:] - math.exp(-c * h) * V[:-1])
-    u = traj["u4"]
-    span = sc.plant.u_max - sc.plant.u_min
-    saturated = (u <= sc.plant.u_min + 1e-9 * span) | (u >= sc.plant.u_max - 1e-9 * span)
+    u, lo, hi = ctx.inputs()
+    span = hi - lo
+    saturated = np.any((u <= lo + 1e-9 * span) | (u >= hi - 1e-9 * span), axis=1)
     active = traj["safety_residual"] >= -req.active_tolerance
     free = ~(saturated | active)
     # Lemma 2's premise: the true model error lies in the controller's uncertainty set. A
     # learning controller claims decay only while its GP band covers the true error (how
     # often it does is GP-COV's business); a nominal-model controller claims it always.
-    premise = _band_covers(traj, sc.design.gp.c_delta)
+    premise = _band_covers_all(traj, sc.design.gp.c_delta)
     decay = np.where(premise[:-1], decay, np.inf)
     free &= premise
     # on free steps the slack must be zero: nothing forced the controller to depart
@@ -60,60 +112,56 @@ def _clf_decay(req: Requirement, traj: Trajectory, sc: Scenario) -> float | None
     return float(min(decay.min(), unexplained))
 
 
-def _band_covers(traj: Trajectory, c_delta: float) -> np.ndarray:
-    """Per step: every learned channel's true error inside mu +- c_delta sigma."""
-    covered = np.ones(traj.n, dtype=bool)
-    for ch in (c[3:] for c in traj.columns if c.startswith("mu_")):
-        mu = traj[f"mu_{ch}"]
-        if np.all(np.isfinite(mu)):
-            covered &= np.abs(traj[f"error_{ch}"] - mu) <= c_delta * traj[f"sigma_{ch}"]
-    return covered
+def _input_bounds(req: Requirement, ctx: MonitorContext) -> float:
+    u, lo, hi = ctx.inputs()
+    return float(min(np.min(u - lo), np.min(hi - u)))
 
 
-def _input_bounds(req: Requirement, traj: Trajectory, sc: Scenario) -> float:
-    u = traj["u4"]
-    return float(min(np.min(u - sc.plant.u_min), np.min(sc.plant.u_max - u)))
-
-
-def _qp_solved(req: Requirement, traj: Trajectory, sc: Scenario) -> float | None:
-    status = traj["qp_status"]
+def _qp_solved(req: Requirement, ctx: MonitorContext) -> float | None:
+    status = ctx.trajectory["qp_status"]
     if np.all(status == QP_STATUS["no-qp"]):
         return None
     return float(-int(np.sum(status != QP_STATUS["optimal"])))
 
 
-def _step_budget(req: Requirement, traj: Trajectory, sc: Scenario) -> float:
+def _step_budget(req: Requirement, ctx: MonitorContext) -> float:
     assert req.budget is not None
     # CPU time of the controller's thread: what the step costs, not how long the OS kept a
     # busy machine from running it (that is a deployment matter, not the controller's).
-    return req.budget - float(np.max(traj["step_cpu_us"])) / 1000.0
+    return req.budget - float(np.max(ctx.trajectory["step_cpu_us"])) / 1000.0
 
 
-def _gp_coverage(req: Requirement, traj: Trajectory, sc: Scenario) -> float | None:
+def _gp_coverage(req: Requirement, ctx: MonitorContext) -> float | None:
     assert req.delta is not None
-    c_delta = sc.design.gp.c_delta
-    margins = []
-    for ch in (c[3:] for c in traj.columns if c.startswith("mu_")):
-        mu, sigma, err = traj[f"mu_{ch}"], traj[f"sigma_{ch}"], traj[f"error_{ch}"]
-        if not np.all(np.isfinite(mu)):
-            continue
-        covered = float(np.mean(np.abs(err - mu) <= c_delta * sigma))
-        margins.append(covered - (1.0 - req.delta))
+    traj, c_delta = ctx.trajectory, ctx.scenario.design.gp.c_delta
+    margins = [
+        float(np.mean(band_covers(traj, ch, c_delta))) - (1.0 - req.delta)
+        for ch in channels(traj)
+        if np.all(np.isfinite(traj[f"mu_{ch}"]))
+    ]
     return min(margins) if margins else None
 
 
-MONITORS: dict[str, Monitor] = {
-    "barrier_min": _barrier_min,
-    "barrier_max": _barrier_max,
-    "clf_decay": _clf_decay,
-    "input_bounds": _input_bounds,
-    "qp_solved": _qp_solved,
-    "step_budget": _step_budget,
-    "gp_coverage": _gp_coverage,
-}
+MONITORS: dict[str, MonitorKind] = {
+    k.name: k
+    for k in (
+        MonitorKind("barrier", ("barrier",), _barrier, "min over steps of h on the true state"),
+        MonitorKind(
+            "clf_decay", ("tolerance", "slack_tolerance", "active_tolerance"), _clf_decay,
+            "V decays at the CLF's rate, departures explained by the stability slack",
+        ),
+        MonitorKind("input_bounds", (), _input_bounds, "inputs within their bounds"),
+        MonitorKind("qp_solved", (), _qp_solved, "minus the number of steps not solved"),
+        MonitorKind("step_budget", ("budget", "remeasure"), _step_budget, "CPU time per step"),
+        MonitorKind("gp_coverage", ("delta",), _gp_coverage, "GP band coverage per channel"),
+    )
+}  # fmt: skip
 
 
-def margin(requirement: Requirement, trajectory: Trajectory, scenario: Scenario) -> float | None:
+def margin(
+    requirement: Requirement, trajectory: Trajectory, scenario: Any, binding: ProblemBinding
+) -> float | None:
     if trajectory.n == 0:
         return None
-    return MONITORS[requirement.monitor](requirement, trajectory, scenario)
+    ctx = MonitorContext(binding, scenario, trajectory)
+    return MONITORS[requirement.monitor].monitor(requirement, ctx)

@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from lbsc_fmi.binding.layout import PlotSpec, ReportLayout
+
 __all__ = [
     "CampaignReport",
     "ControllerComparison",
@@ -55,7 +57,7 @@ class ScenarioOutcome:
     verdicts: dict[str, str]  # requirement id -> "pass" | "fail" | "n/a" | "outside"
     envelope_violations: tuple[str, ...] = ()  # "ASSUMPTION-ID: what was violated"
     error: str | None = None
-    metrics: dict[str, Any] = field(default_factory=dict)  # MAE per phase, headway range, ...
+    metrics: dict[str, Any] = field(default_factory=dict)  # MAE per phase, safety ranges, ...
     replay_file: str | None = None  # path (relative to the report) of the scenario file
     replay_command: str | None = None
     index: int | None = None  # position in a statistical campaign
@@ -67,10 +69,9 @@ class TracedCase:
     """A scenario re-run for its plots: the outcome and the recorded trajectory columns."""
 
     outcome: ScenarioOutcome
-    columns: dict[
-        str, list[float]
-    ]  # time, headway, v4, u4, V, mu_car4, sigma_car4, error_car4, ...
-    bounds: dict[str, float]  # headway_min, headway_max, u_min, u_max, desired_velocity, c_delta
+    columns: dict[str, list[float]]  # see verification.tracing.trace_columns
+    plots: tuple[PlotSpec, ...]  # what to plot, with the bounds of this case's scenario
+    c_delta: float  # the GP band's width in sigmas
     reason: str  # "counterexample (shrunk)", "worst margin of SAF-H1", ...
 
 
@@ -81,8 +82,8 @@ class ControllerComparison:
     controller: str
     scenarios: int
     failure_rate: float | None  # fraction of in-envelope scenarios violating any safety requirement
-    mean_violation: float | None  # mean depth of headway violation [m] over violating scenarios
-    mae: float | None  # mean over scenarios of the episode's mean |v4 - v_d| [m/s]
+    mean_violation: float | None  # mean depth of barrier violation over violating scenarios
+    mae: float | None  # mean over scenarios of the episode's tracking MAE
     errors: int = 0
 
 
@@ -97,6 +98,7 @@ class CampaignReport:
     comparison: tuple[ControllerComparison, ...] = ()
     provenance: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
+    layout: ReportLayout | None = None  # the problem's plots, for the base scenario
 
     def counts(self) -> dict[str, int]:
         statuses = [s.status for s in self.scenarios]

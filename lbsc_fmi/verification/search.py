@@ -11,20 +11,20 @@ as it completes; a scenario already stored (a restart with the same seed) is not
 from __future__ import annotations
 
 import math
-from dataclasses import asdict
 from typing import Any
 
 from hypothesis import HealthCheck, Phase, given, seed, settings, target
 from hypothesis.database import DirectoryBasedExampleDatabase
 from hypothesis.errors import HypothesisException
 
-from lbsc_fmi.scenario.model import Scenario, scenario_from_dict
+from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.schema import load
 from lbsc_fmi.verification.catalogue import catalogue_from_dict
-from lbsc_fmi.verification.evaluate import evaluate, scenario_key
+from lbsc_fmi.verification.evaluate import evaluate
 from lbsc_fmi.verification.results import ScenarioOutcome
 from lbsc_fmi.verification.store import ResultStore
-from lbsc_fmi.verification.strategies import ScenarioSpace, scenarios
+from lbsc_fmi.verification.strategies import scenarios
+from lbsc_fmi.verification.tasks import SearchResult, SearchTask, scenario_key
 
 __all__ = ["RequirementViolated", "search_task"]
 
@@ -44,32 +44,33 @@ def _violation_type(requirement_id: str) -> type[RequirementViolated]:
     return type(name, (RequirementViolated,), {"requirement": requirement_id})
 
 
-def search_task(task: dict[str, Any]) -> dict[str, Any]:
-    catalogue = catalogue_from_dict(task["catalogue"])
-    space = load(ScenarioSpace, task["space"])
-    base = scenario_from_dict(task["base"])
-    controller = task["controller"]
-    store = _open_store(task["store"])
+def search_task(task: SearchTask) -> SearchResult:
+    binding = load_problem(task.problem)
+    catalogue = catalogue_from_dict(task.catalogue, binding)
+    space: Any = load(binding.generator.space_type, task.space)
+    base = binding.scenario_from_dict(task.base)
+    controller = task.controller
+    store = _open_store(task.store)
     deterministic = [r.id for r in catalogue.requirement if r.deterministic]
     cached = {o.key: o for o in store.outcomes(controller)}
     last_failure: dict[str, ScenarioOutcome] = {}
     violation_types = {rid: _violation_type(rid) for rid in deterministic}
 
-    def run(scenario: Scenario) -> ScenarioOutcome:
+    def run(scenario: Any) -> ScenarioOutcome:
         scenario = scenario.replace(name=f"search-{scenario_key(scenario, controller)[:10]}")
         key = scenario_key(scenario, controller)
         if key in cached:
             return cached[key]
         outcome, _ = evaluate(
-            scenario, controller, catalogue, fmi_version=task.get("fmi_version", 2)
+            scenario, controller, catalogue, problem=binding, fmi_version=task.fmi_version
         )
         store.put(outcome)
         cached[key] = outcome
         return outcome
 
     @settings(
-        max_examples=task["examples"],
-        database=DirectoryBasedExampleDatabase(task["database"]),
+        max_examples=task.examples,
+        database=DirectoryBasedExampleDatabase(task.database),
         deadline=None,
         derandomize=False,
         phases=(Phase.explicit, Phase.reuse, Phase.generate, Phase.target, Phase.shrink),
@@ -77,9 +78,9 @@ def search_task(task: dict[str, Any]) -> dict[str, Any]:
         report_multiple_bugs=True,
         print_blob=False,
     )
-    @seed(task["seed"])
-    @given(scenarios(space, base))
-    def no_violation(scenario: Scenario) -> None:
+    @seed(task.seed)
+    @given(scenarios(binding.generator, space, base))
+    def no_violation(scenario: Any) -> None:
         outcome = run(scenario)
         if outcome.status == "error":
             return  # recorded as an error; not a counterexample of a requirement
@@ -107,15 +108,15 @@ def search_task(task: dict[str, Any]) -> dict[str, Any]:
             raise rest from None
         found = [e.requirement for e in _leaves(matched)]  # type: ignore[attr-defined]
     except HypothesisException as exc:
-        notes.append(f"search {task['index']}: hypothesis stopped: {type(exc).__name__}: {exc}")
+        notes.append(f"search {task.index}: hypothesis stopped: {type(exc).__name__}: {exc}")
     finally:
         store.close()
     # hypothesis replays each shrunk example last, so the last failure recorded per
     # requirement is that requirement's minimal counterexample
-    counterexamples = [
-        asdict(last_failure[rid]) for rid in dict.fromkeys(found) if rid in last_failure
-    ]
-    return {"counterexamples": counterexamples, "notes": notes}
+    counterexamples = tuple(
+        last_failure[rid] for rid in dict.fromkeys(found) if rid in last_failure
+    )
+    return SearchResult(counterexamples=counterexamples, notes=tuple(notes))
 
 
 def _leaves(group: BaseExceptionGroup | None) -> list[BaseException]:

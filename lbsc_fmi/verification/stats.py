@@ -5,6 +5,7 @@ from __future__ import annotations
 from scipy.stats import beta
 
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.verification.results import Verdict
 
 __all__ = ["clopper_pearson", "verdict"]
 
@@ -27,7 +28,7 @@ def clopper_pearson(violations: int, n: int, confidence: float = 0.95) -> tuple[
 
 def verdict(
     violations: int, n: int, target: float, confidence: float, mode: str
-) -> tuple[str, str]:
+) -> tuple[Verdict, str]:
     """(PASS | FAIL | INCONCLUSIVE, why) for one requirement."""
     if n == 0:
         return "INCONCLUSIVE", "no scenario inside the envelope where the requirement applies"

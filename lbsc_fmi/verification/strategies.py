@@ -1,47 +1,32 @@
-"""Random scenarios, written once and drawn two ways.
+"""Random scenarios, written once per problem and drawn two ways.
 
-:func:`draw_scenario` builds a scenario from a :class:`Draw` source. With
-:class:`HypothesisDraw` the choices come from hypothesis (search mode: ``target`` pushes them
-toward the boundary and failures shrink to minimal counterexamples); with :class:`NumpyDraw`
-they are i.i.d. uniform from a seeded generator (statistical mode: every draw is from the same
-stated distribution, so violation counts support a Clopper-Pearson bound).
-
-Lead-car profiles are made of segments (accelerate, cruise, brake, sine) whose rates are drawn
-as fractions of what the lead car can physically do on the drawn road, so every scenario is
-physically possible; fractions above the envelope's limit produce out-of-envelope scenarios on
-purpose (they are classified, not avoided).
+A problem's :class:`~lbsc_fmi.binding.ScenarioGenerator` builds a scenario from a
+:class:`Draw` source. With :class:`HypothesisDraw` the choices come from hypothesis (search
+mode: ``target`` pushes them toward the boundary and failures shrink to minimal
+counterexamples); with :class:`NumpyDraw` they are i.i.d. uniform from a seeded generator
+(statistical mode: every draw is from the same stated distribution, so violation counts
+support a Clopper-Pearson bound). A generator raises :class:`InfeasibleDraw` for choices that
+give a physically impossible scenario; they are drawn again.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
-from dataclasses import dataclass
-from typing import Any, Literal, Protocol
+from typing import Any, Protocol
 
 import numpy as np
 from hypothesis import reject
 from hypothesis import strategies as st
 
-from lbsc_fmi.scenario.model import (
-    Fault,
-    GradeSegment,
-    LeadSegment,
-    Phase,
-    Road,
-    Scenario,
-    Sensors,
-)
-from lbsc_fmi.scenario.signals import lead_velocity, physical_problems
-from lbsc_fmi.schema import spec
+from lbsc_fmi.scenario.sensors import Fault, Sensors
 
 __all__ = [
     "Draw",
     "HypothesisDraw",
     "InfeasibleDraw",
     "NumpyDraw",
-    "ScenarioSpace",
-    "draw_scenario",
+    "draw_sensors",
+    "ranges_problems",
     "sample_scenario",
     "scenarios",
 ]
@@ -99,135 +84,28 @@ class HypothesisDraw:
         return value
 
 
-@dataclass(frozen=True)
-class ScenarioSpace:
-    """The ranges scenarios are drawn from (a campaign file's ``[space]`` table)."""
-
-    duration: float = spec(100.0, unit="s", gt=0.0)
-    segments: tuple[int, int] = (2, 5)
-    lead_velocity: Range = (12.0, 32.0)  # m/s, initial and target velocities
-    effort: Range = (0.1, 1.0)  # fraction of the lead's available force for ramps
-    sine_amplitude: Range = (0.2, 2.0)  # m/s
-    sine_omega: Range = (0.1, 1.0)  # rad/s
-    rolling_resistance: Range = (0.005, 0.04)
-    rolling_changes: tuple[int, int] = (0, 4)
-    grade_probability: float = spec(0.5, ge=0.0, le=1.0)
-    grade_amplitude: Range = (0.0, 2.0)  # m/s2
-    grade_omega: Range = (0.1, 1.0)  # rad/s
-    mass_ratio: Range = (0.9, 1.1)
-    drag_ratio: Range = (0.5, 2.0)
-    human_gain_ratio: Range = (0.5, 1.5)
-    headway: Range = (30.0, 90.0)  # m, every initial gap
-    velocity: Range = (15.0, 25.0)  # m/s, the platoon's initial speed
-    relative_velocity: Range = (-1.5, 1.5)  # m/s, per-car deviation
-    noise_probability: float = spec(0.5, ge=0.0, le=1.0)
-    position_noise: Range = (0.0, 0.3)
-    velocity_noise: Range = (0.0, 0.05)
-    acceleration_noise: Range = (0.0, 0.1)
-    fault_probability: float = spec(0.3, ge=0.0, le=1.0)
-    dropout: Range = (0.1, 1.0)  # s
-    delay: Range = (0.02, 0.2)  # s
-    stuck_probability: float = spec(0.0, ge=0.0, le=1.0)
+class InfeasibleDraw(Exception):
+    """The drawn choices give a physically impossible scenario (rare; drawn again)."""
 
 
-def _ranges_problems(space: ScenarioSpace) -> list[str]:
+def ranges_problems(space: Any) -> list[str]:
+    """Every (low, high) field of a space dataclass with low above high."""
     out = []
     for f in dataclasses.fields(space):
         value = getattr(space, f.name)
-        if isinstance(value, tuple) and value[0] > value[1]:
+        if isinstance(value, tuple) and len(value) == 2 and value[0] > value[1]:
             out.append(f"{f.name}: low {value[0]} exceeds high {value[1]}")
+        if isinstance(value, dict):
+            for key, item in value.items():
+                if isinstance(item, tuple) and len(item) == 2 and item[0] > item[1]:
+                    out.append(f"{f.name}.{key}: low {item[0]} exceeds high {item[1]}")
     return out
 
 
-ScenarioSpace.problems = _ranges_problems  # type: ignore[attr-defined]
-
-
-def _drag(p: Any, v: float) -> float:
-    return float(p.f0 + p.f1 * v + p.f2 * v * v)
-
-
-def draw_scenario(draw: Draw, space: ScenarioSpace, base: Scenario, name: str) -> Scenario:
-    """A physically possible scenario; design, nominal model and safety come from ``base``."""
-    plant = base.plant
-    m, dr, hg = (
-        draw.uniform(*space.mass_ratio),
-        draw.uniform(*space.drag_ratio),
-        draw.uniform(*space.human_gain_ratio),
-    )
-    v0 = draw.uniform(*space.velocity)
-    gaps = [draw.uniform(*space.headway) for _ in range(4)]
-    v_init = [
-        min(max(v0 + draw.uniform(*space.relative_velocity), 1.0), plant.v_max) for _ in range(5)
-    ]
-    positions = np.cumsum([0.0, *[g + plant.car_length for g in reversed(gaps)]])[::-1]
-    plant = plant.replace(
-        M=plant.M * m,
-        f0=plant.f0 * dr,
-        f1=plant.f1 * dr,
-        f2=plant.f2 * dr,
-        k_b=plant.k_b * hg,
-        k_p=plant.k_p * hg,
-        **{f"p0_{i + 1}": float(positions[i]) for i in range(5)},
-        **{f"v0_{i + 1}": v_init[i] for i in range(5)},
-    )
-    duration = space.duration
-    # road
-    n_changes = draw.integer(*space.rolling_changes)
-    times = sorted({round(draw.uniform(0.0, duration), 2) for _ in range(n_changes)} - {0.0})
-    rolling = tuple((t, round(draw.uniform(*space.rolling_resistance), 4)) for t in [0.0, *times])
-    grade: tuple[GradeSegment, ...] = ()
-    amp = 0.0
-    if draw.chance(space.grade_probability):
-        amp = draw.uniform(*space.grade_amplitude)
-        start = round(draw.uniform(0.0, duration), 2)
-        grade = (
-            GradeSegment(
-                start=start,
-                amplitude=amp,
-                omega=draw.uniform(*space.grade_omega),
-                phase=draw.uniform(0.0, 2 * math.pi),
-            ),
-        )
-    road = Road(rolling_resistance=rolling, grade=grade)
-    # lead car: rates as fractions of the force left after the worst road
-    f_max = max(c for _, c in rolling)
-    f_min = min(c for _, c in rolling)
-    g = plant.g
-    v_lo, v_hi = space.lead_velocity
-    accel_room = plant.c_a * g - f_max * g - _drag(plant, v_hi) / plant.M - amp
-    brake_room = plant.c_d * g + f_min * g + _drag(plant, 0.0) / plant.M - amp
-    segments: list[LeadSegment] = []
-    n_seg = draw.integer(*space.segments)
-    starts = sorted(round(draw.uniform(0.0, duration * 0.9), 2) for _ in range(n_seg))
-    for t0 in starts:
-        v = float(lead_velocity(tuple(segments), v_init[0], np.array([t0]))[0])
-        kind = ("accelerate", "cruise", "brake", "sine")[draw.integer(0, 3)]
-        if kind in ("accelerate", "brake"):
-            target = draw.uniform(v_lo, v_hi)
-            ramp: Literal["accelerate", "brake"] = "accelerate" if target >= v else "brake"
-            room = accel_room if ramp == "accelerate" else brake_room
-            rate = max(room * draw.uniform(*space.effort), 0.05)
-            segments.append(
-                LeadSegment(kind=ramp, start=t0, target_velocity=target, acceleration=rate)
-            )
-        elif kind == "sine":
-            omega = draw.uniform(*space.sine_omega)
-            room = min(accel_room, brake_room) * draw.uniform(*space.effort)
-            amplitude = min(
-                draw.uniform(*space.sine_amplitude), max(room, 0.0) / omega, (v - 1.0) / 2.0
-            )
-            if amplitude > 0.0:
-                segments.append(
-                    LeadSegment(
-                        kind="sine",
-                        start=t0,
-                        amplitude=amplitude,
-                        omega=omega,
-                        phase=draw.uniform(0.0, 2 * math.pi),
-                    )
-                )
-        else:
-            segments.append(LeadSegment(kind="cruise", start=t0))
+def draw_sensors(draw: Draw, space: Any, duration: float, stuck_signal: str | None) -> Sensors:
+    """Noise levels and at most one link fault (and one stuck sensor), from a space's
+    ``noise_probability``, ``*_noise``, ``fault_probability``, ``dropout``, ``delay`` and
+    ``stuck_probability`` fields."""
     sensors = Sensors()
     if draw.chance(space.noise_probability):
         sensors = Sensors(
@@ -250,41 +128,23 @@ def draw_scenario(draw: Draw, space: ScenarioSpace, base: Scenario, name: str) -
                     delay=draw.uniform(*space.delay),
                 )
             )
-    if draw.chance(space.stuck_probability):
+    if stuck_signal is not None and draw.chance(space.stuck_probability):
         start = round(draw.uniform(0.0, duration * 0.9), 2)
         faults.append(
-            Fault(kind="stuck", start=start, duration=draw.uniform(0.1, 2.0), signal="v4")
+            Fault(kind="stuck", start=start, duration=draw.uniform(0.1, 2.0), signal=stuck_signal)
         )
-    sensors = dataclasses.replace(sensors, faults=tuple(faults))
-    scenario = base.replace(
-        name=name,
-        description="drawn by lbsc-fmi verify",
-        duration=duration,
-        plant=plant,
-        lead=tuple(segments),
-        road=road,
-        sensors=sensors,
-        phases=(Phase(name="episode", start=0.0, end=duration),),
-    )
-    problems = scenario.problems() + physical_problems(scenario)
-    if problems:
-        raise InfeasibleDraw("; ".join(problems))
-    return scenario
-
-
-class InfeasibleDraw(Exception):
-    """The drawn choices give a physically impossible scenario (rare; drawn again)."""
+    return dataclasses.replace(sensors, faults=tuple(faults))
 
 
 def scenarios(
-    space: ScenarioSpace, base: Scenario, name: str = "search"
-) -> st.SearchStrategy[Scenario]:
-    """The hypothesis strategy of the same generator."""
+    generator: Any, space: Any, base: Any, name: str = "search"
+) -> st.SearchStrategy[Any]:
+    """The hypothesis strategy of a problem's generator."""
 
     @st.composite
-    def build(draw: Any) -> Scenario:
+    def build(draw: Any) -> Any:
         try:
-            return draw_scenario(HypothesisDraw(draw), space, base, name)
+            return generator.draw(HypothesisDraw(draw), space, base, name)
         except InfeasibleDraw:
             reject()
 
@@ -292,13 +152,13 @@ def scenarios(
 
 
 def sample_scenario(
-    space: ScenarioSpace, base: Scenario, seed: int, index: int, attempts: int = 100
-) -> Scenario:
+    generator: Any, space: Any, base: Any, seed: int, index: int, attempts: int = 100
+) -> Any:
     """Scenario ``index`` of a statistical campaign: i.i.d., reproducible from (seed, index)."""
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(index,)))
     for _ in range(attempts):
         try:
-            return draw_scenario(NumpyDraw(rng), space, base, f"scenario-{index:05d}")
+            return generator.draw(NumpyDraw(rng), space, base, f"scenario-{index:05d}")
         except InfeasibleDraw:
             continue
     raise InfeasibleDraw(

@@ -19,11 +19,16 @@ In short: the costs are ranked by their curvature and cut into priority levels s
 solving the levels one after the other (lexicographically) gives the weighted optimum to
 within ``rel_accuracy``; a fast path tries all soft rows hard first; scalar input is solved in
 closed form; failures are reported in the result with a defined fallback input, never raised.
-The modules, one concern each:
+Structure: :class:`PriorityQP` composes parts that each hold their state explicitly: the
+problem data in the scaled input (:class:`~.config.ScaledQP`, an immutable value replaced when
+a solve brings a new H), one level solver per input size (the closed form
+:class:`~.scalar.ScalarClosedForm` for m = 1, :class:`~.lexicographic.QuadprogLevels` for any m,
+used for m = 1 with ``scalar_exact=False`` and when the closed form's sums overflow), and the
+result builder (:class:`~.outcome.Outcomes`). The modules, one concern each:
 
 - :mod:`.solver`: :class:`PriorityQP`, its constructors and the dispatch of a solve, with the
   fast path;
-- :mod:`.config`: the argument checks and the quantities derived from the bounds and H;
+- :mod:`.config`: the argument checks and :class:`~.config.ScaledQP`;
 - :mod:`.problem`: one solve's data in the scaled input (the scaling), and per-layout buffers;
 - :mod:`.levels`: the priority levels, and why they give the weighted optimum;
 - :mod:`.lexicographic`: the level-by-level solve on quadprog stages;

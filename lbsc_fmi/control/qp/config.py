@@ -1,6 +1,6 @@
-"""Construction of a :class:`~lbsc_fmi.control.qp.PriorityQP`: the arguments checked, the
-scaling u = u_mid + D v (see :mod:`.problem`), and the quantities derived from H (again when a
-solve brings a new H).
+"""Construction of a :class:`~lbsc_fmi.control.qp.PriorityQP`: the arguments checked, and
+:class:`ScaledQP`, the problem data every solve shares: the scaling u = u_mid + D v (see
+:mod:`.problem`) and the quantities derived from H (replaced when a solve brings a new H).
 
 Invalid shapes, negative weights or a non positive definite H at the public boundary raise
 ConfigError naming the argument.
@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
-from lbsc_fmi.control.qp.problem import _Entry
 from lbsc_fmi.control.qp.result import FloatArray
 from lbsc_fmi.errors import ConfigError
 
@@ -86,70 +87,126 @@ def _checked_H(H: npt.ArrayLike, m: int, name: str) -> FloatArray:
     return 0.5 * (Hm + Hm.T)
 
 
-class _Config:
-    """The checked arguments and what the solves derive from them once: the base of
-    :class:`~lbsc_fmi.control.qp.PriorityQP`, whose docstring describes the arguments
-    (attributes ending in 0 are component 0 as a float, for the m = 1 path)."""
+def _input_cost(
+    H: npt.ArrayLike, name: str, D: FloatArray, mid: FloatArray, rho: float
+) -> dict[str, Any]:
+    """The fields of :class:`ScaledQP` that depend on H: the scaled input cost D H D, its
+    extreme eigenvalues, the linear term and the fast path's objective."""
+    m = D.size
+    Hm = _checked_H(H, m, name)
+    vh = Hm * np.outer(D, D)
+    eig = np.linalg.eigvalsh(vh)
+    if not eig[0] > 0.0:
+        raise ConfigError(f"{name} must be positive definite, got {Hm.tolist()}")
+    h_lo, h_hi = float(eig[0]), float(eig[-1])
+    q = D * (Hm @ mid)
+    # Fast-path objective in w = -v (so rows enter quadprog's C^T w >= b with positive
+    # sign): 1/2 w^T G w - a^T w with G = vh / h_hi, a = q / h_hi.
+    a_fast = q / h_hi
+    return {
+        "H": Hm,
+        "vh": vh,
+        "h_lo": h_lo,
+        "h_hi": h_hi,
+        "q": q,
+        "G_fast": vh / h_hi,
+        "a_fast": a_fast,
+        "h_scalar": float(Hm[0, 0]) if m == 1 else math.nan,
+        "fast_threshold": rho * h_hi,
+        "log_h_hi": math.log(h_hi),
+        "log_h_lo": math.log(h_lo),
+        "a_fast0": float(a_fast[0]),
+        "q0": float(q[0]),
+        "vh0": float(vh[0, 0]),
+    }
 
-    def __init__(
-        self,
+
+@dataclass(frozen=True, slots=True, eq=False)
+class ScaledQP:
+    """The checked arguments of a :class:`~lbsc_fmi.control.qp.PriorityQP` (its docstring
+    describes them) and what every solve derives from them, in the scaled input v: an
+    immutable value shared by the level solvers; :meth:`with_H` gives the one for a new H.
+    Fields ending in 0 are component 0 as a float, for the m = 1 path."""
+
+    m: int
+    group_names: tuple[str, ...]
+    weights: tuple[float, ...]
+    log_2k: tuple[float, ...]  # log(2 K_j)
+    priorities: tuple[int, ...] | None
+    rel_accuracy: float
+    stage_tol: float
+    u_min: FloatArray
+    u_max: FloatArray
+    D: FloatArray  # u = mid + D v
+    mid: FloatArray
+    has_mid: bool
+    D0: float
+    mid0: float
+    lo0: float
+    hi0: float
+    # the fast path's test: every row's curvature >= rho times the input cost's; then the
+    # single cut "all groups | input cost" alone bounds the error by 1/rho
+    rho: float
+    # from H (see _input_cost)
+    H: FloatArray
+    vh: FloatArray  # D H D
+    h_lo: float
+    h_hi: float
+    q: FloatArray  # D H mid
+    G_fast: FloatArray
+    a_fast: FloatArray
+    h_scalar: float
+    fast_threshold: float
+    log_h_hi: float
+    log_h_lo: float
+    a_fast0: float
+    q0: float
+    vh0: float
+
+    @classmethod
+    def build(
+        cls,
         groups: Sequence[tuple[str, float]],
         H: npt.ArrayLike,
         u_min: npt.ArrayLike,
         u_max: npt.ArrayLike,
         *,
-        priorities: Sequence[int] | None = None,
-        rel_accuracy: float = 1e-7,
-        stage_tol: float = 2.0**-52,
-        scalar_exact: bool = True,
-    ) -> None:
+        priorities: Sequence[int] | None,
+        rel_accuracy: float,
+        stage_tol: float,
+    ) -> ScaledQP:
+        """Check the arguments (ConfigError naming the first bad one) and derive the data."""
         names, weights = _checked_groups(groups)
         lo, hi = _checked_bounds(u_min, u_max)
-        self.m = lo.size
-        self.priorities = _checked_priorities(priorities, len(names))
+        checked_priorities = _checked_priorities(priorities, len(names))
         if not (math.isfinite(rel_accuracy) and 0.0 < rel_accuracy < 1.0):
             raise ConfigError(f"rel_accuracy must be in (0, 1), got {rel_accuracy!r}")
         if not (math.isfinite(stage_tol) and 0.0 <= stage_tol < 1e-3):
             raise ConfigError(f"stage_tol must be in [0, 1e-3), got {stage_tol!r}")
-        self.group_names = tuple(names)
-        self.weights = tuple(weights)
-        self._log_2k = tuple(math.log(2.0 * w) for w in weights)  # log(2 K_j)
-        self.u_min = lo
-        self.u_max = hi
-        self.rel_accuracy = float(rel_accuracy)
-        self.stage_tol = float(stage_tol)
-        self.scalar_exact = bool(scalar_exact)
-        self._D = 0.5 * (hi - lo)
-        self._mid = 0.5 * (hi + lo)
-        self._D0, self._mid0 = float(self._D[0]), float(self._mid[0])
-        self._lo0, self._hi0 = float(lo[0]), float(hi[0])
-        self._has_mid = bool(np.any(self._mid != 0.0))
-        # the fast path's test: every row's curvature >= rho times the input cost's; then the
-        # single cut "all groups | input cost" alone bounds the error by 1/rho
-        self._rho = 1.0 / (0.99 * self.rel_accuracy)
-        self._set_H(H, "H")
-        # row layouts seen so far, by the groups' row counts
-        self._cache: dict[tuple[int, ...], _Entry] = {}
+        D = 0.5 * (hi - lo)
+        mid = 0.5 * (hi + lo)
+        rho = 1.0 / (0.99 * float(rel_accuracy))
+        return cls(
+            m=lo.size,
+            group_names=tuple(names),
+            weights=tuple(weights),
+            log_2k=tuple(math.log(2.0 * w) for w in weights),
+            priorities=checked_priorities,
+            rel_accuracy=float(rel_accuracy),
+            stage_tol=float(stage_tol),
+            u_min=lo,
+            u_max=hi,
+            D=D,
+            mid=mid,
+            has_mid=bool(np.any(mid != 0.0)),
+            D0=float(D[0]),
+            mid0=float(mid[0]),
+            lo0=float(lo[0]),
+            hi0=float(hi[0]),
+            rho=rho,
+            **_input_cost(H, "H", D, mid, rho),
+        )
 
-    def _set_H(self, H: npt.ArrayLike, name: str) -> None:
-        """Check H and derive the scaled input cost D H D, its extreme eigenvalues, the linear
-        term and the fast path's objective."""
-        Hm = _checked_H(H, self.m, name)
-        vh = Hm * np.outer(self._D, self._D)
-        eig = np.linalg.eigvalsh(vh)
-        if not eig[0] > 0.0:
-            raise ConfigError(f"{name} must be positive definite, got {Hm.tolist()}")
-        self.H = Hm
-        self._vh = vh
-        self._h_lo = float(eig[0])
-        self._h_hi = float(eig[-1])
-        self._q = self._D * (Hm @ self._mid)
-        # Fast-path objective in w = -v (so rows enter quadprog's C^T w >= b with positive
-        # sign): 1/2 w^T G w - a^T w with G = vh / h_hi, a = q / h_hi.
-        self._G_fast = vh / self._h_hi
-        self._a_fast = self._q / self._h_hi
-        self._h_scalar = float(Hm[0, 0]) if self.m == 1 else math.nan
-        self._fast_threshold = self._rho * self._h_hi
-        self._log_h_hi, self._log_h_lo = math.log(self._h_hi), math.log(self._h_lo)
-        self._a_fast0 = float(self._a_fast[0])
-        self._q0, self._vh0 = float(self._q[0]), float(vh[0, 0])
+    def with_H(self, H: npt.ArrayLike, name: str = "H") -> ScaledQP:
+        """The same problem with input cost ``H`` (checked; ConfigError naming ``name``)."""
+        return replace(self, **_input_cost(H, name, self.D, self.mid, self.rho))

@@ -15,10 +15,12 @@ import math
 
 import numpy as np
 
+from lbsc_fmi.control.qp import stage
+from lbsc_fmi.control.qp.config import ScaledQP
 from lbsc_fmi.control.qp.levels import level_structure
-from lbsc_fmi.control.qp.problem import _FLAT, _Problem
+from lbsc_fmi.control.qp.problem import _FLAT, _Entry, _Problem
 from lbsc_fmi.control.qp.result import FloatArray
-from lbsc_fmi.control.qp.stage import _Infeasible, _QPStage
+from lbsc_fmi.control.qp.stage import _Infeasible
 
 # Margin multipliers tried for stages that are feasible by construction.
 _WIDEN = (1.0, 1e2, 1e4)
@@ -43,30 +45,48 @@ def _pinned(prob: _Problem, v: FloatArray, slacks: dict[int, float], level: list
     return False
 
 
-class _StagedSolve(_QPStage):
-    """The level-by-level solve (a part of PriorityQP)."""
+class QuadprogLevels:
+    """The level solver on quadprog stages (:mod:`.stage`) for any input size: the all-hard
+    QP (:meth:`fast`, :meth:`fast_scalar`) and the level-by-level solve (:meth:`solve`) of
+    ``data``."""
 
-    def _levels(self, prob: _Problem) -> list[list[int]]:
+    __slots__ = ("_data",)
+
+    def __init__(self, data: ScaledQP) -> None:
+        self._data = data
+
+    def fast(
+        self, entry: _Entry, ad: FloatArray, c: FloatArray, n: FloatArray
+    ) -> FloatArray | None:
+        """See :func:`.stage.fast`."""
+        return stage.fast(self._data, entry, ad, c, n)
+
+    def fast_scalar(self, signs: list[float], rhs: list[float]) -> float | None:
+        """See :func:`.stage.fast_scalar`."""
+        return stage.fast_scalar(self._data, signs, rhs)
+
+    def levels(self, prob: _Problem) -> list[list[int]]:
         """Levels of cost indices (group j >= 0, input cost -1), most important first.
         Groups whose rows do not depend on u are left out (their slack is fixed)."""
-        prob.normalize(self._log_2k)
+        d = self._data
+        prob.normalize(d.log_2k)
         return level_structure(
             prob.log_hi,
             prob.log_lo,
-            self._log_h_hi,
-            self._log_h_lo,
-            self.priorities,
-            self.rel_accuracy,
+            d.log_h_hi,
+            d.log_h_lo,
+            d.priorities,
+            d.rel_accuracy,
         )
 
-    def _solve_staged(self, prob: _Problem, fast_tried: bool) -> tuple[FloatArray, int] | str:
+    def solve(self, prob: _Problem, fast_tried: bool) -> tuple[FloatArray, int] | str:
         """:meth:`_solve_levels` on this problem's levels: v and the number of levels
-        resolved, or why it failed."""
+        resolved, or why it failed. ``prob.solves`` counts the quadprog calls."""
         try:
-            v, n_levels = self._solve_levels(prob, self._levels(prob), fast_tried)
+            v, n_levels = self._solve_levels(prob, self.levels(prob), fast_tried)
         except (_Infeasible, ArithmeticError, np.linalg.LinAlgError) as exc:
             return f"{type(exc).__name__}: {exc}"
-        if not (math.isfinite(v[0]) if self.m == 1 else np.isfinite(v).all()):
+        if not (math.isfinite(v[0]) if self._data.m == 1 else np.isfinite(v).all()):
             return "non-finite solution"
         return v, n_levels
 
@@ -127,7 +147,7 @@ class _StagedSolve(_QPStage):
             for g in S[f]:
                 fixed[g] = slacks[g]
             i = f + 1
-            if self.m == 1 and _pinned(prob, v, slacks, S[f]):
+            if self._data.m == 1 and _pinned(prob, v, slacks, S[f]):
                 return v, f + 1
 
     def _stage(
@@ -139,15 +159,18 @@ class _StagedSolve(_QPStage):
         *,
         with_input: bool,
     ) -> tuple[FloatArray, dict[int, float]]:
-        """:meth:`_stage_once`; a stage without hard groups is feasible by construction, so
-        if quadprog calls it infeasible (a decided level can leave a set of a few ulps, where
-        its absolute tolerances bite) it is retried with the margin widened 1e2 and 1e4
+        """:func:`.stage.stage_once`; a stage without hard groups is feasible by construction,
+        so if quadprog calls it infeasible (a decided level can leave a set of a few ulps,
+        where its absolute tolerances bite) it is retried with the margin widened 1e2 and 1e4
         times."""
+        d = self._data
         if hard:
-            return self._stage_once(prob, fixed, hard, soft, with_input=with_input)
+            return stage.stage_once(d, prob, fixed, hard, soft, with_input=with_input)
         for widen in _WIDEN:
             try:
-                return self._stage_once(prob, fixed, hard, soft, with_input=with_input, widen=widen)
+                return stage.stage_once(
+                    d, prob, fixed, hard, soft, with_input=with_input, widen=widen
+                )
             except _Infeasible as exc:
                 last = exc
         raise last

@@ -3,14 +3,15 @@
 Scalar input (``scalar_exact``, the default for m = 1). Every step of the solve that is a
 convex problem in one variable is solved in closed form on Python floats: the all-hard QP of
 the fast path (clip the input cost's minimizer onto the interval the rows leave;
-:mod:`.solver`), and the whole lexicographic solve (minimize each level's cost over the current
-interval, then shrink the interval to its minimizers): a level of one group minimizes that
-group's slack, a convex piecewise-linear function, by comparing it at the interval's ends and
-at its rows' roots and crossings; a weighted level (LBSC-N, comparable weights) minimizes its
-convex piecewise-quadratic cost piece by piece. The closed form is exact to the rounding of
-the data and about ten times cheaper than quadprog called from Python (whose wrapper alone
-costs ~8 us); ``scalar_exact=False`` keeps m = 1 on the quadprog stages (:mod:`.stage`). Both
-are checked against the exact rational reference in tests/test_qp.py.
+:meth:`ScalarClosedForm.fast`), and the whole lexicographic solve (minimize each level's cost
+over the current interval, then shrink the interval to its minimizers): a level of one group
+minimizes that group's slack, a convex piecewise-linear function, by comparing it at the
+interval's ends and at its rows' roots and crossings; a weighted level (LBSC-N, comparable
+weights) minimizes its convex piecewise-quadratic cost piece by piece. The closed form is
+exact to the rounding of the data and about ten times cheaper than quadprog called from
+Python (whose wrapper alone costs ~8 us); ``scalar_exact=False`` keeps m = 1 on the quadprog
+stages (:mod:`.stage`). Both are checked against the exact rational reference in
+tests/test_qp.py.
 
 A group's rows are ``grow``: (slope, value at v = 0) pairs in v. With a handful of rows and
 candidate points the cost of a solve is interpreter overhead, so the evaluations below are
@@ -21,7 +22,7 @@ from __future__ import annotations
 
 import itertools
 
-from lbsc_fmi.control.qp.config import _Config
+from lbsc_fmi.control.qp.config import ScaledQP
 from lbsc_fmi.control.qp.levels import level_structure
 from lbsc_fmi.control.qp.problem import _EPS, _log_curvature
 
@@ -89,26 +90,42 @@ def _min_slack_interval(grow: Rows1D, lo: float, hi: float) -> tuple[float, floa
     return min(at_min), max(at_min)
 
 
-class _ScalarClosedForm(_Config):
-    """The closed-form lexicographic solve (a part of PriorityQP)."""
+class ScalarClosedForm:
+    """The level solver for m = 1 in closed form, on the rows as Python floats: the all-hard
+    QP (:meth:`fast`) and the lexicographic solve (:meth:`solve`) of ``data``."""
 
-    def _lex_scalar(
+    __slots__ = ("_data",)
+
+    def __init__(self, data: ScaledQP) -> None:
+        self._data = data
+
+    def fast(self, w_lo: float, w_hi: float) -> float | None:
+        """The all-hard QP in w = -v, given the interval [w_lo, w_hi] the rows leave for w:
+        the unconstrained minimizer clipped onto it (None if the interval is empty)."""
+        if w_lo <= w_hi:
+            w0 = self._data.a_fast0
+            return w_lo if w0 < w_lo else w_hi if w0 > w_hi else w0
+        return None
+
+    def solve(
         self, al: list[float], cl: list[float], nl: list[float], groups: list[slice]
     ) -> tuple[float, int]:
-        """Scalar u: the lexicographic solve on an interval of v, all in closed form. Level by
-        level, [L, U] shrinks to the minimizers of the level's cost over it (one group:
-        :func:`_min_slack_interval`; weighted levels: :meth:`_weighted_level_1d`); finally
-        the input cost's minimizer is clipped onto [L, U]. Returns (v, levels resolved)."""
-        D0 = self._D0
+        """The lexicographic solve on an interval of v, all in closed form, for the rows'
+        slopes ``al`` in u, values ``cl`` at v = 0 and norms ``nl`` in v. Level by level,
+        [L, U] shrinks to the minimizers of the level's cost over it (one group:
+        :func:`_min_slack_interval`; weighted levels: :meth:`_weighted_level`); finally the
+        input cost's minimizer is clipped onto [L, U]. Returns (v, levels resolved)."""
+        d = self._data
+        D0 = d.D0
         rows = [(x * D0, y) for x, y in zip(al, cl, strict=True)]  # all rows in v
         log_hi: list[float] = []
         log_lo: list[float] = []
-        for sl, log_2k in zip(groups, self._log_2k, strict=True):
+        for sl, log_2k in zip(groups, d.log_2k, strict=True):
             hi_j, lo_j = _log_curvature(nl[sl], log_2k)
             log_hi.append(hi_j)
             log_lo.append(lo_j)
         levels = level_structure(
-            log_hi, log_lo, self._log_h_hi, self._log_h_lo, self.priorities, self.rel_accuracy
+            log_hi, log_lo, d.log_h_hi, d.log_h_lo, d.priorities, d.rel_accuracy
         )
         lo, hi = -1.0, 1.0
         for depth, level in enumerate(levels):
@@ -120,17 +137,17 @@ class _ScalarClosedForm(_Config):
                 continue
             g = level[0]
             if len(level) > 1:
-                lo, hi = self._weighted_level_1d(level, lo, hi, rows, groups)
+                lo, hi = self._weighted_level(level, lo, hi, rows, groups)
                 if -1 in level:
                     return lo, depth + 1
             elif g < 0:  # the input cost alone
-                v0 = -self._q0 / self._vh0
+                v0 = -d.q0 / d.vh0
                 return (lo if v0 < lo else hi if v0 > hi else v0), depth + 1
             else:
                 lo, hi = _min_slack_interval(rows[groups[g]], lo, hi)
         raise AssertionError("the input cost is in every level structure")  # pragma: no cover
 
-    def _weighted_level_1d(
+    def _weighted_level(
         self, level: list[int], lo: float, hi: float, rows: Rows1D, groups: list[slice]
     ) -> tuple[float, float]:
         """Minimize a weighted level F(v) = sum_j K_j s_j(v)^2 (+ the input cost if it is in
@@ -139,12 +156,13 @@ class _ScalarClosedForm(_Config):
         with a closed-form vertex, and the least of the pieces' minima is the minimum (a few
         dozen pieces at most). Returns the interval of minimizers (a point, unless F is zero
         on an interval)."""
+        d = self._data
         members = [g for g in level if g >= 0]
-        kmax = max([self.weights[g] for g in members])
-        parts = [(self.weights[g] / kmax, rows[groups[g]]) for g in members]
+        kmax = max([d.weights[g] for g in members])
+        parts = [(d.weights[g] / kmax, rows[groups[g]]) for g in members]
         with_input = -1 in level
-        h = self._vh0 / kmax if with_input else 0.0
-        q = self._q0 / kmax if with_input else 0.0
+        h = d.vh0 / kmax if with_input else 0.0
+        q = d.q0 / kmax if with_input else 0.0
         pts = [lo, hi]
         for _, grow in parts:
             _add_kinks(pts, grow, lo, hi)

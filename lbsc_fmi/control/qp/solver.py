@@ -1,8 +1,12 @@
 """The public :class:`PriorityQP`: its constructors and the dispatch of a solve.
 
-A solve scales the rows (:mod:`.problem`), tries the fast path, and otherwise runs the
-level-by-level solve: for m = 1 on Python floats (closed form, :mod:`.scalar`, unless
-``scalar_exact=False``), else on quadprog stages (:mod:`.lexicographic`).
+A PriorityQP composes the problem data (:class:`~.config.ScaledQP`, immutable; replaced when a
+solve brings a new H), its level solvers and the result builder (:class:`~.outcome.Outcomes`),
+each holding that data. A solve scales the rows (:mod:`.problem`), tries the fast path, and
+otherwise runs the level-by-level solve: for m = 1 on Python floats in closed form
+(:class:`~.scalar.ScalarClosedForm`, unless ``scalar_exact=False``), else on quadprog stages
+(:class:`~.lexicographic.QuadprogLevels`, also the closed form's fallback when its sums
+overflow).
 
 Fast path. First the QP with every soft row hard (all slacks 0): when every row's curvature is
 at least 1 / (0.99 rel_accuracy) times the input cost's, the single cut "all groups | input
@@ -19,11 +23,12 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from lbsc_fmi.control.qp.lexicographic import _StagedSolve
-from lbsc_fmi.control.qp.outcome import _Outcomes
+from lbsc_fmi.control.qp.config import ScaledQP
+from lbsc_fmi.control.qp.lexicographic import QuadprogLevels
+from lbsc_fmi.control.qp.outcome import Outcomes
 from lbsc_fmi.control.qp.problem import _Entry, _Problem
 from lbsc_fmi.control.qp.result import STATUS_OPTIMAL, FloatArray, QPResult
-from lbsc_fmi.control.qp.scalar import _ScalarClosedForm
+from lbsc_fmi.control.qp.scalar import ScalarClosedForm
 from lbsc_fmi.errors import ConfigError
 
 _asarray, _concat, _f64 = np.asarray, np.concatenate, np.float64
@@ -31,7 +36,7 @@ _asarray, _concat, _f64 = np.asarray, np.concatenate, np.float64
 Rows = Sequence[tuple[npt.ArrayLike, npt.ArrayLike]]
 
 
-class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
+class PriorityQP:
     """Soft-constrained QP with priority levels (see :mod:`lbsc_fmi.control.qp`).
 
     Parameters
@@ -60,8 +65,84 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
         ``False`` sends m = 1 through quadprog like m > 1 (both are tested against the exact
         reference).
 
-    The constructor (argument checks, scaling) is :class:`~.config._Config`'s.
+    Invalid arguments raise ConfigError naming the argument (:meth:`.ScaledQP.build`).
     """
+
+    def __init__(
+        self,
+        groups: Sequence[tuple[str, float]],
+        H: npt.ArrayLike,
+        u_min: npt.ArrayLike,
+        u_max: npt.ArrayLike,
+        *,
+        priorities: Sequence[int] | None = None,
+        rel_accuracy: float = 1e-7,
+        stage_tol: float = 2.0**-52,
+        scalar_exact: bool = True,
+    ) -> None:
+        data = ScaledQP.build(
+            groups,
+            H,
+            u_min,
+            u_max,
+            priorities=priorities,
+            rel_accuracy=rel_accuracy,
+            stage_tol=stage_tol,
+        )
+        self._scalar_exact = bool(scalar_exact)
+        # row layouts seen so far, by the groups' row counts
+        self._cache: dict[tuple[int, ...], _Entry] = {}
+        self._compose(data)
+
+    def _compose(self, data: ScaledQP) -> None:
+        """Hand ``data`` to the parts: the quadprog level solver (every m), the closed form
+        (m = 1 with ``scalar_exact``) and the result builder."""
+        self._data = data
+        self._quadprog = QuadprogLevels(data)
+        self._closed = ScalarClosedForm(data) if data.m == 1 and self._scalar_exact else None
+        self._outcomes = Outcomes(data)
+
+    # ------------------------------------------------------------------ arguments, as checked
+
+    @property
+    def m(self) -> int:
+        return self._data.m
+
+    @property
+    def group_names(self) -> tuple[str, ...]:
+        return self._data.group_names
+
+    @property
+    def weights(self) -> tuple[float, ...]:
+        return self._data.weights
+
+    @property
+    def priorities(self) -> tuple[int, ...] | None:
+        return self._data.priorities
+
+    @property
+    def H(self) -> FloatArray:
+        return self._data.H
+
+    @property
+    def u_min(self) -> FloatArray:
+        return self._data.u_min
+
+    @property
+    def u_max(self) -> FloatArray:
+        return self._data.u_max
+
+    @property
+    def rel_accuracy(self) -> float:
+        return self._data.rel_accuracy
+
+    @property
+    def stage_tol(self) -> float:
+        return self._data.stage_tol
+
+    @property
+    def scalar_exact(self) -> bool:
+        return self._scalar_exact
 
     # ------------------------------------------------------------------ constructors
 
@@ -119,13 +200,14 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
         input to fall back on for invalid data (see :class:`QPResult`).
         """
         if H is not None:
-            self._set_H(H, "H")
-        if self.m == 1:
+            self._compose(self._data.with_H(H, "H"))
+        if self._data.m == 1:
             return self._solve_scalar(rows, fallback)
         A, b, entry = self._stack(rows)
         groups = entry.groups
         ad, c, n = self._scaled(A, b)
         nl = n.tolist()
+        outcomes = self._outcomes
         tried = 0
         # Fast path when every row's curvature 2 K_j |a_i D|^2 is >= rho times the input
         # cost's largest (then the one cut "all groups | input cost" bounds the error by
@@ -135,26 +217,28 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
             nl
             and math.isfinite(sum(nl) + sum(c.tolist()))
             and min([kk * x * x for kk, x in zip(entry.curv, nl, strict=True)])
-            >= self._fast_threshold
+            >= self._data.fast_threshold
         ):
-            w = self._fast(entry, ad, c, n)
+            w = self._quadprog.fast(entry, ad, c, n)
             if w is not None:
-                return self._finish(A, b, groups, -w, 1, 1, STATUS_OPTIMAL, "", True)
+                return outcomes.finish(A, b, groups, -w, 1, 1, STATUS_OPTIMAL, "", True)
             tried = 1
         elif not (np.isfinite(ad).all() and np.isfinite(c).all()):
-            return self._invalid(A, b, groups, fallback, "non-finite A or b")
+            return outcomes.invalid(A, b, groups, fallback, "non-finite A or b")
         prob = _Problem(ad.tolist(), c.tolist(), nl, groups)
         prob.solves = tried
-        out = self._solve_staged(prob, bool(tried))
+        out = self._quadprog.solve(prob, bool(tried))
         if isinstance(out, str):
-            return self._failed(A, b, groups, prob, fallback, out)
+            return outcomes.failed(A, b, groups, prob.solves, fallback, out)
         v, n_levels = out
-        return self._finish(A, b, groups, v, n_levels, prob.solves)
+        return outcomes.finish(A, b, groups, v, n_levels, prob.solves)
 
     def _solve_scalar(self, rows: Rows, fallback: npt.ArrayLike | None) -> QPResult:
         """:meth:`solve` for m = 1 on Python floats: with a handful of rows that is several
         microseconds cheaper than the same steps as small numpy operations."""
-        ng = len(self.group_names)
+        d = self._data
+        names = d.group_names
+        ng = len(names)
         if len(rows) != ng:
             raise self._row_count_error(rows)
         al: list[float] = []
@@ -167,7 +251,7 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
             sh = bb.shape
             if len(sh) != 1 or (a.shape != (sh[0], 1) and a.shape != sh):
                 raise ConfigError(
-                    f"rows[{j}] ({self.group_names[j]!r}): A must have shape (k, 1) or (k,) "
+                    f"rows[{j}] ({names[j]!r}): A must have shape (k, 1) or (k,) "
                     f"and b shape (k,), got {np.shape(Aj)} and {np.shape(bj)}"
                 )
             al += a.ravel().tolist()
@@ -175,8 +259,8 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
             key.append(sh[0])
         entry = self._cache.get(tuple(key)) or self._cache_entry(tuple(key))
         groups = entry.groups
-        D0 = self._D0
-        cl = [x * self._mid0 + y for x, y in zip(al, bl, strict=True)] if self._has_mid else bl
+        D0 = d.D0
+        cl = [x * d.mid0 + y for x, y in zip(al, bl, strict=True)] if d.has_mid else bl
         # one pass: norms in v, the interval the fast path's rows sign(a) w >= c / n (w = -v)
         # leave for w, and the smallest row curvature 2 K n^2
         nl: list[float] = []
@@ -199,20 +283,22 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
             finite = math.isfinite(sum(nl) + sum(cl))
         except TypeError:  # e.g. complex data
             finite = False
+        outcomes = self._outcomes
         if not finite and not all(map(math.isfinite, [*al, *bl])):
             A, b = np.array(al).reshape(-1, 1), np.array(bl)
-            return self._invalid(A, b, groups, fallback, "non-finite A or b")
+            return outcomes.invalid(A, b, groups, fallback, "non-finite A or b")
         # Fast path (see solve): all rows hard, in closed form (scalar_exact) or one quadprog
         # call, which is skipped when the rows clearly leave no room for w.
+        closed = self._closed
         solves = 0
-        if finite and nl and low >= self._fast_threshold:
+        if finite and nl and low >= d.fast_threshold:
             tried = 1
-            if self.scalar_exact:
-                # the all-hard QP in one variable: clip the unconstrained minimizer
-                if w_lo <= w_hi:
-                    w0 = self._a_fast0
-                    w0 = w_lo if w0 < w_lo else w_hi if w0 > w_hi else w0
-                    return self._finish_scalar(al, bl, groups, -w0, 1, 0, STATUS_OPTIMAL, "", True)
+            if closed is not None:
+                w0 = closed.fast(w_lo, w_hi)
+                if w0 is not None:
+                    return outcomes.finish_scalar(
+                        al, bl, groups, -w0, 1, 0, STATUS_OPTIMAL, "", True
+                    )
             elif w_lo <= w_hi + 1e-12:
                 solves = 1
                 # those rows for quadprog, after the box -1 <= w <= 1
@@ -222,20 +308,23 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
                     -1.0,
                     *[y / nx if nx else math.inf for y, nx in zip(cl, nl, strict=True)],
                 ]
-                w1 = self._fast_scalar(signs, rhs)
+                w1 = self._quadprog.fast_scalar(signs, rhs)
                 if w1 is not None:
-                    return self._finish_scalar(al, bl, groups, -w1, 1, 1, STATUS_OPTIMAL, "", True)
-        if finite and self.scalar_exact:
-            v0, n_levels = self._lex_scalar(al, cl, nl, groups)
-            return self._finish_scalar(al, bl, groups, v0, n_levels, 0)
+                    return outcomes.finish_scalar(
+                        al, bl, groups, -w1, 1, 1, STATUS_OPTIMAL, "", True
+                    )
+        if finite and closed is not None:
+            v0, n_levels = closed.solve(al, cl, nl, groups)
+            return outcomes.finish_scalar(al, bl, groups, v0, n_levels, 0)
+        # quadprog stages: scalar_exact=False, or sums that overflow the closed form
         prob = _Problem([[x * D0] for x in al], cl, nl, groups)
         prob.solves = solves
-        out = self._solve_staged(prob, bool(tried))
+        out = self._quadprog.solve(prob, bool(tried))
         if isinstance(out, str):
             A, b = np.array(al).reshape(-1, 1), np.array(bl)
-            return self._failed(A, b, groups, prob, fallback, out)
+            return outcomes.failed(A, b, groups, prob.solves, fallback, out)
         v, n_levels = out
-        return self._finish_scalar(al, bl, groups, float(v[0]), n_levels, prob.solves)
+        return outcomes.finish_scalar(al, bl, groups, float(v[0]), n_levels, prob.solves)
 
     def levels(self, rows: Rows) -> list[list[str]]:
         """The priority levels this data gives, most important first ("input" = input cost;
@@ -244,22 +333,23 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
         groups = entry.groups
         ad, c, n = self._scaled(A, b)
         prob = _Problem(ad.tolist(), c.tolist(), n.tolist(), groups)
+        names = self._data.group_names
         return [
-            ["input" if g < 0 else self.group_names[g] for g in level]
-            for level in self._levels(prob)
+            ["input" if g < 0 else names[g] for g in level] for level in self._quadprog.levels(prob)
         ]
 
     # ------------------------------------------------------------------ data handling
 
     def _stack(self, rows: Rows) -> tuple[FloatArray, FloatArray, _Entry]:
         """The rows stacked (A with m columns), with the entry of their layout."""
-        ng = len(self.group_names)
+        names = self._data.group_names
+        ng = len(names)
         if len(rows) != ng:
             raise self._row_count_error(rows)
         As: list[FloatArray] = []
         bs: list[FloatArray] = []
         key: list[int] = []
-        m = self.m
+        m = self._data.m
         for j in range(ng):
             Aj, bj = rows[j]
             a = _asarray(Aj, _f64)
@@ -268,7 +358,7 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
             if a.shape != (*sh, m):
                 if not (m == 1 and a.shape == sh and len(sh) == 1):
                     raise ConfigError(
-                        f"rows[{j}] ({self.group_names[j]!r}): A must have shape (k, {m}) "
+                        f"rows[{j}] ({names[j]!r}): A must have shape (k, {m}) "
                         f"and b shape (k,), got {np.shape(Aj)} and {np.shape(bj)}"
                     )
                 a = a.reshape(-1, 1)
@@ -281,18 +371,19 @@ class PriorityQP(_ScalarClosedForm, _StagedSolve, _Outcomes):
         return _concat(As), _concat(bs), entry
 
     def _cache_entry(self, key: tuple[int, ...]) -> _Entry:
-        entry = _Entry(key, self.m, self.weights)
+        entry = _Entry(key, self._data.m, self._data.weights)
         self._cache[key] = entry
         return entry
 
     def _scaled(self, A: FloatArray, b: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """The rows in v: slopes A D, values at v = 0, and norms |a_i D|."""
-        ad = A * self._D
-        c = b + A.dot(self._mid) if self._has_mid else b
+        d = self._data
+        ad = A * d.D
+        c = b + A.dot(d.mid) if d.has_mid else b
         return ad, c, np.sqrt(np.einsum("ij,ij->i", ad, ad))
 
     def _row_count_error(self, rows: Rows) -> ConfigError:
-        ng = len(self.group_names)
+        names = self._data.group_names
         return ConfigError(
-            f"rows must give (A, b) for each of the {ng} groups {self.group_names}, got {len(rows)}"
+            f"rows must give (A, b) for each of the {len(names)} groups {names}, got {len(rows)}"
         )

@@ -1,5 +1,7 @@
 """Every quadprog call: the all-hard QP of the fast path, and one stage of the
-level-by-level solve (:mod:`.lexicographic`).
+level-by-level solve (:mod:`.lexicographic`), as functions of the problem data
+(:class:`~.config.ScaledQP`) and, for a stage, of one solve's scaled rows
+(:class:`~.problem._Problem`).
 
 Stages (quadprog). quadprog needs a positive definite Hessian, so a stage without the input
 cost gets a proximal term mu |v|^2 (mu = 1e-10 of its largest curvature, of its smallest for a
@@ -22,7 +24,7 @@ import math
 import numpy as np
 import quadprog
 
-from lbsc_fmi.control.qp.config import _Config
+from lbsc_fmi.control.qp.config import ScaledQP
 from lbsc_fmi.control.qp.polish import _active_set_polish
 from lbsc_fmi.control.qp.problem import _EPS, _FLAT, _Entry, _Problem
 from lbsc_fmi.control.qp.result import FloatArray
@@ -86,150 +88,148 @@ def _slacks_at(
     return v, {g: max(0.0, *vals[prob.groups[g]]) for g in soft}
 
 
-class _QPStage(_Config):
-    """The quadprog solves (a part of PriorityQP)."""
+def fast(
+    data: ScaledQP, entry: _Entry, ad: FloatArray, c: FloatArray, n: FloatArray
+) -> FloatArray | None:
+    """m > 1, every soft row hard; returns w = -v (the rows then enter quadprog's
+    C^T w >= b as (ad/n) . w >= c/n without a negation), or None if infeasible (or not
+    finite)."""
+    _div(ad.T, n, entry.C_rows)
+    _div(c, n, entry.b_rows)
+    if not math.isfinite(sum(entry.b_rows.tolist())):
+        return None
+    try:
+        w: FloatArray = _solve_qp(data.G_fast, data.a_fast, entry.C, entry.b, 0)[0]
+    except ValueError:
+        return None
+    return w if np.isfinite(w).all() else None
 
-    def _fast(
-        self, entry: _Entry, ad: FloatArray, c: FloatArray, n: FloatArray
-    ) -> FloatArray | None:
-        """m > 1, every soft row hard; returns w = -v (the rows then enter quadprog's
-        C^T w >= b as (ad/n) . w >= c/n without a negation), or None if infeasible (or not
-        finite)."""
-        _div(ad.T, n, entry.C_rows)
-        _div(c, n, entry.b_rows)
-        if not math.isfinite(sum(entry.b_rows.tolist())):
-            return None
-        try:
-            w: FloatArray = _solve_qp(self._G_fast, self._a_fast, entry.C, entry.b, 0)[0]
-        except ValueError:
-            return None
-        return w if np.isfinite(w).all() else None
 
-    def _fast_scalar(self, signs: list[float], rhs: list[float]) -> float | None:
-        """:meth:`_fast` for m = 1 with the rows given as sign(a) w >= rhs (the box first);
-        returns w = -v, or None."""
-        try:
-            w0 = float(
-                _solve_qp(self._G_fast, self._a_fast, np.array([signs]), np.array(rhs), 0)[0][0]
-            )
-        except ValueError:
-            return None
-        return w0 if math.isfinite(w0) else None
+def fast_scalar(data: ScaledQP, signs: list[float], rhs: list[float]) -> float | None:
+    """:func:`fast` for m = 1 with the rows given as sign(a) w >= rhs (the box first);
+    returns w = -v, or None."""
+    try:
+        w0 = float(_solve_qp(data.G_fast, data.a_fast, np.array([signs]), np.array(rhs), 0)[0][0])
+    except ValueError:
+        return None
+    return w0 if math.isfinite(w0) else None
 
-    def _stage_once(
-        self,
-        prob: _Problem,
-        fixed: dict[int, float],
-        hard: list[int],
-        soft: list[int],
-        *,
-        with_input: bool,
-        widen: float = 1.0,
-    ) -> tuple[FloatArray, dict[int, float]]:
-        """One QP in z = (v, t): rows of ``fixed`` groups at their allowed slack (plus
-        ``stage_tol`` margin), rows of ``hard`` groups at 0, rows of ``soft`` groups with a
-        slack variable t_j each (slack = nu_j t_j, nu_j = the group's largest row norm in v).
-        Objective: the soft groups' weighted slack cost plus the input cost (``with_input``)
-        or the proximal term, all divided by the largest curvature. Raises _Infeasible.
-        Returns v and the slacks (original units) of the ``soft`` groups at v."""
-        prob.normalize(self._log_2k)
-        m = self.m
-        soft = [g for g in soft if prob.nu[g] > 0.0]
-        p = len(soft)
-        log_curv = [prob.log_hi[g] for g in soft]
-        gdiag: list[float] = []  # G's diagonal when it is diagonal (slack-only stages)
-        alin: list[float] = []
-        mu = _MU
-        if with_input:
-            log_top = max([self._log_h_hi, *log_curv])
-            G = np.zeros((m + p, m + p))
-            G[:m, :m] = self._vh * math.exp(-log_top)
-            a = np.zeros(m + p)
-            a[:m] = self._q * -math.exp(-log_top)
-            for t, lc in enumerate(log_curv):
-                G[m + t, m + t] = max(math.exp(lc - log_top), _MIN_CURV)
+
+def stage_once(
+    data: ScaledQP,
+    prob: _Problem,
+    fixed: dict[int, float],
+    hard: list[int],
+    soft: list[int],
+    *,
+    with_input: bool,
+    widen: float = 1.0,
+) -> tuple[FloatArray, dict[int, float]]:
+    """One QP in z = (v, t): rows of ``fixed`` groups at their allowed slack (plus
+    ``stage_tol`` margin), rows of ``hard`` groups at 0, rows of ``soft`` groups with a
+    slack variable t_j each (slack = nu_j t_j, nu_j = the group's largest row norm in v).
+    Objective: the soft groups' weighted slack cost plus the input cost (``with_input``)
+    or the proximal term, all divided by the largest curvature. Raises _Infeasible.
+    Returns v and the slacks (original units) of the ``soft`` groups at v."""
+    prob.normalize(data.log_2k)
+    m = data.m
+    soft = [g for g in soft if prob.nu[g] > 0.0]
+    p = len(soft)
+    log_curv = [prob.log_hi[g] for g in soft]
+    gdiag: list[float] = []  # G's diagonal when it is diagonal (slack-only stages)
+    alin: list[float] = []
+    mu = _MU
+    if with_input:
+        log_top = max([data.log_h_hi, *log_curv])
+        G = np.zeros((m + p, m + p))
+        G[:m, :m] = data.vh * math.exp(-log_top)
+        a = np.zeros(m + p)
+        a[:m] = data.q * -math.exp(-log_top)
+        for t, lc in enumerate(log_curv):
+            G[m + t, m + t] = max(math.exp(lc - log_top), _MIN_CURV)
+    else:
+        if p == 1:
+            # One group: minimize t^2/2 + t (same minimizer as t^2 for t >= 0) so that
+            # the objective keeps slope 1 at t = 0 and the proximal term cannot buy slack.
+            gdiag = [_MU] * m + [1.0]
+            alin = [0.0] * m + [-1.0]
         else:
-            if p == 1:
-                # One group: minimize t^2/2 + t (same minimizer as t^2 for t >= 0) so that
-                # the objective keeps slope 1 at t = 0 and the proximal term cannot buy slack.
-                gdiag = [_MU] * m + [1.0]
-                alin = [0.0] * m + [-1.0]
-            else:
-                log_top = max(log_curv)
-                gam = [max(math.exp(lc - log_top), _MIN_CURV) for lc in log_curv]
-                mu = _MU * min(gam)
-                gdiag = [mu] * m + gam
-                alin = [0.0] * (m + p)
-            G = np.diag(gdiag) if m + p > 2 else np.array([[gdiag[0], 0.0], [0.0, gdiag[1]]])
-            a = np.array(alin)
-        cols, rhs = self._stage_constraints(prob, fixed, hard, soft, widen)
-        C = np.array(cols).T
-        bvec = np.array(rhs)
-        prob.solves += 1
-        try:
-            out = _solve_qp(G, a, C, bvec, 0)
-            if p > 1 and not with_input:
-                # A weighted slack level: its quadratic slack cost is flat near zero slacks,
-                # where the proximal term would bias the result by ~mu. Proximal-point steps
-                # (re-centre the term on the last solution) converge to the unbiased
-                # minimizer: in one step at a vertex, geometrically on a smooth piece.
-                for _ in range(_PROX_STEPS):
-                    previous = out[0][:m]
-                    a[:m] = mu * previous
-                    prob.solves += 1
-                    out = _solve_qp(G, a, C, bvec, 0)
-                    if np.abs(out[0][:m] - previous).max() <= 4.0 * _EPS:
-                        break
-        except ValueError as exc:
-            raise _Infeasible(str(exc)) from None
-        z = out[0]
-        if not with_input and len(out[5]):
-            z = _active_set_polish(z, gdiag, alin, m, cols, rhs, out[5])
-        if not math.isfinite(sum(z.tolist())):
-            raise ArithmeticError("quadprog returned a non-finite solution")
-        return _slacks_at(prob, z, soft, m)
+            log_top = max(log_curv)
+            gam = [max(math.exp(lc - log_top), _MIN_CURV) for lc in log_curv]
+            mu = _MU * min(gam)
+            gdiag = [mu] * m + gam
+            alin = [0.0] * (m + p)
+        G = np.diag(gdiag) if m + p > 2 else np.array([[gdiag[0], 0.0], [0.0, gdiag[1]]])
+        a = np.array(alin)
+    cols, rhs = _stage_constraints(data, prob, fixed, hard, soft, widen)
+    C = np.array(cols).T
+    bvec = np.array(rhs)
+    prob.solves += 1
+    try:
+        out = _solve_qp(G, a, C, bvec, 0)
+        if p > 1 and not with_input:
+            # A weighted slack level: its quadratic slack cost is flat near zero slacks,
+            # where the proximal term would bias the result by ~mu. Proximal-point steps
+            # (re-centre the term on the last solution) converge to the unbiased
+            # minimizer: in one step at a vertex, geometrically on a smooth piece.
+            for _ in range(_PROX_STEPS):
+                previous = out[0][:m]
+                a[:m] = mu * previous
+                prob.solves += 1
+                out = _solve_qp(G, a, C, bvec, 0)
+                if np.abs(out[0][:m] - previous).max() <= 4.0 * _EPS:
+                    break
+    except ValueError as exc:
+        raise _Infeasible(str(exc)) from None
+    z = out[0]
+    if not with_input and len(out[5]):
+        z = _active_set_polish(z, gdiag, alin, m, cols, rhs, out[5])
+    if not math.isfinite(sum(z.tolist())):
+        raise ArithmeticError("quadprog returned a non-finite solution")
+    return _slacks_at(prob, z, soft, m)
 
-    def _stage_constraints(
-        self,
-        prob: _Problem,
-        fixed: dict[int, float],
-        hard: list[int],
-        soft: list[int],
-        widen: float,
-    ) -> tuple[list[list[float]], list[float]]:
-        """A stage's constraints as quadprog columns (C^T z >= b): the box, the rows of
-        ``fixed`` and ``hard`` groups, and the rows of ``soft`` groups with their slack
-        variables. Raises _Infeasible for a violated constant row of a hard group."""
-        m, p = self.m, len(soft)
-        adn, cn, nn, rows, nu = prob.adn, prob.cn, prob.nn, prob.rows, prob.nu
-        box_cols, box_rhs = _box_template(m, p)  # v >= -1, -v >= -1, t >= 0
-        cols = list(box_cols)
-        rhs = list(box_rhs)
-        pad = [0.0] * p
-        tol = self.stage_tol * widen
-        for g in (*fixed, *hard):
-            allowed = fixed.get(g)
-            scale = 1.0 / nu[g] if nu[g] > 0.0 else 1.0
-            for i in rows[g]:
-                ni, ci = nn[i], cn[i]
-                if ni * nu[g] <= _FLAT:  # a row that does not depend on u
-                    if allowed is None and ci > 0.0:
-                        raise _Infeasible(f"group {self.group_names[g]!r}: violated constant row")
-                    continue
-                # a.v + c <= allowed (+ margin)  <=>  (-a/n).v >= (c - allowed - margin)/n,
-                # all in the group's normalized units
-                if allowed is None:
-                    h = ci
-                else:
-                    al = allowed * scale
-                    h = ci - al - tol * (al + abs(ci) + ni)
-                cols.append([-x / ni for x in adn[i]] + pad)
-                rhs.append(h / ni)
-        for t, g in enumerate(soft):
-            for i in rows[g]:
-                w = math.sqrt(nn[i] * nn[i] + 1.0)
-                col = [-x / w for x in adn[i]] + pad
-                col[m + t] = 1.0 / w
-                cols.append(col)
-                rhs.append(cn[i] / w)
-        return cols, rhs
+
+def _stage_constraints(
+    data: ScaledQP,
+    prob: _Problem,
+    fixed: dict[int, float],
+    hard: list[int],
+    soft: list[int],
+    widen: float,
+) -> tuple[list[list[float]], list[float]]:
+    """A stage's constraints as quadprog columns (C^T z >= b): the box, the rows of
+    ``fixed`` and ``hard`` groups, and the rows of ``soft`` groups with their slack
+    variables. Raises _Infeasible for a violated constant row of a hard group."""
+    m, p = data.m, len(soft)
+    adn, cn, nn, rows, nu = prob.adn, prob.cn, prob.nn, prob.rows, prob.nu
+    box_cols, box_rhs = _box_template(m, p)  # v >= -1, -v >= -1, t >= 0
+    cols = list(box_cols)
+    rhs = list(box_rhs)
+    pad = [0.0] * p
+    tol = data.stage_tol * widen
+    for g in (*fixed, *hard):
+        allowed = fixed.get(g)
+        scale = 1.0 / nu[g] if nu[g] > 0.0 else 1.0
+        for i in rows[g]:
+            ni, ci = nn[i], cn[i]
+            if ni * nu[g] <= _FLAT:  # a row that does not depend on u
+                if allowed is None and ci > 0.0:
+                    raise _Infeasible(f"group {data.group_names[g]!r}: violated constant row")
+                continue
+            # a.v + c <= allowed (+ margin)  <=>  (-a/n).v >= (c - allowed - margin)/n,
+            # all in the group's normalized units
+            if allowed is None:
+                h = ci
+            else:
+                al = allowed * scale
+                h = ci - al - tol * (al + abs(ci) + ni)
+            cols.append([-x / ni for x in adn[i]] + pad)
+            rhs.append(h / ni)
+    for t, g in enumerate(soft):
+        for i in rows[g]:
+            w = math.sqrt(nn[i] * nn[i] + 1.0)
+            col = [-x / w for x in adn[i]] + pad
+            col[m + t] = 1.0 / w
+            cols.append(col)
+            rhs.append(cn[i] / w)
+    return cols, rhs

@@ -1,0 +1,93 @@
+"""What a problem's reports plot, as plain data: one :class:`PlotSpec` per signal (column,
+title, axis label, the lines drawn with it), resolved for one scenario."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from lbsc_fmi.binding.model import ProblemBinding, Trace
+
+__all__ = ["PlotSpec", "ReportLayout", "report_layout"]
+
+
+@dataclass(frozen=True)
+class PlotSpec:
+    column: str
+    title: str
+    axis: str  # the y-axis label, with the unit
+    lines: dict[str, float] = field(default_factory=dict)  # label -> value, drawn across
+    figure: str = ""  # its title in the reproduction report (the paper's numbering), if any
+
+    @property
+    def figure_title(self) -> str:
+        return self.figure or self.title
+
+
+@dataclass(frozen=True)
+class ReportLayout:
+    """Resolved for one scenario: the reports' figures and tables of a problem."""
+
+    problem: str
+    title: str
+    context: tuple[PlotSpec, ...]  # the scenario's signals (the same in every run)
+    tracked: PlotSpec  # the tracked quantity against its reference (the MAE's)
+    safety: tuple[PlotSpec, ...]  # each barrier's quantity against its bounds
+    inputs: tuple[PlotSpec, ...]  # each controlled input against its bounds
+    clf: PlotSpec
+    channel_labels: dict[str, str]  # learned channel -> what it is
+    c_delta: float
+    bounds: dict[str, Any]  # every number the plots are judged against, for the reader
+    mae_figure: str = ""  # the reproduction report's title of the per-phase MAE chart
+
+    @property
+    def comparison(self) -> tuple[PlotSpec, ...]:
+        """The per-controller figures, in the paper's order: inputs, tracked, safety."""
+        return (*self.inputs, self.tracked, *self.safety)
+
+    @property
+    def traced(self) -> tuple[PlotSpec, ...]:
+        """The figures of one traced case: safety first (what a reviewer looks for)."""
+        return (*self.safety, self.tracked, *self.inputs, self.clf)
+
+
+def _spec(binding: ProblemBinding, trace: Trace, scenario: Any, what: str) -> PlotSpec:
+    title = f"{trace.label} {what}".strip()
+    axis = f"{trace.column} [{trace.unit}]" if trace.unit else trace.column
+    figure = binding.figure_titles.get(trace.column, "")
+    return PlotSpec(trace.column, title, axis, dict(trace.lines(scenario)), figure)
+
+
+def report_layout(binding: ProblemBinding, scenario: Any) -> ReportLayout:
+    from lbsc_fmi.binding.model import Trace
+
+    problem = binding.control_problem(scenario)
+    lines = binding.trace_lines(scenario)
+    inputs = []
+    for u in binding.inputs:
+        trace = Trace(u.name, u.description or f"input {u.name}", u.unit or "")
+        spec = _spec(binding, trace, scenario, "against its bounds")
+        inputs.append(PlotSpec(spec.column, spec.title, spec.axis, lines[u.name], spec.figure))
+    clf = problem.clf
+    bounds: dict[str, Any] = {
+        trace.column: dict(trace.lines(scenario))
+        for trace in (binding.tracked, *binding.safety_traces)
+    }
+    bounds.update({u.name: lines[u.name] for u in binding.inputs})
+    bounds["c_delta"] = scenario.design.gp.c_delta
+    return ReportLayout(
+        problem=binding.name,
+        title=binding.report_title or f"lbsc-fmi: {binding.title}",
+        context=tuple(_spec(binding, t, scenario, "") for t in binding.context_traces),
+        tracked=_spec(binding, binding.tracked, scenario, "against its reference"),
+        safety=tuple(
+            _spec(binding, t, scenario, "against its bounds") for t in binding.safety_traces
+        ),
+        inputs=tuple(inputs),
+        clf=PlotSpec(clf.name, f"Lyapunov function {clf.name}", clf.name),
+        channel_labels={ch: binding.channel_labels.get(ch, ch) for ch in problem.channel_names},
+        c_delta=scenario.design.gp.c_delta,
+        bounds=bounds,
+        mae_figure=binding.figure_titles.get("mae", ""),
+    )

@@ -1,0 +1,260 @@
+"""The problem binding: one object that tells the rest of lbsc-fmi everything about a problem.
+
+A binding names the plant FMU (built in, or a user's ``.fmu`` files), the FMU variables that
+are the controller's measurements, the controlled inputs, the exogenous inputs and the
+parameters a scenario sets; it builds, for a scenario, the FMU start values, the exogenous
+inputs per step and the :class:`~lbsc_fmi.control.problem.ControlProblem` (nominal f and g,
+barriers, CLF, learned channels); it says which signals the report plots and which
+envelope checks its catalogue may use. The master, the sensor model, the monitors, the
+envelope, the campaign generator and the reports take this object and nothing else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal, Protocol
+
+from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.scenario.base import ScenarioBase
+from lbsc_fmi.scenario.files import read_scenario_data, scenario_from_dict
+from lbsc_fmi.scenario.signals import ExogenousInputs
+
+if TYPE_CHECKING:
+    from lbsc_fmi.binding.layout import ReportLayout
+    from lbsc_fmi.binding.record import RecordSchema
+    from lbsc_fmi.control.problem import ControlProblem
+
+__all__ = [
+    "BuiltinFmu",
+    "CheckKind",
+    "ControlInput",
+    "FmuFiles",
+    "FmuSource",
+    "Measurement",
+    "ProblemBinding",
+    "ScenarioGenerator",
+    "Setting",
+    "Trace",
+    "Variable",
+]
+
+NoiseKind = Literal["position", "velocity", "acceleration"]
+
+
+@dataclass(frozen=True)
+class Variable:
+    """An FMU variable the binding uses; ``unit``, when given, must match the FMU's."""
+
+    name: str
+    unit: str | None = None
+    description: str = ""
+
+
+@dataclass(frozen=True)
+class Measurement(Variable):
+    """An FMU output the controller measures. ``noise``: which sensor noise level of a
+    scenario applies to it (none: exact); ``remote``: received over a link (V2V, radar), so
+    dropout and delay faults apply."""
+
+    noise: NoiseKind | None = None
+    remote: bool = False
+
+
+@dataclass(frozen=True)
+class ControlInput(Variable):
+    """An FMU input the controller sets."""
+
+
+@dataclass(frozen=True)
+class Setting:
+    """A named number of a :class:`~lbsc_fmi.scenario.generic.GenericScenario`'s settings."""
+
+    name: str
+    default: float | None = None  # None: every scenario must state it
+    unit: str | None = None
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class Trace:
+    """A recorded signal the reports plot, with the horizontal lines drawn with it."""
+
+    column: str
+    label: str
+    unit: str
+    lines: Callable[[Any], Mapping[str, float]] = lambda scenario: {}
+
+
+@dataclass(frozen=True)
+class BuiltinFmu:
+    """A plant FMU built by lbsc-fmi from the C sources in ``fmus/<model>/``."""
+
+    model: str
+
+    def path(self, fmi_version: int) -> Path:
+        from lbsc_fmi.plant.build import fmu_path
+
+        return fmu_path(fmi_version, model=self.model)
+
+    def describe(self) -> str:
+        return f"built-in {self.model} (FMI 2.0 and 3.0, built from fmus/{self.model})"
+
+
+@dataclass(frozen=True)
+class FmuFiles:
+    """A user's plant FMU files, by FMI version."""
+
+    paths: Mapping[int, Path]
+
+    def path(self, fmi_version: int) -> Path:
+        if fmi_version not in self.paths:
+            have = ", ".join(f"FMI {v}" for v in sorted(self.paths)) or "none"
+            raise ConfigError(f"fmi_version: this problem has no FMI {fmi_version} FMU ({have})")
+        path = Path(self.paths[fmi_version])
+        if not path.is_file():
+            raise ConfigError(f"fmu: {path} does not exist")
+        return path
+
+    def describe(self) -> str:
+        return ", ".join(f"FMI {v}: {p}" for v, p in sorted(self.paths.items()))
+
+
+FmuSource = BuiltinFmu | FmuFiles
+
+
+@dataclass(frozen=True)
+class CheckKind:
+    """An envelope check a catalogue's assumptions may name: its parameters (a dataclass
+    loaded from the assumption's other keys) and ``check(params, context) -> what is
+    violated, or None``."""
+
+    name: str
+    params: type
+    check: Callable[[Any, Any], str | None]
+    doc: str = ""
+
+
+class ScenarioGenerator(Protocol):
+    """Random scenarios of a problem: a ``[space]`` table type and a draw function."""
+
+    @property
+    def space_type(self) -> type: ...
+
+    def draw(self, draw: Any, space: Any, base: Any, name: str) -> Any: ...
+
+
+@dataclass(frozen=True)
+class ProblemBinding:
+    name: str
+    title: str
+    fmu: FmuSource
+    measurements: tuple[Measurement, ...]
+    inputs: tuple[ControlInput, ...]
+    exogenous: tuple[Variable, ...]
+    scenario_type: type[ScenarioBase]
+    control_problem: Callable[[Any], ControlProblem]
+    start_values: Callable[[Any], dict[str, float]]
+    exogenous_inputs: Callable[[Any], ExogenousInputs]
+    tracked: Trace
+    reference: Callable[[Any], float]  # what the tracked signal should be
+    safety_traces: tuple[Trace, ...]  # each barrier's quantity with its bounds
+    default_scenario: Path
+    catalogue: Path
+    campaign: Path
+    generator: ScenarioGenerator
+    parameters: tuple[Variable, ...] = ()  # FMU parameters a scenario sets
+    settings: tuple[Setting, ...] = ()
+    checks: tuple[CheckKind, ...] = ()
+    scenario_problems: Callable[[Any], list[str]] = lambda scenario: []
+    description: str = ""
+    # reports: the scenario's own signals, figure titles by column, labels of the learned
+    # channels, and the claims a reproduction report checks (summaries, runs) -> rows
+    context_traces: tuple[Trace, ...] = ()
+    figure_titles: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    channel_labels: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    claims: Callable[[Any, Any], list[dict[str, Any]]] | None = None
+    report_title: str = ""
+    ref: str = ""  # how load_problem finds it again (a name or a file path); set on load
+    source: str = ""  # where it was defined, for messages
+
+    # -- names -------------------------------------------------------------------------------
+
+    @property
+    def measurement_names(self) -> tuple[str, ...]:
+        return tuple(m.name for m in self.measurements)
+
+    @property
+    def input_names(self) -> tuple[str, ...]:
+        return tuple(u.name for u in self.inputs)
+
+    @property
+    def exogenous_names(self) -> tuple[str, ...]:
+        return tuple(v.name for v in self.exogenous)
+
+    def problems(self) -> list[str]:
+        """What is wrong with the binding itself (before the FMU is looked at)."""
+        out = []
+        groups = {
+            "measurements": self.measurement_names,
+            "inputs": self.input_names,
+            "exogenous": self.exogenous_names,
+            "parameters": tuple(p.name for p in self.parameters),
+        }
+        seen: dict[str, str] = {}
+        for group, names in groups.items():
+            for name in names:
+                if name in seen:
+                    out.append(f"{group}: {name!r} is also in {seen[name]}")
+                seen.setdefault(name, group)
+        if not self.inputs:
+            out.append("inputs: a problem needs at least one controlled input")
+        known = set(self.measurement_names)
+        for trace in (self.tracked, *self.safety_traces):
+            if trace.column not in known:
+                out.append(f"plots: {trace.column!r} is not a measurement")
+        return out
+
+    # -- scenarios ---------------------------------------------------------------------------
+
+    def scenario_from_dict(self, data: dict[str, Any], source: str = "scenario") -> Any:
+        from lbsc_fmi.binding.scenarios import with_defaults
+
+        scenario = with_defaults(self, scenario_from_dict(data, self.scenario_type, source))
+        found = self.validate_scenario(scenario)
+        if found:
+            raise ConfigError(f"{source}: " + "; ".join(found))
+        return scenario
+
+    def load_scenario(self, path: str | Path | None = None) -> Any:
+        """A scenario file of this problem (default: the problem's built-in scenario)."""
+        path = Path(path) if path is not None else self.default_scenario
+        return self.scenario_from_dict(read_scenario_data(path), source=str(path))
+
+    def validate_scenario(self, scenario: ScenarioBase) -> list[str]:
+        from lbsc_fmi.binding.scenarios import generic_problems
+
+        return generic_problems(self, scenario) + self.scenario_problems(scenario)
+
+    def trace_lines(self, scenario: Any) -> dict[str, dict[str, float]]:
+        """Per plotted column, the horizontal lines drawn with it (bounds and references)."""
+        problem = self.control_problem(scenario)
+        lines = {t.column: dict(t.lines(scenario)) for t in (self.tracked, *self.safety_traces)}
+        for j, name in enumerate(problem.input_names):
+            lines[name] = {"min": float(problem.u_min[j]), "max": float(problem.u_max[j])}
+        return lines
+
+    def report_layout(self, scenario: Any) -> ReportLayout:
+        from lbsc_fmi.binding.layout import report_layout
+
+        return report_layout(self, scenario)
+
+    def record_schema(self, problem: ControlProblem) -> RecordSchema:
+        from lbsc_fmi.binding.record import RecordSchema
+
+        return RecordSchema.of(self, problem)
+
+    def replace(self, **changes: Any) -> ProblemBinding:
+        return dataclasses.replace(self, **changes)

@@ -1,0 +1,61 @@
+"""What really happened in a run, from the record's true outputs: the state, each barrier's
+value, V, and whether the GP band covered the true model error. The summary, the monitors
+and the reports all judge a run by these (never by what the controller measured)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lbsc_fmi.master.record import Trajectory
+
+__all__ = [
+    "band_coverage",
+    "band_covers",
+    "barrier_values",
+    "channels",
+    "clf_values",
+    "true_outputs",
+]
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+def true_outputs(binding: Any, traj: Trajectory) -> FloatArray:
+    """(n, n_measurements): the plant's true outputs, in the binding's order."""
+    return np.column_stack([traj[name] for name in binding.measurement_names])
+
+
+def barrier_values(binding: Any, problem: Any, traj: Trajectory) -> dict[str, FloatArray]:
+    """Each barrier's h on the true state, per step."""
+    x = problem.state(true_outputs(binding, traj))
+    return {b.name: np.asarray(b.h(x), dtype=float) for b in problem.barriers}
+
+
+def clf_values(binding: Any, problem: Any, traj: Trajectory) -> FloatArray:
+    x = problem.state(true_outputs(binding, traj))
+    return np.asarray(problem.clf.V(x), dtype=float)
+
+
+def channels(traj: Trajectory) -> list[str]:
+    """The learned channels the record has columns for."""
+    return [c[3:] for c in traj.columns if c.startswith("mu_")]
+
+
+def band_covers(traj: Trajectory, channel: str, c_delta: float) -> BoolArray:
+    """Per step: the channel's true error inside mu +- c_delta sigma (False where not learned)."""
+    mu, sigma, err = traj[f"mu_{channel}"], traj[f"sigma_{channel}"], traj[f"error_{channel}"]
+    with np.errstate(invalid="ignore"):
+        return np.asarray(np.abs(err - mu) <= c_delta * sigma)
+
+
+def band_coverage(traj: Trajectory, c_delta: float) -> dict[str, float | None]:
+    """Per learned channel, the fraction of learned steps the band covered (None: not learned)."""
+    out: dict[str, float | None] = {}
+    for ch in channels(traj):
+        learned = np.isfinite(traj[f"mu_{ch}"]) & np.isfinite(traj[f"sigma_{ch}"])
+        out[ch] = float(np.mean(band_covers(traj, ch, c_delta)[learned])) if learned.any() else None
+    return out

@@ -1,0 +1,73 @@
+"""What every scenario states, whatever the problem: its name, length, control period, the
+controller design, the sensors and the phases a run is summarized over.
+
+A problem's scenario type subclasses :class:`ScenarioBase` with its own typed sections (the
+plant's true parameters, the exogenous signals, the safe set, the nominal model); the
+generic one, for a problem that needs nothing more, is :class:`GenericScenario`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+from lbsc_fmi.scenario.design import ControllerDesign
+from lbsc_fmi.scenario.sensors import Sensors
+from lbsc_fmi.schema import spec
+
+__all__ = ["Phase", "ScenarioBase"]
+
+S = TypeVar("S", bound="ScenarioBase")
+
+
+@dataclass(frozen=True)
+class Phase:
+    name: str
+    start: float = spec(unit="s", ge=0.0)
+    end: float = spec(unit="s", gt=0.0)
+
+    def problems(self) -> list[str]:
+        return (
+            []
+            if self.end > self.start
+            else [f"end ({self.end}) must be after start ({self.start})"]
+        )
+
+
+@dataclass(frozen=True)
+class ScenarioBase:
+    name: str
+    description: str = ""
+    problem: str | None = spec(None, doc="the problem this scenario is for (checked at load)")
+    duration: float = spec(100.0, unit="s", gt=0.0)
+    control_period: float = spec(0.02, unit="s", gt=0.0)
+    design: ControllerDesign = dataclasses.field(default_factory=ControllerDesign)
+    sensors: Sensors = dataclasses.field(default_factory=Sensors)
+    phases: tuple[Phase, ...] = ()
+
+    @property
+    def n_steps(self) -> int:
+        return round(self.duration / self.control_period)
+
+    def episode_phases(self) -> tuple[Phase, ...]:
+        """The phases, or one phase over the whole episode when the scenario states none."""
+        return self.phases or (Phase(name="episode", start=0.0, end=self.duration),)
+
+    def problems(self) -> list[str]:
+        out = []
+        steps = self.duration / self.control_period
+        if abs(steps - round(steps)) > 1e-9 * steps:
+            out.append(f"duration ({self.duration}) must be a whole number of control periods")
+        for i, phase in enumerate(self.phases):
+            if phase.end > self.duration + 1e-9:
+                out.append(f"phases[{i}] ends after the episode ({phase.end} > {self.duration})")
+        for a, b in itertools.pairwise(self.phases):
+            if b.start < a.start:
+                out.append("phases must be in order of start time")
+                break
+        return out
+
+    def replace(self: S, **changes: Any) -> S:
+        return dataclasses.replace(self, **changes)

@@ -1,0 +1,26 @@
+"""The scenario type of a problem that needs no typed sections of its own.
+
+FMU start values and exogenous signals are named by FMU variable; ``settings`` holds the
+problem's named numbers (safe-set bounds, references, the nominal model the controller
+believes), which the binding declares with units and defaults (:class:`lbsc_fmi.binding.Setting`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+from lbsc_fmi.scenario.base import ScenarioBase
+from lbsc_fmi.scenario.signals import Signal
+
+__all__ = ["GenericScenario"]
+
+
+@dataclass(frozen=True)
+class GenericScenario(ScenarioBase):
+    parameters: dict[str, float] = dataclasses.field(default_factory=dict)
+    exogenous: dict[str, Signal] = dataclasses.field(default_factory=dict)
+    settings: dict[str, float] = dataclasses.field(default_factory=dict)
+
+    def setting(self, name: str) -> float:
+        return self.settings[name]

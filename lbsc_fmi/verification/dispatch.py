@@ -1,0 +1,105 @@
+"""Running a plan's work on an executor: the scenarios still to evaluate, each outcome
+committed to the store as it arrives, and the K hypothesis searches of search mode."""
+
+from __future__ import annotations
+
+from lbsc_fmi.verification.evaluate import evaluate_task
+from lbsc_fmi.verification.executors import Executor
+from lbsc_fmi.verification.plan import CampaignPlan
+from lbsc_fmi.verification.progress import Progress
+from lbsc_fmi.verification.results import ScenarioOutcome
+from lbsc_fmi.verification.search import search_task
+from lbsc_fmi.verification.store import ResultStore
+from lbsc_fmi.verification.strategies import sample_scenario
+from lbsc_fmi.verification.tasks import EvaluationTask, scenario_key
+
+__all__ = ["as_outcome", "comparison_tasks", "evaluate_all", "search", "statistical_tasks"]
+
+
+def statistical_tasks(plan: CampaignPlan, done: set[str]) -> list[EvaluationTask]:
+    """The i.i.d. scenarios not yet in ``done`` (stored keys); the first
+    ``compare_examples`` of them with every compared controller too."""
+    others = plan.others()
+    tasks: list[EvaluationTask] = []
+    for i in range(plan.examples):
+        scenario = sample_scenario(plan.binding.generator, plan.space, plan.base, plan.seed, i)
+        controllers = [plan.controller, *(others if i < plan.compare_examples else [])]
+        tasks.extend(
+            plan.evaluation_task(scenario, c, i)
+            for c in controllers
+            if scenario_key(scenario, c) not in done
+        )
+    return tasks
+
+
+def comparison_tasks(plan: CampaignPlan, store: ResultStore) -> list[EvaluationTask]:
+    """Search mode: the other controllers on the first examples the search evaluated."""
+    done = store.keys()
+    mine = [o for o in store.outcomes(plan.controller) if o.status != "error"]
+    tasks: list[EvaluationTask] = []
+    for i, outcome in enumerate(mine[: plan.compare_examples]):
+        scenario = plan.binding.scenario_from_dict(outcome.scenario)
+        tasks.extend(
+            plan.evaluation_task(scenario, c, i)
+            for c in plan.compare_controllers
+            if c != plan.controller and scenario_key(scenario, c) not in done
+        )
+    return tasks
+
+
+def as_outcome(task: EvaluationTask, result: ScenarioOutcome | Exception) -> ScenarioOutcome:
+    """The outcome of a task, also when its worker raised or died (an error outcome)."""
+    if isinstance(result, ScenarioOutcome):
+        return result
+    return task.error(f"{type(result).__name__}: {result}")
+
+
+def evaluate_all(
+    executor: Executor,
+    tasks: list[EvaluationTask],
+    store: ResultStore,
+    label: str,
+    progress: bool | None,
+) -> None:
+    """Evaluate ``tasks``, committing each outcome to ``store`` as it arrives."""
+    if not tasks:
+        return
+    bar = Progress(len(tasks), label, enabled=progress)
+    try:
+        for task, result in executor.imap(evaluate_task, tasks):
+            outcome = as_outcome(task, result)
+            store.put(outcome)
+            bar.update(outcome.status)
+    finally:
+        bar.close()
+
+
+def search(
+    plan: CampaignPlan, executor: Executor, store: ResultStore
+) -> tuple[list[ScenarioOutcome], list[str]]:
+    """K independent hypothesis searches (one per worker), sharing the example database:
+    their counterexamples and notes. The searches store what they evaluate themselves."""
+    k = max(1, min(executor.workers, plan.examples))
+    tasks = [
+        plan.search_task(j, plan.examples // k + (1 if j < plan.examples % k else 0), store.path)
+        for j in range(k)
+    ]
+    bar = Progress(
+        k,
+        f"search {plan.controller} ({plan.examples} examples, {k} searches)",
+        enabled=plan.progress,
+    )
+    found: list[ScenarioOutcome] = []
+    notes: list[str] = []
+    for task, result in executor.imap(search_task, tasks):
+        if isinstance(result, Exception):
+            notes.append(
+                f"search {task.index} ended with an error: {type(result).__name__}: {result}"
+            )
+            bar.update("error")
+            continue
+        notes.extend(result.notes)
+        found.extend(result.counterexamples)
+        bar.update("done")
+    bar.close()
+    return found, notes

@@ -1,0 +1,161 @@
+"""The plan of one campaign run: the options, the campaign file, its base scenario and the
+catalogue, resolved once (defaults applied, overrides merged) into one frozen value that
+every stage of the campaign reads.
+
+A new setting is a field of :class:`CampaignPlan` and its value in :func:`resolve_plan`; if
+the workers need it too, a field of the task (:mod:`.tasks`) set in
+:meth:`CampaignPlan.evaluation_task` and :meth:`CampaignPlan.search_task`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.binding.registry import load_problem
+from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.scenario.files import scenario_to_dict
+from lbsc_fmi.schema import dump
+from lbsc_fmi.verification.catalogue import Catalogue, load_catalogue
+from lbsc_fmi.verification.options import CampaignOptions, Mode, load_campaign
+from lbsc_fmi.verification.tasks import EvaluationTask, SearchTask, scenario_key
+
+__all__ = ["DEFAULT_DATABASE", "CampaignPlan", "resolve_plan"]
+
+DEFAULT_DATABASE = Path(".lbsc-fmi") / "hypothesis"  # relative to the working directory
+
+
+@dataclass(frozen=True, kw_only=True)
+class CampaignPlan:
+    """Everything one campaign run needs, resolved (see :func:`resolve_plan`)."""
+
+    mode: Mode
+    controller: str
+    out: Path
+    name: str  # the campaign file's name
+    binding: ProblemBinding
+    base: Any
+    space: Any  # the problem's scenario space, with the options' episode duration
+    catalogue: Catalogue
+    seed: int
+    examples: int
+    compare: bool
+    compare_controllers: tuple[str, ...]
+    compare_examples: int  # statistical mode: the first examples every controller runs
+    workers: int
+    scheduler: str | None = None
+    database: Path = DEFAULT_DATABASE  # this controller's example database (search mode)
+    fresh: bool = False
+    progress: bool | None = None  # None: only on a terminal
+    fmi_version: int = 2
+
+    @property
+    def problem(self) -> str:
+        """How workers find the problem again (a name or a file path)."""
+        return self.binding.ref or self.binding.name
+
+    @property
+    def store_path(self) -> Path:
+        return self.out / "results.sqlite"
+
+    def identity(self) -> dict[str, Any]:
+        """What stored results depend on: a store written under another identity is refused.
+        (A new key here changes every campaign id, so earlier stores no longer resume.)"""
+        return {
+            "problem": self.binding.name,
+            "mode": self.mode,
+            "controller": self.controller,
+            "seed": self.seed,
+            "examples": self.examples,
+            "space": dump(self.space),
+            "base": scenario_to_dict(self.base),
+            "catalogue": self.catalogue.to_dict(),
+            "compare": self.compare,
+            "fmi_version": self.fmi_version,
+        }
+
+    def campaign_id(self) -> str:
+        canonical = json.dumps(self.identity(), sort_keys=True)
+        return hashlib.sha256(canonical.encode()).hexdigest()[:16]
+
+    def description(self) -> dict[str, Any]:
+        """The identity in brief, for the message when a store belongs to another campaign."""
+        return {
+            "problem": self.binding.name,
+            "mode": self.mode,
+            "controller": self.controller,
+            "seed": self.seed,
+            "examples": self.examples,
+        }
+
+    def others(self) -> list[str]:
+        """The controllers compared with this one (none when not comparing)."""
+        if not self.compare:
+            return []
+        return [c for c in self.compare_controllers if c != self.controller]
+
+    def evaluation_task(self, scenario: Any, controller: str, index: int | None) -> EvaluationTask:
+        return EvaluationTask(
+            key=scenario_key(scenario, controller),
+            index=index,
+            controller=controller,
+            scenario=scenario_to_dict(scenario),
+            catalogue=self.catalogue.to_dict(),
+            fmi_version=self.fmi_version,
+            problem=self.problem,
+        )
+
+    def search_task(self, index: int, examples: int, store: Path) -> SearchTask:
+        """Search ``index`` (seed: the campaign's seed + index) over ``examples`` examples."""
+        return SearchTask(
+            index=index,
+            controller=self.controller,
+            space=dump(self.space),
+            base=scenario_to_dict(self.base),
+            catalogue=self.catalogue.to_dict(),
+            examples=examples,
+            seed=self.seed + index,
+            database=str(self.database.resolve()),
+            store=str(store.resolve()),
+            fmi_version=self.fmi_version,
+            problem=self.problem,
+        )
+
+
+def resolve_plan(options: CampaignOptions) -> CampaignPlan:
+    """Check ``options``, load the campaign file, its base scenario and the catalogue, and
+    merge the options' overrides; ConfigError names every invalid option."""
+    problems = options.problems()
+    if problems:
+        raise ConfigError("; ".join(problems))
+    binding = load_problem(options.problem)
+    definition, space, base = load_campaign(options.campaign, binding)
+    catalogue = load_catalogue(options.catalogue, binding)
+    if options.duration is not None:
+        space = dataclasses.replace(space, duration=options.duration)
+    return CampaignPlan(
+        mode=options.mode,
+        controller=options.controller,
+        out=Path(options.out),
+        name=definition.name,
+        binding=binding,
+        base=base,
+        space=space,
+        catalogue=catalogue,
+        seed=definition.seed if options.seed is None else options.seed,
+        examples=options.examples or definition.examples,
+        compare=options.compare,
+        compare_controllers=definition.compare_controllers,
+        compare_examples=definition.compare_examples,
+        workers=options.workers,
+        scheduler=options.scheduler,
+        database=(options.database or DEFAULT_DATABASE) / options.controller,
+        fresh=options.fresh,
+        progress=options.progress,
+        fmi_version=options.fmi_version,
+    )

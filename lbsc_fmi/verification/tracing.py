@@ -1,0 +1,101 @@
+"""Scenarios re-run for the report's plots: the counterexamples first, then the worst case of
+each safety and stability requirement, :data:`MAX_TRACED` at most."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.verification.catalogue import Catalogue
+from lbsc_fmi.verification.comparison import SAFETY_MONITORS
+from lbsc_fmi.verification.evaluate import evaluate
+from lbsc_fmi.verification.results import ScenarioOutcome, TracedCase
+
+__all__ = ["MAX_TRACED", "trace", "trace_columns", "traced_cases", "worst"]
+
+MAX_TRACED = 6
+TRACED_MONITORS = (*SAFETY_MONITORS, "clf_decay")
+
+
+def trace_columns(binding: ProblemBinding, problem: Any) -> tuple[str, ...]:
+    """The record columns a traced case keeps: what the report plots."""
+    learned = (f"{k}_{ch}" for ch in problem.channel_names for k in ("mu", "sigma", "error"))
+    return (
+        "time",
+        *(t.column for t in binding.safety_traces),
+        binding.tracked.column,
+        *problem.input_names,
+        problem.clf.name,
+        "slack_safety",
+        "slack_stability",
+        *learned,
+    )
+
+
+def trace(
+    outcome: ScenarioOutcome,
+    catalogue: Catalogue,
+    reason: str,
+    binding: ProblemBinding,
+    fmi_version: int = 2,
+) -> TracedCase:
+    """Re-run a scenario (deterministic) to record the columns its plots need."""
+    scenario = binding.scenario_from_dict(outcome.scenario)
+    _, result = evaluate(
+        scenario, outcome.controller, catalogue, problem=binding, fmi_version=fmi_version
+    )
+    columns: dict[str, list[float]] = {}
+    if result is not None:
+        problem = binding.control_problem(scenario)
+        for name in trace_columns(binding, problem):
+            if name in result.trajectory.index:
+                columns[name] = result.trajectory[name].tolist()
+    layout = binding.report_layout(scenario)
+    return TracedCase(
+        outcome=outcome,
+        columns=columns,
+        plots=layout.traced,
+        c_delta=layout.c_delta,
+        reason=reason,
+    )
+
+
+def worst(outcomes: Sequence[ScenarioOutcome], requirement_id: str) -> ScenarioOutcome | None:
+    """The judged outcome with the smallest margin of the requirement (None: none judged)."""
+    judged = [
+        (m, o)
+        for o in outcomes
+        if o.verdicts.get(requirement_id) in ("pass", "fail")
+        and (m := o.margins.get(requirement_id)) is not None
+    ]
+    return min(judged, key=lambda pair: pair[0])[1] if judged else None
+
+
+def traced_cases(
+    catalogue: Catalogue,
+    outcomes: Sequence[ScenarioOutcome],
+    counterexamples: Sequence[ScenarioOutcome],
+    binding: ProblemBinding,
+    fmi_version: int = 2,
+) -> tuple[TracedCase, ...]:
+    """The search's (shrunk) ``counterexamples``, then the worst of ``outcomes`` for each
+    traced requirement; each scenario once."""
+    traced: list[TracedCase] = []
+    seen: set[str] = set()
+    for o in counterexamples:
+        if o.key not in seen and len(traced) < MAX_TRACED:
+            violated = ", ".join(rid for rid, v in o.verdicts.items() if v == "fail")
+            reason = f"counterexample (shrunk by hypothesis) of {violated}"
+            traced.append(trace(o, catalogue, reason, binding, fmi_version))
+            seen.add(o.key)
+    for req in catalogue.requirement:
+        if req.monitor not in TRACED_MONITORS:
+            continue
+        case = worst(outcomes, req.id)
+        if case is not None and case.key not in seen and len(traced) < MAX_TRACED:
+            kind = "counterexample" if case.verdicts.get(req.id) == "fail" else "worst case"
+            reason = f"{kind}: smallest margin of {req.id}"
+            traced.append(trace(case, catalogue, reason, binding, fmi_version))
+            seen.add(case.key)
+    return tuple(traced)

@@ -1,0 +1,70 @@
+"""The verdict on each requirement of the catalogue over a campaign's outcomes (PASS, FAIL or
+INCONCLUSIVE, with its bounds, worst margin and the evidence in one paragraph)."""
+
+from __future__ import annotations
+
+from lbsc_fmi.verification.catalogue import Catalogue
+from lbsc_fmi.verification.results import RequirementResult, ScenarioOutcome
+from lbsc_fmi.verification.stats import clopper_pearson, verdict
+
+__all__ = ["requirement_results"]
+
+
+def requirement_results(
+    catalogue: Catalogue, outcomes: list[ScenarioOutcome], mode: str
+) -> tuple[RequirementResult, ...]:
+    """One result per requirement, in catalogue order; error outcomes are never counted."""
+    results = []
+    errors = sum(o.status == "error" for o in outcomes)
+    for req in catalogue.requirement:
+        verdicts = [o.verdicts.get(req.id) for o in outcomes if o.status != "error"]
+        judged = [
+            o
+            for o in outcomes
+            if o.status != "error" and o.verdicts.get(req.id) in ("pass", "fail")
+        ]
+        n = len(judged)
+        violations = sum(o.verdicts[req.id] == "fail" for o in judged)
+        margins = [m for o in judged if (m := o.margins.get(req.id)) is not None]
+        label, why = verdict(violations, n, req.target, catalogue.confidence, mode)
+        lower, upper = clopper_pearson(violations, n, catalogue.confidence) if n else (None, None)
+        extras = []
+        if verdicts.count("outside"):
+            extras.append(f"{verdicts.count('outside')} scenario(s) outside its envelope excluded")
+        if errors:
+            extras.append(f"{errors} scenario(s) ended in an error (listed below, not counted)")
+        if req.remeasure:
+            again = [
+                o
+                for o in judged
+                if req.id in o.metrics.get("remeasured", {}).get("first_margins", {})
+            ]
+            if again:
+                cleared = sum(o.verdicts[req.id] == "pass" for o in again)
+                extras.append(
+                    f"{len(again)} scenario(s) over budget in a first run were re-measured "
+                    f"(least CPU time per step over up to {req.remeasure} re-runs); "
+                    f"{cleared} of them were then within it"
+                )
+        results.append(
+            RequirementResult(
+                id=req.id,
+                title=req.title,
+                statement=req.statement,
+                monitor=req.monitor,
+                verdict=label,
+                n=n,
+                violations=violations,
+                confidence=catalogue.confidence,
+                target=req.target,
+                lower_bound=lower,
+                upper_bound=upper,
+                worst_margin=min(margins) if margins else None,
+                margin_unit=req.unit,
+                evidence=". ".join([why, *extras]) + ".",
+                not_applicable=verdicts.count("n/a"),
+                outside_envelope=verdicts.count("outside"),
+                errors=errors,
+            )
+        )
+    return tuple(results)

@@ -1,0 +1,20 @@
+"""Write tests/data/qp_golden.npz: the QP solver's outputs on tests/test_qp.py's
+golden_cases(). Run it only to re-baseline on purpose (python tests/data/capture_qp_golden.py):
+test_bit_identical_to_golden_outputs guards that a change to the solver leaves them bit for
+bit as they are."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from test_qp import GOLDEN, golden_results
+
+if __name__ == "__main__":
+    results = golden_results()
+    np.savez_compressed(GOLDEN, **results)
+    print(f"{GOLDEN}: {len(results['status'])} results")
