@@ -5,7 +5,6 @@ from __future__ import annotations
 from lbsc_fmi.errors import (
     BuildError,
     ConfigError,
-    ControllerError,
     FmuError,
     FmuFileError,
     FmuStepError,
@@ -20,7 +19,6 @@ __version__ = "0.1.0"
 __all__ = [
     "BuildError",
     "ConfigError",
-    "ControllerError",
     "FmuError",
     "FmuFileError",
     "FmuStepError",

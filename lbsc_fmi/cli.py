@@ -63,13 +63,15 @@ def _cmd_fmu_info(args: argparse.Namespace) -> int:
     info = open_fmu(path)
     print(f"{path}\nFMI {info.fmi_version}, model {info.model_identifier}, token {info.token}")
     print(f"SHA-256 {info.sha256}\n")
+    variables = fmu_variables(path)
+    w = max([14, *(len(v.name) for v in variables)])
     print(
-        f"{'name':<14} {'causality':<10} {'variability':<11} {'unit':<8} {'start':>20}  description"
+        f"{'name':<{w}} {'causality':<10} {'variability':<11} {'unit':<8} {'start':>20}  description"
     )
-    for v in fmu_variables(path):
+    for v in variables:
         start = "" if v.start is None else v.start
         print(
-            f"{v.name:<14} {v.causality:<10} {v.variability:<11} {v.unit or '':<8} {start:>20}  {v.description or ''}"
+            f"{v.name:<{w}} {v.causality:<10} {v.variability:<11} {v.unit or '':<8} {start:>20}  {v.description or ''}"
         )
     return 0
 
@@ -315,7 +317,7 @@ def _parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("bench", help="speed figures (run on demand)")
-    p.add_argument("target", choices=("plant", "controller", "campaign", "qp"))
+    p.add_argument("target", choices=("plant", "controller", "campaign", "qp", "gp"))
     problem_arg(p)
     p.add_argument("--json", action="store_true", help="one JSON line")
     p.add_argument("--repeats", type=int, default=5)

@@ -5,7 +5,6 @@ from __future__ import annotations
 __all__ = [
     "BuildError",
     "ConfigError",
-    "ControllerError",
     "FmuError",
     "FmuFileError",
     "FmuStepError",
@@ -51,7 +50,3 @@ class NonFiniteOutputError(FmuError, ArithmeticError):
 
 class SolverError(LbscError, ArithmeticError):
     """A numerical solver (QP, GP factorization) failed."""
-
-
-class ControllerError(LbscError, RuntimeError):
-    """A controller raised or returned an unusable input during a run."""

@@ -105,7 +105,10 @@ def problem_report(
     fmi_version: int = 2,
 ) -> dict[str, Any]:
     """Run the four controllers on the problem's built-in scenario (or ``scenario``) and write
-    the reproduction report: figures, per-phase table, and the problem's claims checked."""
+    the reproduction report: figures, per-phase table, the problem's claims checked and its
+    own analysis (``binding.analysis``, e.g. CCC's linear analysis with python-control)."""
+    from lbsc_fmi.binding.analysis import AnalysisSection
+    from lbsc_fmi.errors import LbscError
     from lbsc_fmi.report import PaperRun, write_paper_report
     from lbsc_fmi.verification.provenance import provenance
 
@@ -129,6 +132,12 @@ def problem_report(
     )
     prov["problem"] = binding.name
     prov["scenario"] = scenario.name
+    analysis: list[AnalysisSection] = []
+    if binding.analysis is not None:  # the problem's own sections; a failure is shown as one
+        try:
+            analysis = list(binding.analysis(scenario))
+        except LbscError as exc:
+            analysis = [AnalysisSection("The analysis failed", str(exc), (), ())]
     files = write_paper_report(
         runs,
         Path(out),
@@ -136,5 +145,6 @@ def problem_report(
         claims=claims,
         provenance=prov,
         gp_controller="lbsc",
+        analysis=analysis,
     )
-    return {"files": files, "claims": claims, "summaries": summaries}
+    return {"files": files, "claims": claims, "summaries": summaries, "analysis": analysis}

@@ -27,8 +27,8 @@ from fmpy.fmi2 import (
 )
 from fmpy.fmi3 import FMU3Model, FMU3Slave
 
-from lbsc_fmi.plant.parameters import INPUTS, OUTPUTS, PlantParameters
 from lbsc_fmi.problems.acc.plant import ACC_INPUTS, ACC_OUTPUTS, ACC_STATES, AccPlantParameters
+from lbsc_fmi.problems.ccc.plant import INPUTS, OUTPUTS, PlantParameters
 
 VERSIONS = (2, 3)
 

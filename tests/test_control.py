@@ -12,8 +12,8 @@ from lbsc_fmi import ConfigError
 from lbsc_fmi.control.constraints import AffineModel, Barrier, ControlLyapunovFunction, ErrorBound
 from lbsc_fmi.control.lbsc import LbscController
 from lbsc_fmi.control.problem import model_error
-from lbsc_fmi.plant.parameters import OUTPUTS
 from lbsc_fmi.problems.ccc import CccProblem, paper_scenario
+from lbsc_fmi.problems.ccc.plant import OUTPUTS
 from lbsc_fmi.scenario import GpDesign
 
 PAPER = paper_scenario()
@@ -146,7 +146,7 @@ def test_model_error_of_an_exact_nominal_model_is_zero():
         )
     )
     problem = CccProblem(truth)
-    from lbsc_fmi.plant.reference import plant_outputs
+    from lbsc_fmi.problems.ccc.reference import plant_outputs
 
     rng = np.random.default_rng(2)
     for _ in range(50):

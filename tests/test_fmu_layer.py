@@ -25,7 +25,7 @@ from lbsc_fmi import (
 )
 from lbsc_fmi.plant.build import fmu_path
 from lbsc_fmi.plant.fmu import FmuSlave, open_fmu
-from lbsc_fmi.plant.parameters import INPUTS, OUTPUTS, PlantParameters
+from lbsc_fmi.problems.ccc.plant import INPUTS, OUTPUTS, PlantParameters
 
 
 def _leftovers() -> set[str]:

@@ -18,7 +18,8 @@ from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 
-from lbsc_fmi.control.gp import SlidingWindowGP, benchmark_gp
+from lbsc_fmi.bench.gp import benchmark_gp
+from lbsc_fmi.control.gp import SlidingWindowGP
 from lbsc_fmi.errors import ConfigError
 
 TOL = 1e-9

@@ -30,8 +30,8 @@ from plant_cases import (
 
 from lbsc_fmi.plant.build import build_fmus
 from lbsc_fmi.plant.fmu import FmuSlave
-from lbsc_fmi.plant.parameters import PlantParameters
 from lbsc_fmi.problems.acc.plant import AccPlantParameters
+from lbsc_fmi.problems.ccc.plant import PlantParameters
 
 TOLERANCE = 1e-8
 each_version = pytest.mark.parametrize("version", VERSIONS)

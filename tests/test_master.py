@@ -10,8 +10,8 @@ from lbsc_fmi.control.base import Decision
 from lbsc_fmi.master.cosim import RunResult, plant_session, run_episode
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.sensors import SensorModel
-from lbsc_fmi.plant.parameters import OUTPUTS
 from lbsc_fmi.problems.ccc import V2V_SIGNALS, CccProblem, binding, paper_scenario
+from lbsc_fmi.problems.ccc.plant import OUTPUTS
 from lbsc_fmi.scenario import Fault, Sensors
 
 CCC = binding()

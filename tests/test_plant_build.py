@@ -20,8 +20,8 @@ import lbsc_fmi.plant.build as build
 import lbsc_fmi.plant.fmu_sources as fmu_sources
 from lbsc_fmi._resources import fmu_sources_dir
 from lbsc_fmi.errors import BuildError, ConfigError
-from lbsc_fmi.plant.parameters import PlantParameters
 from lbsc_fmi.problems.acc.plant import AccPlantParameters
+from lbsc_fmi.problems.ccc.plant import PlantParameters
 
 
 @pytest.fixture

@@ -2,15 +2,15 @@
 
 ``fmus/<Model>/<Model>_in.csv`` (inputs) and ``<Model>_ref.opt`` (experiment) are each model's
 cross-check case; ``<Model>_ref.csv`` is produced by an independent Python model of the plant
-(lbsc_fmi.plant.reference, lbsc_fmi.problems.acc.reference). The FMU's result must match it
-within 1e-6 m and 1e-7 m/s. The rule by which fmpy applies the CSV inputs to a co-simulation
-FMU is written down in ``fmus/README.md`` and checked here against what the FMU received.
+(``lbsc_fmi.problems.<name>.reference``). The FMU's result must match it within 1e-6 m and
+1e-7 m/s. The rule by which fmpy applies the CSV inputs to a co-simulation FMU is written down
+in ``fmus/README.md``, implemented by lbsc_fmi.plant.crosscheck to feed the reference models,
+and checked here against what the FMU received.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,11 +20,11 @@ from fmpy import simulate_fmu
 from fmpy.util import read_csv
 from plant_cases import ACC, CCC, PlantCase
 
-from lbsc_fmi._resources import fmu_sources_dir
 from lbsc_fmi.plant.build import fmu_path
-from lbsc_fmi.plant.crosscheck import input_rule, read_opt, reference_table
-from lbsc_fmi.plant.parameters import INPUTS, PlantParameters
-from lbsc_fmi.problems.acc.reference import crosscheck_inputs, crosscheck_reference
+from lbsc_fmi.plant.crosscheck import CrosscheckCase, case_file, input_rule, read_opt
+from lbsc_fmi.problems.acc.reference import CROSSCHECK as ACC_CROSSCHECK
+from lbsc_fmi.problems.ccc.plant import INPUTS, PlantParameters
+from lbsc_fmi.problems.ccc.reference import CROSSCHECK as CCC_CROSSCHECK
 
 P = PlantParameters()
 
@@ -32,39 +32,25 @@ P = PlantParameters()
 TOLERANCES = {"m": 1e-6, "m/s": 1e-7, "m/s2": 1e-6, "N": 1e-3}
 
 
-def _ccc_held_inputs(table: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """The documented rule (fmus/README.md) at t_k, as lbsc_fmi.plant.crosscheck states it."""
-    return np.array([input_rule(table, 0.0)] + [input_rule(table, t) for t in times[:-1]])
-
-
-def _acc_held_inputs(table: np.ndarray, times: np.ndarray) -> np.ndarray:
-    """What the ACC reference model is fed (fmpy's own rule, row 0 the first CSV row)."""
-    del table
-    _, inputs = crosscheck_inputs()
-    assert len(inputs) == len(times) - 1
-    return np.vstack([inputs[:1], inputs])
-
-
 @dataclass(frozen=True)
 class Case:
     plant: PlantCase
-    held_inputs: Callable[[np.ndarray, np.ndarray], np.ndarray]
-    fresh_reference: Callable[[], np.ndarray]
+    crosscheck: CrosscheckCase  # how the reference model is fed and its file written
 
     @property
     def model(self) -> str:
         return self.plant.model
 
     def file(self, suffix: str) -> Path:
-        return fmu_sources_dir() / self.model / f"{self.model}{suffix}"
+        return case_file(self.model, suffix)
 
     def __str__(self) -> str:
         return self.model
 
 
 CASES = (
-    Case(CCC, _ccc_held_inputs, reference_table),
-    Case(ACC, _acc_held_inputs, crosscheck_reference),
+    Case(CCC, CCC_CROSSCHECK),
+    Case(ACC, ACC_CROSSCHECK),
 )
 each_case = pytest.mark.parametrize("case", CASES, ids=str)
 
@@ -127,7 +113,7 @@ def test_ccc_case_signals() -> None:
     assert np.all((table["u4"] > P.u_min) & (table["u4"] < P.u_max))
 
     def at(name: str, time: float) -> float:
-        return float(input_rule(table, time)[INPUTS.index(name)])
+        return float(input_rule(table, time, INPUTS)[INPUTS.index(name)])
 
     for time, a1 in [(0, 0.5), (3.98, 0.5), (4, 0), (20, 2), (25, 0), (40, -2.5), (44, 0)]:
         assert at("a1_cmd", time) == a1, time
@@ -140,13 +126,14 @@ def test_ccc_case_signals() -> None:
 
 @each_case
 def test_inputs_reach_the_fmu_as_documented(case: Case, result: np.ndarray) -> None:
-    """The inputs recorded after the step ending at t_(k+1) are those applied from t_k."""
-    table = read_csv(case.file("_in.csv"))
+    """The inputs recorded after the step ending at t_(k+1) are those applied from t_k: what
+    the reference model is fed (row 0, at t = 0, the first CSV row)."""
     times = result["time"]
     assert len(times) == 5001
     np.testing.assert_allclose(times, np.arange(5001) * 0.02, rtol=0, atol=1e-12)
     applied = np.array([result[name] for name in case.plant.inputs]).T
-    np.testing.assert_array_equal(applied, case.held_inputs(table, times))
+    _, held = case.crosscheck.held_inputs()
+    np.testing.assert_array_equal(applied, np.vstack([held[:1], held]))
 
 
 def test_ccc_scenario_is_the_intended_one() -> None:
@@ -237,7 +224,7 @@ def test_matches_the_independent_reference(case: Case, result: np.ndarray) -> No
 def test_reference_file_is_what_the_reference_model_gives(case: Case) -> None:
     """The committed <Model>_ref.csv is reproducible from the independent model."""
     committed = read_csv(case.file("_ref.csv"))
-    fresh = case.fresh_reference()
+    fresh = case.crosscheck.reference_table()
     assert fresh.shape == (len(committed), len(committed.dtype.names))
     for j, name in enumerate(committed.dtype.names):
         np.testing.assert_allclose(

@@ -40,7 +40,7 @@ from plant_cases import (
 )
 
 from lbsc_fmi.plant.build import build_fmus, instantiation_token
-from lbsc_fmi.plant.parameters import INPUTS, PlantParameters
+from lbsc_fmi.problems.ccc.plant import INPUTS, PlantParameters
 
 P = PlantParameters()
 U_MAX = P.c_a * P.M * P.g

@@ -7,12 +7,12 @@ import pytest
 from fmpy.util import read_csv
 
 from lbsc_fmi.plant.build import fmu_path
-from lbsc_fmi.plant.crosscheck import case_dir, input_rule
+from lbsc_fmi.plant.crosscheck import case_file, input_rule
 from lbsc_fmi.plant.fmu import FmuSlave
-from lbsc_fmi.plant.parameters import INPUTS, OUTPUTS
-from lbsc_fmi.plant.reference import simulate_reference
 from lbsc_fmi.problems.ccc import paper_scenario
 from lbsc_fmi.problems.ccc.inputs import exogenous_inputs
+from lbsc_fmi.problems.ccc.plant import INPUTS, OUTPUTS
+from lbsc_fmi.problems.ccc.reference import simulate_reference
 
 SCENARIO = paper_scenario()
 
@@ -22,9 +22,9 @@ def inputs() -> np.ndarray:
     """The paper scenario's exogenous inputs; u4 from the cross-check case (a force profile
     that keeps car 4 in traffic) plus a 2-s burst beyond the bound to exercise saturation."""
     exo = exogenous_inputs(SCENARIO)
-    table = read_csv(case_dir() / "CCCPlant_in.csv")
+    table = read_csv(case_file("CCCPlant", "_in.csv"))
     t = exo.time[:-1]
-    u4 = np.array([input_rule(table, tk)[0] for tk in t])
+    u4 = np.array([input_rule(table, tk, ("u4",))[0] for tk in t])
     u4[(t >= 50.0) & (t < 52.0)] += 6000.0
     return np.column_stack([u4, exo.values])
 

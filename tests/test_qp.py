@@ -30,7 +30,8 @@ from hypothesis import strategies as st
 
 import lbsc_fmi.control.qp.outcome as qp_outcome
 import lbsc_fmi.control.qp.stage as qp_stage
-from lbsc_fmi.control.qp import PriorityQP, QPResult, benchmark_qp
+from lbsc_fmi.bench.qp import benchmark_qp
+from lbsc_fmi.control.qp import PriorityQP, QPResult
 from lbsc_fmi.control.qp.result import _new_result
 from lbsc_fmi.errors import ConfigError
 

@@ -13,6 +13,7 @@ import html5lib
 import numpy as np
 import pytest
 
+from lbsc_fmi.binding.analysis import AnalysisSection
 from lbsc_fmi.problems.ccc import binding, paper_scenario
 from lbsc_fmi.report import (
     PaperRun,
@@ -722,3 +723,89 @@ def test_report_sizes(campaign_html: str, paper_html: str) -> None:
     assert max(len(s) for s in svgs) < 100_000
     assert len(campaign_html) < 1_500_000
     assert len(paper_html) < 1_500_000
+
+
+# ---------------------------------------------------------------- the problem's linear analysis
+
+
+def _analysis_sections() -> list[AnalysisSection]:
+    w = np.linspace(-3.0, 2.0, 200)
+    svg = line_plot(
+        [Series("car 2 / car 1", w, 1.0 / np.sqrt(1.0 + (10.0**w) ** 2))],
+        title="|G(j\u03c9)| at v* = 20 m/s",
+        x_label="log10 \u03c9 [rad/s]",
+        y_label="|G|",
+        hlines=[HLine(1.0, "|G| = 1")],
+    )
+    bad = '<svg xmlns="http://www.w3.org/2000/svg"><script>alert(1)</script></svg>'
+    outside = '<svg xmlns="http://www.w3.org/2000/svg"><a href="https://evil.example/">x</a></svg>'
+    return [
+        AnalysisSection(
+            title="String stability " + EVIL,
+            text="First paragraph with " + EVIL + ".\n\nSecond & last paragraph.",
+            table_header=("v* [m/s]", "Car", "Peak |G|"),
+            table_rows=(("20", "car 2", "1.000000"), ("30", EVIL, "0.98")),
+            figures=(svg, bad, outside),
+        ),
+        AnalysisSection("Eigenvalues", "Only text.", (), ()),
+    ]
+
+
+def _analysis_section(dom: ET.Element) -> ET.Element:
+    return next(e for e in dom.iter("section") if e.get("id") == "analysis")
+
+
+def test_analysis_section_renders_valid_and_self_contained() -> None:
+    runs = _paper_runs(n=300)
+    html = render_paper_report(runs, layout=LAYOUT, analysis=_analysis_sections())
+    dom = _parse(html)  # strict: any parse error raises
+    section = _analysis_section(dom)
+    assert _text(section.find("h2")) == "Linear analysis (python-control)"
+    nav = next(e for e in dom.iter("nav"))
+    assert "Linear analysis (python-control)" in _text(nav)
+    titles = [_text(h) for h in section.iter("h3")]
+    assert titles == ["String stability " + EVIL, "Eigenvalues"]
+    paragraphs = [_text(p) for p in section.iter("p") if "note" not in p.get("class", "")]
+    assert "First paragraph with " + EVIL + "." in paragraphs
+    assert "Second & last paragraph." in paragraphs and "Only text." in paragraphs
+    table = next(section.iter("table"))
+    assert [_text(th) for th in table.iter("th")] == ["v* [m/s]", "Car", "Peak |G|"]
+    rows = [[_text(td) for td in tr.iter("td")] for tr in table.iter("tr")][1:]
+    assert rows == [["20", "car 2", "1.000000"], ["30", EVIL, "0.98"]]
+    assert len(list(section.iter("table"))) == 1  # a section without rows has no table
+    svgs = section.findall(".//{http://www.w3.org/2000/svg}svg")
+    assert len(svgs) == 1  # the script and the external link were left out, with a note
+    notes = [_text(p) for p in section.iter("p") if "note" in p.get("class", "")]
+    assert len(notes) == 2 and "<script> element" in notes[0] and "evil.example" in notes[1]
+    assert not [e for e in dom.iter() if _local(e.tag) == "script"]
+    assert not [e for e in section.iter() if _local(e.tag) == "a"]
+    assert EVIL not in html and "alert(1)</script>" not in html
+
+
+def test_report_without_analysis_has_no_section(paper_dom: ET.Element) -> None:
+    assert not [e for e in paper_dom.iter("section") if e.get("id") == "analysis"]
+    assert "Linear analysis" not in _text(next(paper_dom.iter("nav")))
+
+
+def test_analysis_in_summary_json(tmp_path: Path) -> None:
+    paths = write_paper_report(
+        _paper_runs(n=200), tmp_path, layout=LAYOUT, analysis=_analysis_sections()
+    )
+    summary = json.loads(paths["summary"].read_text())
+    assert [a["title"] for a in summary["analysis"]] == ["String stability " + EVIL, "Eigenvalues"]
+    assert summary["analysis"][0]["table_rows"][1] == ["30", EVIL, "0.98"]
+    assert "figures" not in summary["analysis"][0]
+    assert _analysis_section(_parse(paths["html"].read_text())) is not None
+
+
+def test_ccc_linear_analysis_renders() -> None:
+    """The CCC binding's own sections (python-control on the FMU) in the report."""
+    ccc = binding()
+    assert ccc.analysis is not None
+    sections = list(ccc.analysis(paper_scenario()))
+    dom = _parse(render_paper_report(_paper_runs(n=200), layout=LAYOUT, analysis=sections))
+    section = _analysis_section(dom)
+    assert len(list(section.iter("h3"))) == 3
+    assert len(section.findall(".//{http://www.w3.org/2000/svg}svg")) == 4  # one Bode per v*
+    assert not [p for p in section.iter("p") if "note" in p.get("class", "")]
+    assert "String stable" in _text(section)

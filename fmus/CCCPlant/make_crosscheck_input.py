@@ -38,6 +38,7 @@ _A1_PIECES = (  # (t0, t1, a1_cmd) for t < 70 s
     (40.0, 44.0, -2.5),
     (44.0, 70.0, 0.0),
 )
+_EXOGENOUS = ("a1_cmd", "f_roll", "g_dtheta")
 _F_ROLL = ((10.0, 0.015), (45.0, 0.025), (75.0, 0.035), (math.inf, 0.02))  # (until, value)
 
 
@@ -75,17 +76,18 @@ def _rows_without_u4() -> list[list[float]]:
     return rows
 
 
-def _interp_rows(rows: np.ndarray, t: float) -> np.ndarray:
-    """fmpy's rule: linear between rows, the right-most row at a duplicate time."""
-    times = rows[:, 0]
-    i = int(np.searchsorted(times, t, side="right"))
-    if i == 0:
-        return rows[0, 1:]
-    if i >= len(times):
-        return rows[-1, 1:]
-    t0, t1 = times[i - 1], times[i]
-    w = (t - t0) / (t1 - t0)
-    return rows[i - 1, 1:] + w * (rows[i, 1:] - rows[i - 1, 1:])
+def _exogenous_table() -> np.ndarray:
+    """The rows of :func:`_rows_without_u4` as a table with named columns (as read_csv gives)."""
+    columns = [(name, np.float64) for name in ("time", *_EXOGENOUS)]
+    return np.array([tuple(row) for row in _rows_without_u4()], dtype=columns)
+
+
+def _exogenous_at(exo: np.ndarray, t: float) -> np.ndarray:
+    """The exogenous inputs fmpy applies from t (its rule, as lbsc_fmi.plant.crosscheck
+    implements it: linear between rows, the later row at a duplicate time)."""
+    from lbsc_fmi.plant.crosscheck import input_rule
+
+    return input_rule(exo, t, _EXOGENOUS)
 
 
 def _closed_loop_u4(fmu: str, exo: np.ndarray) -> np.ndarray:
@@ -111,7 +113,7 @@ def _closed_loop_u4(fmu: str, exo: np.ndarray) -> np.ndarray:
     n = round(T_END / H)
     for k in range(n + 1):
         t = k * H
-        a1, fr, gd = _interp_rows(exo, t)
+        a1, fr, gd = _exogenous_at(exo, t)
         p3, p4, v3, v4 = slave.getReal([vr["p3"], vr["p4"], vr["v3"], vr["v4"]])
         a3 = slave.getReal([vr["a3"]])[0]
         headway = p3 - p4
@@ -136,9 +138,9 @@ def main() -> int:
     from lbsc_fmi.plant.build import fmu_path
 
     fmu = str(fmu_path(2))
-    exo = np.array(_rows_without_u4())
+    exo = _exogenous_table()
     u4 = _closed_loop_u4(fmu, exo)
-    times = sorted(set(exo[:, 0]) | set(u4[:, 0]))
+    times = sorted(set(exo["time"]) | set(u4[:, 0]))
     lines = ["time,u4,a1_cmd,f_roll,g_dtheta"]
 
     def fmt(x: float) -> str:
@@ -147,7 +149,7 @@ def main() -> int:
     for t in times:
         u = float(np.interp(t, u4[:, 0], u4[:, 1]))
         matching = [r for r in exo if r[0] == t]
-        for r in matching or [[t, *_interp_rows(exo, t)]]:
+        for r in matching or [[t, *_exogenous_at(exo, t)]]:
             lines.append(",".join(fmt(x) for x in (t, round(u, 6), r[1], r[2], r[3])))
     out = HERE / "CCCPlant_in.csv"
     out.write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -69,9 +69,13 @@ def run(target: str, repeats: int = 5, problem: str | None = None) -> dict[str, 
 
         return bench_controller(repeats, problem)
     if target == "qp":
-        from lbsc_fmi.control.qp.benchmark import benchmark_qp
+        from lbsc_fmi.bench.qp import benchmark_qp
 
         return benchmark_qp()
+    if target == "gp":
+        from lbsc_fmi.bench.gp import benchmark_gp
+
+        return benchmark_gp()
     from lbsc_fmi.bench.campaign import bench_campaign
 
     return bench_campaign(repeats, problem=problem)

@@ -53,22 +53,32 @@ class ReportLayout:
 
 
 def _spec(binding: ProblemBinding, trace: Trace, scenario: Any, what: str) -> PlotSpec:
-    title = f"{trace.label} {what}".strip()
+    lines = dict(trace.lines(scenario))
+    title = f"{trace.label} {what}".strip() if lines else trace.label
     axis = f"{trace.column} [{trace.unit}]" if trace.unit else trace.column
     figure = binding.figure_titles.get(trace.column, "")
-    return PlotSpec(trace.column, title, axis, dict(trace.lines(scenario)), figure)
+    return PlotSpec(trace.column, title, axis, lines, figure)
+
+
+def _input_trace(name: str, description: str, unit: str | None, bounds: dict[str, float]) -> Trace:
+    from lbsc_fmi.binding.model import Trace
+
+    return Trace(name, description or f"input {name}", unit or "", lambda scenario: bounds)
 
 
 def report_layout(binding: ProblemBinding, scenario: Any) -> ReportLayout:
-    from lbsc_fmi.binding.model import Trace
 
     problem = binding.control_problem(scenario)
     lines = binding.trace_lines(scenario)
-    inputs = []
-    for u in binding.inputs:
-        trace = Trace(u.name, u.description or f"input {u.name}", u.unit or "")
-        spec = _spec(binding, trace, scenario, "against its bounds")
-        inputs.append(PlotSpec(spec.column, spec.title, spec.axis, lines[u.name], spec.figure))
+    inputs = [
+        _spec(
+            binding,
+            _input_trace(u.name, u.description, u.unit, lines[u.name]),
+            scenario,
+            "against its bounds",
+        )
+        for u in binding.inputs
+    ]
     clf = problem.clf
     bounds: dict[str, Any] = {
         trace.column: dict(trace.lines(scenario))

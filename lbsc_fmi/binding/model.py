@@ -12,7 +12,7 @@ envelope, the campaign generator and the reports take this object and nothing el
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, Protocol
@@ -23,6 +23,7 @@ from lbsc_fmi.scenario.files import read_scenario_data, scenario_from_dict
 from lbsc_fmi.scenario.signals import ExogenousInputs
 
 if TYPE_CHECKING:
+    from lbsc_fmi.binding.analysis import AnalysisSection
     from lbsc_fmi.binding.layout import ReportLayout
     from lbsc_fmi.binding.record import RecordSchema
     from lbsc_fmi.control.problem import ControlProblem
@@ -177,6 +178,8 @@ class ProblemBinding:
     channel_labels: Mapping[str, str] = dataclasses.field(default_factory=dict)
     claims: Callable[[Any, Any], list[dict[str, Any]]] | None = None
     report_title: str = ""
+    # the reproduction report's problem-specific analysis: scenario -> sections
+    analysis: Callable[[Any], Sequence[AnalysisSection]] | None = None
     ref: str = ""  # how load_problem finds it again (a name or a file path); set on load
     source: str = ""  # where it was defined, for messages
 

@@ -4,7 +4,7 @@
 A problem module or file defines ``binding() -> ProblemBinding``. :func:`load_problem` finds
 it by name or path (cached per process), sets ``ref`` so worker processes can find it again,
 and :func:`plant_fmu` resolves its FMU and checks the binding against the modelDescription
-once per file.
+once per file: at load for a user's FMU files, on first use for a built-in FMU.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pathlib import Path
 from types import ModuleType
 
 from lbsc_fmi.binding.check import check_binding
-from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.binding.model import FmuFiles, ProblemBinding
 from lbsc_fmi.errors import ConfigError
 
 __all__ = [
@@ -119,6 +119,12 @@ def load_problem(ref: str | ProblemBinding | None = None) -> ProblemBinding:
     found = binding.problems()
     if found:
         raise ConfigError(f"problem {binding.name!r} ({binding.source}): " + "; ".join(found))
+    if isinstance(binding.fmu, FmuFiles):
+        # a user's FMU is checked against the binding at load, before any scenario file is
+        # read against the binding (a built-in one is built, and checked, on first use)
+        for version, path in sorted(binding.fmu.paths.items()):
+            if Path(path).is_file():
+                plant_fmu(binding, version)
     return binding
 
 

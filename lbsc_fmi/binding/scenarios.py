@@ -4,6 +4,7 @@ FMU variable name)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -13,7 +14,7 @@ from lbsc_fmi.scenario.generic import GenericScenario
 from lbsc_fmi.scenario.signals import ExogenousInputs, communication_times
 
 if TYPE_CHECKING:
-    from lbsc_fmi.binding.model import ProblemBinding
+    from lbsc_fmi.binding.model import ProblemBinding, Variable
 
 __all__ = ["generic_exogenous", "generic_problems", "generic_start_values", "with_defaults"]
 
@@ -66,12 +67,18 @@ def generic_start_values(scenario: GenericScenario) -> dict[str, float]:
     return dict(scenario.parameters)
 
 
-def generic_exogenous(binding: ProblemBinding) -> Any:
-    """``exogenous_inputs`` for a generic-scenario problem: each signal at ``t_k``."""
+def generic_exogenous(
+    variables: ProblemBinding | Sequence[str | Variable],
+) -> Callable[[GenericScenario], ExogenousInputs]:
+    """``exogenous_inputs`` for a generic-scenario problem: each signal at ``t_k``, in the
+    order of ``variables`` (the binding's ``exogenous``, or a binding: its exogenous names)."""
+    if isinstance(variables, Sequence):
+        names = tuple(v if isinstance(v, str) else v.name for v in variables)
+    else:
+        names = variables.exogenous_names
 
     def exogenous_inputs(scenario: GenericScenario) -> ExogenousInputs:
         time = communication_times(scenario.n_steps, scenario.control_period)
-        names = binding.exogenous_names
         columns = [scenario.exogenous[name].sample(time[:-1]) for name in names]
         values = np.column_stack(columns) if columns else np.zeros((scenario.n_steps, 0))
         return ExogenousInputs(names=names, time=time, values=values)

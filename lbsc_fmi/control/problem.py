@@ -31,6 +31,7 @@ class ControlProblem(Protocol):
     channel_names: tuple[str, ...]  # learned model-error channels
     barriers: tuple[Barrier, ...]
     clf: ControlLyapunovFunction
+
     @property
     def error_map(self) -> FloatArray:
         """(q, n) a left inverse of B: channel errors from x' residuals."""

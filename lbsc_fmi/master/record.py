@@ -40,9 +40,6 @@ class Trajectory:
         except KeyError:
             raise KeyError(f"no column {name!r}; columns: {', '.join(self.columns)}") from None
 
-    def slice(self, start: int, stop: int) -> list[int]:
-        return [self.index[c] for c in self.columns[start:stop]]
-
     def to_csv(self, path: str | Path) -> Path:
         path = Path(path)
         header = ",".join(self.columns)

@@ -52,10 +52,21 @@ def band_covers(traj: Trajectory, channel: str, c_delta: float) -> BoolArray:
         return np.asarray(np.abs(err - mu) <= c_delta * sigma)
 
 
+def fraction_inside(
+    error: FloatArray, mu: FloatArray, sigma: FloatArray, c_delta: float
+) -> tuple[float | None, int]:
+    """The fraction of the samples with a prediction (finite mu, sigma, error) at which the
+    error lies inside mu +- c_delta sigma, and how many such samples there are."""
+    ok = np.isfinite(mu) & np.isfinite(sigma) & np.isfinite(error)
+    if not ok.any():
+        return None, 0
+    inside = np.abs(error[ok] - mu[ok]) <= c_delta * sigma[ok]
+    return float(inside.mean()), int(ok.sum())
+
+
 def band_coverage(traj: Trajectory, c_delta: float) -> dict[str, float | None]:
     """Per learned channel, the fraction of learned steps the band covered (None: not learned)."""
-    out: dict[str, float | None] = {}
-    for ch in channels(traj):
-        learned = np.isfinite(traj[f"mu_{ch}"]) & np.isfinite(traj[f"sigma_{ch}"])
-        out[ch] = float(np.mean(band_covers(traj, ch, c_delta)[learned])) if learned.any() else None
-    return out
+    return {
+        ch: fraction_inside(traj[f"error_{ch}"], traj[f"mu_{ch}"], traj[f"sigma_{ch}"], c_delta)[0]
+        for ch in channels(traj)
+    }

@@ -16,7 +16,7 @@ import math
 import shutil
 import tempfile
 import weakref
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -344,9 +344,6 @@ class FmuSlave:
 
     def _log_tail(self) -> str:
         return ("; FMU log: " + " | ".join(self._log)) if self._log else ""
-
-    def log_messages(self) -> Iterator[str]:
-        return iter(self._log)
 
     def _log_fmi3(self, _env: object, status: int, category: bytes, message: bytes) -> None:
         self._log.append(f"[{status_label(status)}] {message.decode(errors='replace')}")

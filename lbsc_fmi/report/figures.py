@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from lbsc_fmi.master.truth import fraction_inside
 from lbsc_fmi.report.downsample import as_array
 from lbsc_fmi.report.svg import Band, HLine, Series, Span, line_plot
 from lbsc_fmi.report.ticks import format_number
@@ -135,19 +136,18 @@ def gp_figure(
         bands.append(
             Band(f"\u03bc \u00b1 {k}\u03c3", t, mu - c_delta * sigma, mu + c_delta * sigma, 0)
         )
-        ok = np.isfinite(mu) & np.isfinite(sigma) & np.isfinite(err)
-        if ok.any():
-            inside = np.abs(err[ok] - mu[ok]) <= c_delta * sigma[ok]
+        fraction, samples = fraction_inside(err, mu, sigma, c_delta)
+        if fraction is not None:
             caption = (
                 f"{caption} The true error lies inside the band at "
-                f"{format_number(100.0 * float(inside.mean()), 4)} % of the "
-                f"{int(ok.sum())} samples with a prediction."
+                f"{format_number(100.0 * fraction, 4)} % of the "
+                f"{samples} samples with a prediction."
             ).strip()
     svg = line_plot(
         series,
         title=title,
         x_label=TIME_LABEL,
-        y_label="model error [m/s\u00b2]",
+        y_label="model error d (channel units)",
         bands=bands,
         spans=spans,
     )

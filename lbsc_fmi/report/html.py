@@ -14,6 +14,7 @@ from jinja2 import Environment, PackageLoader, StrictUndefined
 from markupsafe import Markup
 
 from lbsc_fmi._files import atomic_write_text
+from lbsc_fmi.binding.analysis import AnalysisSection
 from lbsc_fmi.binding.layout import ReportLayout
 from lbsc_fmi.report._json import dumps
 from lbsc_fmi.report._text import clean_text
@@ -128,17 +129,19 @@ def render_paper_report(
     claims: Sequence[Mapping[str, Any]] = (),
     provenance: Mapping[str, Any] | None = None,
     gp_controller: str | None = None,
+    analysis: Sequence[AnalysisSection] = (),
 ) -> str:
     """The reproduction report: the scenario's signals, the GP against the true model error,
-    the controllers compared, per-phase results, compute times and the claims table.
-    ``runs`` maps a controller name to its run; the GP plots use ``gp_controller`` (default:
-    "lbsc", else the first run with a GP)."""
+    the controllers compared, per-phase results, the problem's linear analysis (when it has
+    one), compute times and the claims table. ``runs`` maps a controller name to its run;
+    the GP plots use ``gp_controller`` (default: "lbsc", else the first run with a GP)."""
     context = paper_context(
         runs,
         layout=layout,
         claims=claims,
         provenance=provenance or {},
         gp_controller=gp_controller,
+        analysis=analysis,
     )
     return _environment().get_template("paper.html").render(context)
 
@@ -151,14 +154,22 @@ def write_paper_report(
     claims: Sequence[Mapping[str, Any]] = (),
     provenance: Mapping[str, Any] | None = None,
     gp_controller: str | None = None,
+    analysis: Sequence[AnalysisSection] = (),
 ) -> dict[str, Path]:
     """Write ``report.html`` and ``summary.json`` into ``out_dir`` (each atomically)."""
     out = Path(out_dir)
     paths = {"html": out / "report.html", "summary": out / "summary.json"}
-    summary = paper_summary(runs, layout=layout, claims=claims, provenance=provenance or {})
+    summary = paper_summary(
+        runs, layout=layout, claims=claims, provenance=provenance or {}, analysis=analysis
+    )
     atomic_write_text(paths["summary"], dumps(summary))
     html = render_paper_report(
-        runs, layout=layout, claims=claims, provenance=provenance, gp_controller=gp_controller
+        runs,
+        layout=layout,
+        claims=claims,
+        provenance=provenance,
+        gp_controller=gp_controller,
+        analysis=analysis,
     )
     atomic_write_text(paths["html"], html)
     return paths

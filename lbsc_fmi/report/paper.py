@@ -5,12 +5,14 @@ tables), laid out by the problem's :class:`~lbsc_fmi.binding.layout.ReportLayout
 from __future__ import annotations
 
 import math
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from lbsc_fmi.binding.analysis import AnalysisSection
 from lbsc_fmi.binding.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report._json import jsonable
 from lbsc_fmi.report.downsample import as_array
@@ -24,7 +26,15 @@ from lbsc_fmi.report.figures import (
 )
 from lbsc_fmi.report.svg import BarSeries, bar_chart
 
-__all__ = ["PaperRun", "mae_label", "paper_context", "paper_summary"]
+__all__ = [
+    "AnalysisView",
+    "PaperRun",
+    "analysis_views",
+    "inline_svg_problem",
+    "mae_label",
+    "paper_context",
+    "paper_summary",
+]
 
 Columns = Mapping[str, Sequence[float]]
 
@@ -160,6 +170,71 @@ def _run_rows(runs: Mapping[str, PaperRun]) -> list[RunRow]:
     return rows
 
 
+@dataclass(frozen=True)
+class AnalysisView:
+    """A problem's analysis section as the template renders it."""
+
+    title: str
+    anchor: str
+    paragraphs: list[str]
+    header: tuple[str, ...]
+    rows: tuple[tuple[str, ...], ...]
+    figures: list[Figure]
+
+
+def inline_svg_problem(svg: str) -> str | None:
+    """Why ``svg`` may not be inlined into a self-contained report (None: it may): it must
+    be one well-formed ``<svg>`` element without scripts, event handlers, foreign objects
+    or references outside the document."""
+    try:
+        root = ET.fromstring(svg)
+    except ET.ParseError as exc:
+        return f"not well-formed SVG ({exc})"
+    if root.tag.rsplit("}", 1)[-1] != "svg":
+        return f"the root element is <{root.tag}>, not <svg>"
+    for element in root.iter():
+        tag = str(element.tag).rsplit("}", 1)[-1]
+        if tag in ("script", "foreignObject", "iframe", "image", "use"):
+            return f"it contains a <{tag}> element"
+        if "@import" in (element.text or ""):
+            return "it imports a style sheet"
+        for attr, value in element.attrib.items():
+            name = attr.rsplit("}", 1)[-1].lower()
+            if name.startswith("on"):
+                return f"it has an event handler ({name})"
+            if name in ("href", "src") and not value.startswith("#"):
+                return f"it references {value!r}"
+            if "url(" in value and not value.replace(" ", "").startswith("url(#"):
+                return f"it references {value!r}"
+    return None
+
+
+def _analysis_figure(title: str, svg: str) -> Figure:
+    problem = inline_svg_problem(svg)
+    if problem is None:
+        return Figure(title, svg=svg)
+    return Figure(title, note=f"A figure of this section was left out: {problem}.")
+
+
+def analysis_views(sections: Sequence[AnalysisSection]) -> list[AnalysisView]:
+    """The sections with their text split into paragraphs (at blank lines), an anchor, and
+    each figure checked before it is inlined (one that is not plain SVG becomes a note)."""
+    views = []
+    for k, section in enumerate(sections):
+        paragraphs = [" ".join(p.split()) for p in section.text.split("\n\n") if p.strip()]
+        views.append(
+            AnalysisView(
+                title=section.title,
+                anchor=f"analysis-{k + 1}",
+                paragraphs=paragraphs,
+                header=section.table_header,
+                rows=section.table_rows,
+                figures=[_analysis_figure(section.title, svg) for svg in section.figures],
+            )
+        )
+    return views
+
+
 def _mae_chart(
     runs: Mapping[str, PaperRun], styles: Mapping[str, int], layout: ReportLayout
 ) -> Figure:
@@ -184,7 +259,7 @@ def _mae_chart(
 
 
 def mae_label(layout: ReportLayout) -> str:
-    """``|v4 − v_d| [m/s]``: what the MAE measures, with the unit."""
+    """``|tracked − reference| [unit]``: what the MAE measures, with the unit."""
     tracked = layout.tracked
     reference = next(iter(tracked.lines), "reference")
     unit = tracked.axis[tracked.axis.find("[") :] if "[" in tracked.axis else ""
@@ -207,8 +282,10 @@ def paper_context(
     claims: Sequence[Mapping[str, Any]],
     provenance: Mapping[str, Any],
     gp_controller: str | None,
+    analysis: Sequence[AnalysisSection] = (),
 ) -> dict[str, Any]:
-    """Everything ``paper.html`` renders."""
+    """Everything ``paper.html`` renders; ``analysis``: the problem's own sections (shown
+    under "Linear analysis (python-control)")."""
     styles = {name: i for i, name in enumerate(runs)}
     first = next(iter(runs.values()), None)
     spans = phase_spans(first.summary.get("phases") or []) if first else []
@@ -271,6 +348,7 @@ def paper_context(
         "phase_rows": _phase_rows(runs, safety),
         "run_rows": _run_rows(runs),
         "coverage_channels": channels,
+        "analysis": analysis_views(analysis),
         "notes": notes,
     }
 
@@ -281,8 +359,10 @@ def paper_summary(
     layout: ReportLayout,
     claims: Sequence[Mapping[str, Any]],
     provenance: Mapping[str, Any],
+    analysis: Sequence[AnalysisSection] = (),
 ) -> dict[str, Any]:
-    """The reproduction report's summary.json content (JSON-ready)."""
+    """The reproduction report's summary.json content (JSON-ready); the analysis sections
+    without their figures."""
     return jsonable(
         {
             "title": layout.title,
@@ -291,5 +371,14 @@ def paper_summary(
             "claims": list(claims),
             "bounds": layout.bounds,
             "provenance": provenance,
+            "analysis": [
+                {
+                    "title": s.title,
+                    "text": s.text,
+                    "table_header": list(s.table_header),
+                    "table_rows": [list(row) for row in s.table_rows],
+                }
+                for s in analysis
+            ],
         }
     )

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lbsc_fmi.report._svg_axes import BOTTOM, TITLE_H, title_text, x_axis, y_axis
 from lbsc_fmi.report._svg_base import (
-    GRID,
     INK,
     MIN_LEFT,
     MIN_RIGHT,
@@ -53,9 +53,6 @@ __all__ = [
     "bar_chart",
     "line_plot",
 ]
-
-_TITLE_H = 22.0
-_BOTTOM = 44.0
 
 
 @dataclass(frozen=True)
@@ -124,39 +121,6 @@ def _separate_labels(wanted: list[float], gap: float, lo: float, hi: float) -> l
     overflow = out[-1] - hi if out else 0.0
     if overflow > 0:
         out = [p - overflow for p in out]
-    return out
-
-
-def _title(frame_left: float, title: str) -> str:
-    return text(frame_left, 15, title, size=14, extra=' font-weight="bold"')
-
-
-def _y_axis(frame: Frame, ticks: Sequence[float], label: str) -> list[str]:
-    out = []
-    for t, lab in zip(ticks, format_ticks(ticks), strict=True):
-        ty = frame.y(t)
-        out.append(
-            f'<line x1="{coord(frame.left)}" y1="{coord(ty)}" x2="{coord(frame.right)}" '
-            f'y2="{coord(ty)}" stroke="{GRID}" stroke-width="0.7"/>'
-        )
-        out.append(text(frame.left - 5, ty + 4, lab, size=SMALL, anchor="end"))
-    cy = frame.top + frame.height / 2
-    out.append(
-        text(14, cy, label, anchor="middle", extra=f' transform="rotate(-90 14 {coord(cy)})"')
-    )
-    return out
-
-
-def _x_axis(frame: Frame, ticks: Sequence[float], label: str) -> list[str]:
-    out = []
-    for t, lab in zip(ticks, format_ticks(ticks), strict=True):
-        tx = frame.x(t)
-        out.append(
-            f'<line x1="{coord(tx)}" y1="{coord(frame.bottom)}" x2="{coord(tx)}" '
-            f'y2="{coord(frame.bottom + 4)}" stroke="{INK}" stroke-width="0.8"/>'
-        )
-        out.append(text(tx, frame.bottom + 17, lab, size=SMALL, anchor="middle"))
-    out.append(text(frame.left + frame.width / 2, frame.bottom + 35, label, anchor="middle"))
     return out
 
 
@@ -275,20 +239,20 @@ def line_plot(
         for i, s in enumerate(series)
         if s.label
     ] + [LegendItem(b.label, b.style, "band") for b in bands if b.label]
-    legend_parts, legend_h = legend(items, left, plot_w, _TITLE_H)
+    legend_parts, legend_h = legend(items, left, plot_w, TITLE_H)
     strip_h = 15.0 if any(s.label for s in spans) else 0.0
-    top = _TITLE_H + legend_h + strip_h + 6
+    top = TITLE_H + legend_h + strip_h + 6
     total_h = height + legend_h + strip_h
     frame = Frame(
-        left, top, plot_w, total_h - top - _BOTTOM, x_ticks[0], x_ticks[-1], y_ticks[0], y_ticks[-1]
+        left, top, plot_w, total_h - top - BOTTOM, x_ticks[0], x_ticks[-1], y_ticks[0], y_ticks[-1]
     )
 
     out = svg_open(width, total_h, title)
-    out.append(_title(left, title))
+    out.append(title_text(left, title))
     out += legend_parts
     out += _spans(frame, spans)
-    out += _y_axis(frame, y_ticks, y_label)
-    out += _x_axis(frame, x_ticks, x_label)
+    out += y_axis(frame, y_ticks, y_label)
+    out += x_axis(frame, x_ticks, x_label)
     out += _bands(frame, bands)
     out += _hlines(frame, hlines)
     out += _lines(frame, series)
@@ -395,16 +359,16 @@ def bar_chart(
     ).hexdigest()[:10]
     defs, pattern_ids = _patterns(styles, f"bars-{digest}")
     items = [LegendItem(s.label, st, "bar") for s, st in zip(series, styles, strict=True)]
-    legend_parts, legend_h = legend(items, left, plot_w, _TITLE_H, pattern_ids)
-    top = _TITLE_H + legend_h + 8
+    legend_parts, legend_h = legend(items, left, plot_w, TITLE_H, pattern_ids)
+    top = TITLE_H + legend_h + 8
     total_h = height + legend_h
-    frame = Frame(left, top, plot_w, total_h - top - _BOTTOM, 0.0, 1.0, y_ticks[0], y_ticks[-1])
+    frame = Frame(left, top, plot_w, total_h - top - BOTTOM, 0.0, 1.0, y_ticks[0], y_ticks[-1])
 
     out = svg_open(width, total_h, title)
     out.append(f"<defs>{''.join(defs)}</defs>")
-    out.append(_title(left, title))
+    out.append(title_text(left, title))
     out += legend_parts
-    out += _y_axis(frame, y_ticks, y_label)
+    out += y_axis(frame, y_ticks, y_label)
     out += _bars(frame, groups, series, styles, pattern_ids)
     out.append(frame.box())
     out.append("</svg>")

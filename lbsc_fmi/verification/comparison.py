@@ -1,4 +1,4 @@
-"""The controllers compared on the same scenarios: failure rate, depth of the headway
+"""The controllers compared on the same scenarios: failure rate, depth of the barrier
 violations and tracking error of each (the report's comparison table)."""
 
 from __future__ import annotations

@@ -42,11 +42,10 @@ inside :meth:`SlidingWindowGP.update` (0: only on request), ``refit_time_limit``
 Modules: :mod:`.window` (:class:`SlidingWindowGP`: the window, the Gram matrix update, the
 Cholesky factorization and prediction), :mod:`.kernel` (the kernel, the jittered Cholesky
 factorization and the log marginal likelihood with its gradient), :mod:`.fit` (the
-L-BFGS-B refit of the hyper-parameters), :mod:`.params` (the constructor's argument checks),
-:mod:`.benchmark` (:func:`benchmark_gp`).
+L-BFGS-B refit of the hyper-parameters), :mod:`.params` (the constructor's argument checks). Its timing:
+:mod:`lbsc_fmi.bench.gp`.
 """
 
-from lbsc_fmi.control.gp.benchmark import benchmark_gp
 from lbsc_fmi.control.gp.window import SlidingWindowGP
 
-__all__ = ["SlidingWindowGP", "benchmark_gp"]
+__all__ = ["SlidingWindowGP"]

@@ -36,11 +36,11 @@ result builder (:class:`~.outcome.Outcomes`). The modules, one concern each:
 - :mod:`.polish`: the active-set polish of a slack stage;
 - :mod:`.scalar`: the closed-form solve for scalar input;
 - :mod:`.outcome`: the slacks and objective of the result, failure handling and fallbacks;
-- :mod:`.result`: :class:`QPResult` and the statuses;
-- :mod:`.benchmark`: :func:`benchmark_qp`.
+- :mod:`.result`: :class:`QPResult` and the statuses.
+
+Its timing: :mod:`lbsc_fmi.bench.qp`.
 """
 
-from lbsc_fmi.control.qp.benchmark import benchmark_qp
 from lbsc_fmi.control.qp.result import STATUS_FAILED, STATUS_INVALID, STATUS_OPTIMAL, QPResult
 from lbsc_fmi.control.qp.solver import PriorityQP
 
@@ -50,5 +50,4 @@ __all__ = [
     "STATUS_OPTIMAL",
     "PriorityQP",
     "QPResult",
-    "benchmark_qp",
 ]

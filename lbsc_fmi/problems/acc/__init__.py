@@ -2,7 +2,7 @@
 
 A car at speed v follows a lead car at speed v0 (an exogenous input: scenarios vary it; the
 published case holds it at 13.89 m/s) at the distance z. Safety: the barrier
-``h = z - T_h v - (v0 - v)^2 / (2 c_d g) >= 0`` (a time headway T_h plus the distance to stop
+``h = z - T_h v - (v0 - v)^2 / (2 c_d g) >= 0`` (a time gap T_h plus the distance to stop
 behind a stopped car at the braking bound). Stability: the CLF ``V = (v - v_d)^2``. Its plant
 is the built-in ``ACCPlant`` FMU; its scenarios are generic (start values and the lead
 speed by FMU variable name, the controller's beliefs as settings).
@@ -23,6 +23,7 @@ from lbsc_fmi.binding.model import (
     Variable,
 )
 from lbsc_fmi.binding.scenarios import generic_start_values
+from lbsc_fmi.problems.acc.claims import acc_claims
 from lbsc_fmi.problems.acc.plant import MODEL, AccPlantParameters
 from lbsc_fmi.problems.acc.problem import AccProblem
 from lbsc_fmi.scenario.generic import GenericScenario
@@ -45,7 +46,7 @@ SETTINGS = (
     Setting("nominal_f2", 0.25, "N.s2/m2", "believed aerodynamic drag f2"),
     Setting(
         "lead_accel_max",
-        2.0,
+        2.5,
         "m/s2",
         "bound on the lead car's acceleration the barrier is made robust against",
     ),
@@ -75,8 +76,11 @@ def _problems(scenario: Any) -> list[str]:
         v = scenario.exogenous["v_lead"].sample(time)
         if (v < 0).any():
             k = int((v < 0).argmax())
-            out.append(f"exogenous.v_lead: the lead car's speed is {v[k]:.3g} m/s at t={time[k]:.2f} s (< 0)")
-    plant = AccPlantParameters().replace(**{k: v for k, v in scenario.parameters.items()})
+            out.append(
+                f"exogenous.v_lead: the lead car's speed is {v[k]:.3g} m/s at t={time[k]:.2f} s (< 0)"
+            )
+    known = {k: v for k, v in scenario.parameters.items() if k in _UNITS}  # others: named
+    plant = AccPlantParameters().replace(**known)  # by the binding's generic rules
     out += [f"parameters: {p}" for p in plant.problems()]
     return out
 
@@ -104,7 +108,9 @@ def binding() -> ProblemBinding:
         control_problem=AccProblem,
         start_values=_start_values,
         exogenous_inputs=_exogenous,
-        tracked=Trace("v", "Speed of the car", "m/s", lambda s: {"v_d": s.settings["desired_speed"]}),
+        tracked=Trace(
+            "v", "Speed of the car", "m/s", lambda s: {"v_d": s.settings["desired_speed"]}
+        ),
         reference=lambda s: s.settings["desired_speed"],
         safety_traces=(Trace("z", "Distance to the lead car", "m"),),
         default_scenario=root / "scenarios" / "ames2014.toml",
@@ -114,5 +120,6 @@ def binding() -> ProblemBinding:
         scenario_problems=_problems,
         context_traces=(Trace("v_lead", "Speed of the lead car", "m/s"),),
         channel_labels={"ego": "the car's acceleration"},
+        claims=acc_claims,
         report_title="LBSC on adaptive cruise control (Ames et al. 2014)",
     )

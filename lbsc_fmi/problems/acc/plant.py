@@ -11,10 +11,10 @@ These names are the contract between the C model in ``fmus/ACCPlant/`` and every
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
+from lbsc_fmi.plant.parameters_base import FmuParameters
 from lbsc_fmi.schema import spec
 
 __all__ = ["ACC_INPUTS", "ACC_OUTPUTS", "ACC_STATES", "MODEL", "AccPlantParameters"]
@@ -34,7 +34,7 @@ ACC_STATES = ("p", "v", "z")
 
 
 @dataclass(frozen=True)
-class AccPlantParameters:
+class AccPlantParameters(FmuParameters):
     """Plant parameters (Ames et al. 2014 as the CBF-CLF-Helper ACC demo uses them).
 
     Field names equal the FMU parameter names, so ``start_values()`` is a start-value map.
@@ -53,28 +53,12 @@ class AccPlantParameters:
     internal_step: float = spec(1e-3, unit="s", gt=0.0, doc="s, fixed RK4 sub-step of the FMU")
 
     @property
-    def u_min(self) -> float:
-        """The lowest applied wheel force, -c_d m g [N]."""
-        return -self.c_d * self.m * self.g
-
-    @property
-    def u_max(self) -> float:
-        """The highest applied wheel force, c_a m g [N]."""
-        return self.c_a * self.m * self.g
-
-    def start_values(self) -> dict[str, float]:
-        return dataclasses.asdict(self)
-
-    def replace(self, **changes: float) -> AccPlantParameters:
-        return dataclasses.replace(self, **changes)
+    def mass(self) -> float:
+        return self.m
 
     def problems(self) -> list[str]:
         """Physically meaningless values, one message each (empty when all is well)."""
-        out = []
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if not math.isfinite(value):
-                out.append(f"{field.name} must be finite, got {value!r}")
+        out = self.nonfinite()
         for name in ("m", "g", "c_a", "c_d", "z_init", "internal_step"):
             value = getattr(self, name)
             if math.isfinite(value) and not value > 0:

@@ -56,9 +56,7 @@ class AccProblem(ControlAffineProblem):
             closing = float(x[V0] - x[V])
             return np.array([0.0, -t_h + closing / brake, 1.0, -closing / brake])
 
-        self.barriers = (
-            Barrier("h", h, grad_h, relative_degree=1, alpha1=design.cbf_alpha1),
-        )
+        self.barriers = (Barrier("h", h, grad_h, relative_degree=1, alpha1=design.cbf_alpha1),)
         self.clf = ControlLyapunovFunction(
             "V",
             lambda x: (x[..., V] - vd) ** 2,

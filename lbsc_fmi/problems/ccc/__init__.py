@@ -19,11 +19,12 @@ from lbsc_fmi.binding.model import (
     Trace,
     Variable,
 )
-from lbsc_fmi.plant.parameters import EXOGENOUS_INPUTS, OUTPUTS, PlantParameters
+from lbsc_fmi.problems.ccc.analysis import linear_analysis
 from lbsc_fmi.problems.ccc.claims import paper_claims
 from lbsc_fmi.problems.ccc.envelope import CCC_CHECKS
 from lbsc_fmi.problems.ccc.generator import CccGenerator
 from lbsc_fmi.problems.ccc.inputs import exogenous_inputs, physical_problems
+from lbsc_fmi.problems.ccc.plant import EXOGENOUS_INPUTS, OUTPUTS, PlantParameters
 from lbsc_fmi.problems.ccc.problem import CccProblem
 from lbsc_fmi.problems.ccc.scenario import CccScenario
 
@@ -103,5 +104,6 @@ def binding() -> ProblemBinding:
         },
         channel_labels={"car4": "car 4", "car3": "car 3"},
         claims=paper_claims,
+        analysis=linear_analysis,
         report_title="LBSC paper reproduction: connected cruise control (paper Sec. V)",
     )

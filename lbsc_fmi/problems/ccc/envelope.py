@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbsc_fmi.binding.model import CheckKind
-from lbsc_fmi.plant.parameters import PlantParameters
 from lbsc_fmi.problems.ccc.inputs import ccc_inputs, lead_force
+from lbsc_fmi.problems.ccc.plant import PlantParameters
 from lbsc_fmi.schema import spec
 from lbsc_fmi.verification.envelope import EnvelopeContext
 

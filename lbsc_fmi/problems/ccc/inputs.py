@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lbsc_fmi.plant.parameters import EXOGENOUS_INPUTS, PlantParameters
+from lbsc_fmi.problems.ccc.plant import EXOGENOUS_INPUTS, PlantParameters
 from lbsc_fmi.problems.ccc.scenario import CccScenario, GradeSegment, LeadSegment, Road
 from lbsc_fmi.scenario.signals import ExogenousInputs, Segment, communication_times, segment_profile
 

@@ -21,7 +21,7 @@ from lbsc_fmi.control.constraints import (
     StateFunction,
 )
 from lbsc_fmi.control.problem import ErrorModel
-from lbsc_fmi.plant.parameters import OUTPUTS
+from lbsc_fmi.problems.ccc.plant import OUTPUTS
 from lbsc_fmi.problems.ccc.scenario import CccScenario
 
 __all__ = ["CccProblem"]

@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
-from lbsc_fmi.plant.parameters import PlantParameters
+from lbsc_fmi.problems.ccc.plant import PlantParameters
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.design import ControllerDesign
 from lbsc_fmi.schema import spec

@@ -1,4 +1,5 @@
-"""Timing of :class:`~lbsc_fmi.control.gp.SlidingWindowGP` on a synthetic trajectory."""
+"""``lbsc-fmi bench gp``: timing of :class:`~lbsc_fmi.control.gp.SlidingWindowGP` on a synthetic
+trajectory."""
 
 from __future__ import annotations
 

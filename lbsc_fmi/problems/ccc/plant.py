@@ -6,19 +6,23 @@ plant. Car i follows car i-1 (SPEC reading 1); car 4 is the autonomous car.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
+from lbsc_fmi.plant.parameters_base import FmuParameters
 from lbsc_fmi.schema import spec
 
 __all__ = [
     "CARS",
     "EXOGENOUS_INPUTS",
     "INPUTS",
+    "MODEL",
     "OUTPUTS",
     "PlantParameters",
 ]
+
+#: The FMU's model identifier (``fmu_path(version, MODEL)``).
+MODEL = "CCCPlant"
 
 CARS = (1, 2, 3, 4, 5)
 
@@ -40,10 +44,10 @@ OUTPUTS = (
 
 
 @dataclass(frozen=True)
-class PlantParameters:
+class PlantParameters(FmuParameters):
     """True plant parameters (paper Table I and Sec. V-A, as SPEC reads them).
 
-    Field names equal the FMU parameter names, so ``dataclasses.asdict`` is a start-value map.
+    Field names equal the FMU parameter names, so ``start_values()`` is a start-value map.
     """
 
     M: float = spec(1650.0, unit="kg", gt=0.0, doc="kg, mass of every car")
@@ -77,18 +81,8 @@ class PlantParameters:
     internal_step: float = spec(1e-3, unit="s", gt=0.0, doc="s, fixed RK4 sub-step of the FMU")
 
     @property
-    def u_min(self) -> float:
-        return -self.c_d * self.M * self.g
-
-    @property
-    def u_max(self) -> float:
-        return self.c_a * self.M * self.g
-
-    def start_values(self) -> dict[str, float]:
-        return dataclasses.asdict(self)
-
-    def replace(self, **changes: float) -> PlantParameters:
-        return dataclasses.replace(self, **changes)
+    def mass(self) -> float:
+        return self.M
 
     def problems(self) -> list[str]:
         """Physically meaningless values, one message each (empty when all is well)."""
@@ -97,10 +91,7 @@ class PlantParameters:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 out.append(f"{name} must be finite and > 0, got {value!r}")
-        for field in dataclasses.fields(self):
-            value = getattr(self, field.name)
-            if not math.isfinite(value):
-                out.append(f"{field.name} must be finite, got {value!r}")
+        out += self.nonfinite()
         if self.B_go <= self.B_st:
             out.append(f"B_go ({self.B_go}) must exceed B_st ({self.B_st})")
         positions = [self.p0_1, self.p0_2, self.p0_3, self.p0_4, self.p0_5]

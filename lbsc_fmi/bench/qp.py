@@ -1,4 +1,5 @@
-"""Timing of :meth:`PriorityQP.solve` on random problems of the paper's shape."""
+"""``lbsc-fmi bench qp``: timing of :meth:`~lbsc_fmi.control.qp.PriorityQP.solve` on random
+problems of the paper's shape."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ def benchmark_qp(
     n: int = 20000, *, K_eps: float = 1e30, K_eta: float = 1e20, seed: int = 0, **kwargs: Any
 ) -> dict[str, float]:
     """Median/p99 microseconds of :meth:`PriorityQP.solve` on random problems of the paper's
-    shape: m = 1, 2 safety rows (second-order CBF rows for the headway bounds, slope ~1/M),
+    shape: m = 1, two safety rows (second-order barrier rows, slope ~1/M),
     1 stability row (CLF row, slope (v - v_d)/M with |v - v_d| <= 10 m/s), H = M^-2, bounds
     +-0.3 M g, weights K_eps, K_eta (LBSC-N: both 1e30). The rows' roots are spread over 1.5
     times the input range, so about 40 % of the problems have a conflict (safety with the

@@ -1,25 +1,32 @@
-"""An independent implementation of the plant equations, integrated with SciPy's adaptive
-DOP853, to check the FMU against (and to write the FMU's cross-check reference file).
+"""An independent implementation of the CCC plant equations, integrated with SciPy's adaptive
+DOP853, to check the ``CCCPlant`` FMU against (and to write its cross-check reference file
+``fmus/CCCPlant/CCCPlant_ref.csv``).
 
 It shares nothing with the C model but the equations as SPEC states them: car i follows car
 i-1; car 1 realizes an acceleration command, cars 2, 3, 5 drive by the optimal-velocity law,
 car 4 takes the wheel force u4; every force is saturated to ``[-c_d M g, c_a M g]``.
 Inputs are held over each communication step, exactly as a co-simulation master holds them.
+Regenerate the cross-check reference with ``python -m lbsc_fmi.problems.ccc.reference``.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
-from lbsc_fmi.plant.parameters import OUTPUTS, PlantParameters
+from lbsc_fmi.plant import crosscheck
+from lbsc_fmi.plant.reference_base import FloatArray, ReferenceResult, simulate_held_inputs
+from lbsc_fmi.problems.ccc.plant import CARS, INPUTS, MODEL, OUTPUTS, PlantParameters
 
-__all__ = ["ReferenceResult", "plant_outputs", "simulate_reference"]
+__all__ = [
+    "CROSSCHECK",
+    "CROSSCHECK_COLUMNS",
+    "ReferenceResult",
+    "plant_outputs",
+    "simulate_reference",
+]
 
-FloatArray = NDArray[np.float64]
+#: Columns of ``CCCPlant_ref.csv`` after ``time``: the states and the headway.
+CROSSCHECK_COLUMNS = (*(f"p{i}" for i in range(1, 6)), *(f"v{i}" for i in range(1, 6)), "headway")
 
 
 def _forces(par: PlantParameters, p: FloatArray, v: FloatArray, u: FloatArray) -> FloatArray:
@@ -56,13 +63,8 @@ def plant_outputs(par: PlantParameters, state: FloatArray, u: FloatArray) -> Flo
     return np.concatenate([p, v, acc, force, [headway]])
 
 
-@dataclass(frozen=True)
-class ReferenceResult:
-    time: FloatArray  # communication points, n_steps + 1
-    outputs: FloatArray  # (n_steps + 1, len(OUTPUTS)); row k is at time[k] with inputs[k]
-
-    def column(self, name: str) -> FloatArray:
-        return self.outputs[:, OUTPUTS.index(name)]
+def _derivative(par: PlantParameters, x: FloatArray, u: FloatArray) -> FloatArray:
+    return np.concatenate([x[5:], _acceleration(par, x[:5], x[5:], u)])
 
 
 def simulate_reference(
@@ -76,32 +78,28 @@ def simulate_reference(
     """Integrate over ``len(inputs)`` steps; ``inputs[k]`` = (u4, a1_cmd, f_roll, g_dtheta)
     held over ``[k*step, (k+1)*step)``. Outputs at each point use the inputs applying from
     it (the last row reuses the last inputs)."""
-    inputs = np.asarray(inputs, dtype=float)
-    n = len(inputs)
-    time = np.arange(n + 1, dtype=np.float64) * step
-    state = np.array(
-        [
-            par.p0_1,
-            par.p0_2,
-            par.p0_3,
-            par.p0_4,
-            par.p0_5,
-            par.v0_1,
-            par.v0_2,
-            par.v0_3,
-            par.v0_4,
-            par.v0_5,
-        ]
+    positions = [getattr(par, f"p0_{i}") for i in CARS]
+    state = np.array([*positions, *(getattr(par, f"v0_{i}") for i in CARS)])
+    return simulate_held_inputs(
+        lambda x, u: _derivative(par, x, u),
+        lambda x, u: plant_outputs(par, x, u),
+        OUTPUTS,
+        state,
+        inputs,
+        step,
+        rtol=rtol,
+        atol=atol,
     )
-    rows = np.empty((n + 1, len(OUTPUTS)))
-    for k in range(n):
-        u = inputs[k]
-        rows[k] = plant_outputs(par, state, u)
 
-        def rhs(_t: float, x: FloatArray, u: FloatArray = u) -> FloatArray:
-            return np.concatenate([x[5:], _acceleration(par, x[:5], x[5:], u)])
 
-        sol = solve_ivp(rhs, (time[k], time[k + 1]), state, method="DOP853", rtol=rtol, atol=atol)
-        state = sol.y[:, -1]
-    rows[n] = plant_outputs(par, state, inputs[-1])
-    return ReferenceResult(time=time, outputs=rows)
+#: The cross-check case; ``CROSSCHECK.write_reference()`` regenerates ``CCCPlant_ref.csv``.
+CROSSCHECK = crosscheck.CrosscheckCase(
+    MODEL,
+    INPUTS,
+    CROSSCHECK_COLUMNS,
+    lambda inputs, h: simulate_reference(PlantParameters(), inputs, h),
+)
+
+
+if __name__ == "__main__":
+    print(CROSSCHECK.write_reference())
