@@ -1,4 +1,4 @@
-"""``lbsc-fmi``: a thin command line over the library."""
+"""lbsc-fmi: a thin command line over the library."""
 
 from __future__ import annotations
 
@@ -8,72 +8,25 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
 
+from lbsc_fmi.cli_checks import (
+    VersionAction,
+    argument_problems,
+    document,
+    failing_worst_first,
+    main_error,
+)
+from lbsc_fmi.cli_checks import binding_of as _binding
+from lbsc_fmi.cli_checks import controller_of as _controller
+from lbsc_fmi.cli_checks import scenario_of as _scenario
+from lbsc_fmi.cli_fmu import cmd_fmu_build as _cmd_fmu_build
+from lbsc_fmi.cli_fmu import cmd_fmu_info as _cmd_fmu_info
+from lbsc_fmi.cli_fmu import cmd_fmu_path as _cmd_fmu_path
+from lbsc_fmi.cli_fmu import cmd_problems as _cmd_problems
+from lbsc_fmi.cli_replay import cmd_replay as _cmd_replay
 from lbsc_fmi.errors import LbscError
 
-if TYPE_CHECKING:
-    from lbsc_fmi.binding import ProblemBinding
-
 __all__ = ["main"]
-
-
-def _binding(args: argparse.Namespace) -> ProblemBinding:
-    from lbsc_fmi.binding import load_problem
-
-    return load_problem(args.problem)
-
-
-def _scenario(args: argparse.Namespace, binding: ProblemBinding) -> Any:
-    """The ``--scenario`` file, or the problem's built-in scenario."""
-    return binding.load_scenario(args.scenario)
-
-
-def _cmd_problems(args: argparse.Namespace) -> int:
-    from lbsc_fmi.binding import available_problems
-
-    for info in available_problems():
-        print(f"{info.name:<8} {info.title}\n         {info.origin}; FMU: {info.fmu}")
-    print("\nAny command takes --problem NAME or --problem path/to/problem.py")
-    return 0
-
-
-def _cmd_fmu_build(args: argparse.Namespace) -> int:
-    from lbsc_fmi.plant.build import BUILTIN_MODELS, build_fmus
-
-    for model in BUILTIN_MODELS:
-        for version, path in sorted(build_fmus(force=args.force, model=model).items()):
-            print(f"{model} FMI {version}.0: {path}")
-    return 0
-
-
-def _cmd_fmu_path(args: argparse.Namespace) -> int:
-    from lbsc_fmi.binding import plant_fmu
-
-    print(plant_fmu(_binding(args), args.fmi_version))
-    return 0
-
-
-def _cmd_fmu_info(args: argparse.Namespace) -> int:
-    from lbsc_fmi.binding import plant_fmu
-    from lbsc_fmi.plant.build import fmu_variables
-    from lbsc_fmi.plant.fmu import open_fmu
-
-    path = Path(args.path) if args.path else plant_fmu(_binding(args), args.fmi_version)
-    info = open_fmu(path)
-    print(f"{path}\nFMI {info.fmi_version}, model {info.model_identifier}, token {info.token}")
-    print(f"SHA-256 {info.sha256}\n")
-    variables = fmu_variables(path)
-    w = max([14, *(len(v.name) for v in variables)])
-    print(
-        f"{'name':<{w}} {'causality':<10} {'variability':<11} {'unit':<8} {'start':>20}  description"
-    )
-    for v in variables:
-        start = "" if v.start is None else v.start
-        print(
-            f"{v.name:<{w}} {v.causality:<10} {v.variability:<11} {v.unit or '':<8} {start:>20}  {v.description or ''}"
-        )
-    return 0
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
@@ -82,7 +35,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     binding = _binding(args)
     result, summary = simulate(
         _scenario(args, binding),
-        args.controller,
+        _controller(args),
         args.out,
         problem=binding,
         fmi_version=args.fmi_version,
@@ -111,6 +64,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_verify(args: argparse.Namespace) -> int:
     from lbsc_fmi.report import write_campaign_report
+    from lbsc_fmi.report.junit import junit_xml
+    from lbsc_fmi.report.summary import exit_code, overall_verdict
     from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
 
     options = CampaignOptions(
@@ -133,16 +88,18 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     )
     report = run_campaign(options)
     files = write_campaign_report(report, args.out)
+    if args.accept_inconclusive:  # INCONCLUSIVE: <skipped> with its message, not <failure>
+        Path(files["junit"]).write_text(junit_xml(report, accept_inconclusive=True), "utf-8")
     counts = report.counts()
     print(f"{report.title}")
     print(", ".join(f"{k} {v}" for k, v in counts.items()))
     print(
-        f"{'requirement':<12} {'verdict':<13} {'violations':>10} {'n':>5} {'upper bound':>12} {'worst margin':>14}"
+        f"{'requirement':<12} {'verdict':<17} {'violations':>10} {'n':>5} {'upper bound':>12} {'worst margin':>14}"
     )
     for r in report.requirements:
         upper = "n/a" if r.upper_bound is None else f"{r.upper_bound:.4f}"
         worst = "n/a" if r.worst_margin is None else f"{r.worst_margin:.4g} {r.margin_unit}"
-        print(f"{r.id:<12} {r.verdict:<13} {r.violations:>10} {r.n:>5} {upper:>12} {worst:>14}")
+        print(f"{r.id:<12} {r.verdict:<17} {r.violations:>10} {r.n:>5} {upper:>12} {worst:>14}")
     shrunk = [t for t in report.traced if t.reason.startswith("counterexample (shrunk")]
     for case in shrunk:
         o = case.outcome
@@ -152,54 +109,24 @@ def _cmd_verify(args: argparse.Namespace) -> int:
             if o.verdicts.get(k) == "fail" and v is not None
         )
         print(f"\nshrunk counterexample {o.name} ({failing}):\n  {o.replay_command}")
-    failed = [o for o in report.scenarios if o.status == "failed" and o.replay_command]
+    failed = failing_worst_first(report)  # the order of the report's traced cases
     if failed and not shrunk:
         print(
             f"\n{len(failed)} failing scenario(s); replay the first with:\n  {failed[0].replay_command}"
         )
     for note in report.notes:
         print(f"note: {note}")
+    for rid, k, n in report.in_envelope_violations:
+        print(f"in-envelope violation: {rid} {k} of {n}")
+    code = exit_code(report, accept_inconclusive=args.accept_inconclusive)
     print(f"\nwrote {files['html']}, {files['summary']}, {files['junit']}")
-    return 1 if report.failed else 0
-
-
-def _cmd_replay(args: argparse.Namespace) -> int:
-    from lbsc_fmi.verification.campaign import load_replay
-    from lbsc_fmi.verification.catalogue import load_catalogue
-    from lbsc_fmi.verification.evaluate import evaluate
-
-    binding, scenario, controller, failing = load_replay(args.file, args.problem)
-    catalogue = load_catalogue(args.catalogue, binding)
-    outcome, _ = evaluate(
-        scenario,
-        args.controller or controller,
-        catalogue,
-        problem=binding,
-        fmi_version=args.fmi_version,
-    )
-    print(f"{scenario.name}: controller {args.controller or controller}, status {outcome.status}")
-    if outcome.error:
-        print(f"error: {outcome.error}")
-    for violated in outcome.envelope_violations:
-        print(f"outside envelope: {violated}")
-    units = {r.id: r.unit for r in catalogue.requirement}
-    for rid, m in outcome.margins.items():
-        value = "n/a" if m is None else f"{m:.6g} {units[rid]}"
-        mark = " (failed in the campaign)" if rid in failing else ""
-        print(f"  {rid:<12} {outcome.verdicts[rid]:<8} margin {value}{mark}")
-    reproduced = all(outcome.verdicts.get(rid) == "fail" for rid in failing)
-    if failing:
-        print(
-            "reproduced"
-            if reproduced
-            else "NOT reproduced: "
-            + ", ".join(r for r in failing if outcome.verdicts.get(r) != "fail")
-        )
-    return 1 if outcome.status in ("failed", "error") else 0
+    print(f"overall verdict: {overall_verdict(report.requirements)}; exit {code}")
+    return code
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     from lbsc_fmi.experiments import format_phase_table, problem_report
+    from lbsc_fmi.report.claims import claims_summary
 
     binding = _binding(args)
     result = problem_report(
@@ -211,9 +138,24 @@ def _cmd_report(args: argparse.Namespace) -> int:
     print(format_phase_table(result["summaries"]))
     print()
     for claim in result["claims"]:
-        mark = {True: "reproduced", False: "NOT reproduced", None: "figures"}[claim["reproduced"]]
+        mark = {True: "reproduced", False: "NOT reproduced", None: "measured"}[claim["reproduced"]]
         print(f"[{mark}] {claim['claim']}: {claim['evidence']}")
+        if claim.get("reason") and claim["reproduced"] is False:
+            print(f"    why not: {claim['reason']}")
     print(f"\nwrote {result['files']['html']}")
+    if result["claims"]:
+        print(claims_summary(result["claims"]))
+    return 0
+
+
+def _cmd_report_diff(args: argparse.Namespace) -> int:
+    from lbsc_fmi.report.diff import diff_campaigns, format_diff, write_diff
+
+    diff = diff_campaigns(args.old, args.new)
+    print(format_diff(diff))
+    if args.out:
+        files = write_diff(diff, args.out)
+        print(f"\nwrote {files['html']} and {files['text']}")
     return 0
 
 
@@ -233,12 +175,13 @@ def _parser() -> argparse.ArgumentParser:
     from lbsc_fmi.control.base import CONTROLLERS
 
     parser = argparse.ArgumentParser(prog="lbsc-fmi", description=__doc__)
+    parser.add_argument("--version", action=VersionAction)
     sub = parser.add_subparsers(dest="command", required=True)
 
     def problem_arg(p: argparse.ArgumentParser) -> None:
         p.add_argument(
             "--problem",
-            help="a problem name (`lbsc-fmi problems`) or a problem file; default: ccc",
+            help="a problem name (see: lbsc-fmi problems) or a problem file; default: ccc",
         )
 
     fmu = sub.add_parser("fmu", help="build and inspect the plant FMU").add_subparsers(
@@ -262,19 +205,34 @@ def _parser() -> argparse.ArgumentParser:
 
     def scenario_args(p: argparse.ArgumentParser) -> None:
         problem_arg(p)
-        p.add_argument("--scenario", help="scenario TOML file (default: the problem's own)")
+        p.add_argument(
+            "--scenario",
+            help="scenario TOML file, or a replay file (default: the problem's own)",
+        )
         p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
-        p.add_argument("--out", required=True, help="output directory")
+        p.add_argument("--out", required=True, help="output directory (created)")
 
     p = sub.add_parser("simulate", help="one closed-loop episode")
-    p.add_argument("--controller", choices=CONTROLLERS, required=True)
+    p.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        help="the controller to run (required; default with a replay file: the file's)",
+    )
     scenario_args(p)
     p.set_defaults(func=_cmd_simulate)
     p = sub.add_parser("compare", help="all four controllers on the same scenario")
     scenario_args(p)
     p.set_defaults(func=_cmd_compare)
 
-    p = sub.add_parser("verify", help="a verification campaign with an HTML compliance report")
+    p = sub.add_parser(
+        "verify",
+        help="a verification campaign with an HTML compliance report",
+        epilog="exit codes: 0 every applicable requirement PASSed; 1 a requirement FAILed or "
+        "an in-envelope violation was found (whatever the statistical verdict); 2 usage or "
+        "configuration error; 3 none failed but some verdict is INCONCLUSIVE (statistical) or "
+        "NO COUNTEREXAMPLE (search): 0 instead with --accept-inconclusive. N/A requirements "
+        "(applying to no run of the controller) do not count.",
+    )
     p.add_argument("--controller", choices=CONTROLLERS, required=True)
     p.add_argument("--mode", choices=("search", "statistical"), default="statistical")
     p.add_argument(
@@ -283,38 +241,89 @@ def _parser() -> argparse.ArgumentParser:
         help="scenarios (statistical) or examples (search); default: campaign file",
     )
     p.add_argument(
-        "--workers", type=int, default=os.cpu_count() or 1, help="local worker processes"
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="local worker processes (default: one per CPU, here %(default)s)",
     )
-    p.add_argument("--scheduler", help="address of a Dask scheduler to run on instead")
+    p.add_argument(
+        "--scheduler", help="address of a Dask scheduler to run on (default: local workers)"
+    )
     problem_arg(p)
     p.add_argument("--campaign", help="campaign file (default: the problem's)")
     p.add_argument("--catalogue", help="requirement catalogue (default: the problem's)")
-    p.add_argument("--seed", type=int, help="override the campaign's seed")
-    p.add_argument("--duration", type=float, help="override the episode length [s] (quick runs)")
+    p.add_argument(
+        "--seed", type=int, help="override the campaign's seed (default: the campaign file's)"
+    )
+    p.add_argument(
+        "--duration",
+        type=float,
+        help="override the episode length [s] (quick runs; default: the campaign's)",
+    )
     p.add_argument("--database", help="hypothesis example database (default: .lbsc-fmi/hypothesis)")
     p.add_argument("--no-compare", action="store_true", help="skip the four-controller comparison")
     p.add_argument("--fresh", action="store_true", help="discard stored results in --out first")
     p.add_argument("--no-progress", action="store_true")
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
-    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument(
+        "--accept-inconclusive",
+        action="store_true",
+        help="exit 0 (not 3) when nothing fails but some verdict is INCONCLUSIVE or "
+        "NO COUNTEREXAMPLE; junit.xml then skips them with their message",
+    )
+    p.add_argument("--out", required=True, help="output directory (created)")
     p.set_defaults(func=_cmd_verify)
 
     p = sub.add_parser("replay", help="re-run one counterexample and print its margins")
-    p.add_argument("file", help="a replay file written by `lbsc-fmi verify`")
-    p.add_argument("--controller", choices=CONTROLLERS, help="override the file's controller")
-    p.add_argument("--problem", help="override the file's problem (a name or a problem file)")
+    p.add_argument("file", help="a replay file written by lbsc-fmi verify")
+    p.add_argument(
+        "--out",
+        help="also write trajectory.csv and case.html (its plots, margins) there; default: none",
+    )
+    p.add_argument(
+        "--controller",
+        choices=CONTROLLERS,
+        help="override the file's controller (default: the file's)",
+    )
+    p.add_argument(
+        "--problem",
+        help="override the file's problem (a name or a problem file; default: the file's)",
+    )
     p.add_argument("--catalogue", help="requirement catalogue (default: the problem's)")
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
     p.set_defaults(func=_cmd_replay)
 
-    p = sub.add_parser("report", help="the reproduction report of a problem's scenario")
+    p = sub.add_parser(
+        "report",
+        help="the reproduction report of a problem's scenario; "
+        "`report diff OLD NEW`: what changed between two campaigns",
+    )
     p.add_argument(
         "--paper",
         action="store_true",
         help="the problem's built-in scenario (the default; for ccc, the paper's)",
     )
-    scenario_args(p)
-    p.set_defaults(func=_cmd_report)
+    problem_arg(p)
+    p.add_argument("--scenario", help="scenario TOML file (default: the problem's own)")
+    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
+    p.add_argument("--out", help="output directory (required, but for `report diff`)")
+
+    def report_paper(args: argparse.Namespace, parser: argparse.ArgumentParser = p) -> int:
+        if not args.out:  # required here, not in `report diff`
+            parser.error("the following arguments are required: --out")
+        return _cmd_report(args)
+
+    p.set_defaults(func=report_paper)
+    d = p.add_subparsers(dest="report_command", metavar="diff").add_parser(
+        "diff",
+        help="what changed between two campaign outputs (their summary.json)",
+        description="Verdict changes per requirement, new and vanished counterexamples, the "
+        "shift of each worst margin and upper bound, provenance differences.",
+    )
+    d.add_argument("old", help="the earlier campaign's --out directory")
+    d.add_argument("new", help="the later campaign's --out directory")
+    d.add_argument("--out", help="also write DIR/diff.html and DIR/diff.txt")
+    d.set_defaults(func=_cmd_report_diff)
 
     p = sub.add_parser("bench", help="speed figures (run on demand)")
     p.add_argument("target", choices=("plant", "controller", "campaign", "qp", "gp"))
@@ -322,17 +331,32 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="one JSON line")
     p.add_argument("--repeats", type=int, default=5)
     p.set_defaults(func=_cmd_bench)
+    document(parser)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    func: Callable[[argparse.Namespace], int] = args.func
     try:
-        return func(args)
+        try:
+            args = _parser().parse_args(argv)
+        finally:
+            sys.stdout.flush()  # --help or --version into a closed pipe
+        func: Callable[[argparse.Namespace], int] = args.func
+        problems = argument_problems(args)
+        if problems:
+            return main_error("; ".join(problems))
+        code = func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not at exit
+        return code
+    except BrokenPipeError:
+        # the reader went away (| head): stop quietly, and let nothing flush at exit
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141  # 128 + SIGPIPE, what a shell reports for a writer killed by it
     except LbscError as exc:
-        print(f"lbsc-fmi: error: {exc}", file=sys.stderr)
-        return 2
+        return main_error(str(exc))
+    except OSError as exc:  # a file the user named or a disk: no traceback, the reason
+        return main_error(f"{exc.strerror or exc}" + (f": {exc.filename}" if exc.filename else ""))
     except KeyboardInterrupt:
         print("lbsc-fmi: interrupted", file=sys.stderr)
         return 130

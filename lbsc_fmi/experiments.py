@@ -129,6 +129,7 @@ def problem_report(
     prov = provenance(
         seeds={"gpas": scenario.design.gpas.seed, "sensors": scenario.sensors.seed},
         fmi_version=fmi_version,
+        problem=binding,
     )
     prov["problem"] = binding.name
     prov["scenario"] = scenario.name

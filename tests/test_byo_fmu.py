@@ -122,15 +122,16 @@ def test_verify_and_replay(tmp_path, problem, capsys):
     out = tmp_path / "verify"
     code, printed, _ = _run(
         capsys, "verify", "--problem", problem, "--controller", "lbsc", "--examples", "4",
-        "--duration", "10", "--workers", "2", "--no-progress", "--out", str(out),
+        "--duration", "10", "--workers", "2", "--no-progress", "--accept-inconclusive",
+        "--out", str(out),
     )  # fmt: skip
-    assert code == 0, printed
+    assert code == 0, printed  # 4 scenarios show no target: INCONCLUSIVE, accepted
     for name in ("report.html", "summary.json", "junit.xml"):
         assert (out / name).is_file()
     summary = json.loads((out / "summary.json").read_text())
     verdicts = {r["id"]: r["verdict"] for r in summary["requirements"]}
     assert set(verdicts) == {"SAF-PIER", "STB-CLF", "INP-BOUNDS", "RT-SOLVED", "GP-COV"}
-    assert set(verdicts.values()) <= {"PASS", "INCONCLUSIVE"}
+    assert set(verdicts.values()) <= {"PASS", "INCONCLUSIVE", "N/A"}
     assert summary["scenarios"]["total"] == 4 and summary["scenarios"]["errors"] == 0
     assert summary["verdict"] in ("PASS", "INCONCLUSIVE")
     assert ET.parse(out / "junit.xml").getroot().iter("testcase")

@@ -98,11 +98,14 @@ def test_weakened_controller_fails_search_with_shrunk_replayable_counterexample(
     junit = ET.parse(out / "junit.xml").getroot()
     suite = junit if junit.tag == "testsuite" else junit.find("testsuite")
     failed = {
-        tc.get("name").split(":")[0]
+        tc.get("name").split(":")[0]: tc.find("failure").get("type")
         for tc in suite.iter("testcase")
         if tc.find("failure") is not None
     }
-    assert failed == {rid for rid, v in verdicts.items() if v == "FAIL"}
+    # search is falsification: FAIL or NO COUNTEREXAMPLE (a <failure> unless accepted), N/A
+    assert "PASS" not in verdicts.values()
+    assert failed == {rid: v for rid, v in verdicts.items() if v != "N/A"}
+    assert summary["verdict"] == "FAIL" and summary["exit_code"] == 1
 
 
 def _deterministic_catalogue(tmp_path: Path) -> Path:
@@ -135,7 +138,7 @@ def test_statistical_campaign_resumes_after_kill_9(tmp_path):
         str(_deterministic_catalogue(tmp_path)),
     ]
     reference = tmp_path / "reference"
-    assert _cli(*args, "--out", str(reference)).returncode in (0, 1)
+    assert _cli(*args, "--out", str(reference)).returncode in (0, 1, 3)  # 3: INCONCLUSIVE
     interrupted = tmp_path / "interrupted"
     proc = subprocess.Popen(
         [*CLI, *args, "--out", str(interrupted)],
@@ -160,7 +163,7 @@ def test_statistical_campaign_resumes_after_kill_9(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     assert 3 <= stored < 10
-    assert _cli(*args, "--out", str(interrupted)).returncode in (0, 1)
+    assert _cli(*args, "--out", str(interrupted)).returncode in (0, 1, 3)  # 3: INCONCLUSIVE
     assert _counts(interrupted) == _counts(reference)
     with sqlite3.connect(store) as db:
         rows = db.execute("SELECT key, COUNT(*) FROM outcomes GROUP BY key").fetchall()

@@ -65,6 +65,23 @@ def test_cache_location(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None
     assert build.cache_dir() == tmp_path / "home" / ".cache" / "lbsc-fmi"
 
 
+# SHA-256 of headers/ in github.com/modelica/fmi-standard at tag v2.0.1 (CRLF stored as LF) and
+# v3.0.1: the bundled headers are the standard's, unmodified (FMIN_FUNCTION_PREFIX included).
+OFFICIAL_FMI_HEADERS = {
+    "fmi2Functions.h": "5315e320046c976b3977bc14eb7e2cb58711fa296e4bdf88ddd2c9c82e2a9958",
+    "fmi2FunctionTypes.h": "756da446057a5a6dec47a5938e099ba3a9b1882326672b393c6f7dd8571e3456",
+    "fmi2TypesPlatform.h": "50a180641623f47f2e48fc445707549ce4ec2e27358e2451a2dad5b6dfc55287",
+    "fmi3Functions.h": "6367e9f7895848ed8d06c8a9b7f77e72d9f3eae102f64c313d51c10049b720ee",
+    "fmi3FunctionTypes.h": "77bb086dbf9b9123f75edc2a90a0f27fb5c32f913ab3f9b69fe2e2cbc2448b24",
+    "fmi3PlatformTypes.h": "19ea19ae07cdab582931fc1a545d9aeef3d5066da131ee96a7e393e72164fa30",
+}
+
+
+def test_bundled_fmi_headers_are_the_official_ones() -> None:
+    headers = fmu_sources_dir() / "third_party" / "fmi"
+    assert {p.name: _sha256(p) for p in headers.glob("*.h")} == OFFICIAL_FMI_HEADERS
+
+
 def test_platform_names_match_fmpy() -> None:
     import fmpy
 

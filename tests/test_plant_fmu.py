@@ -12,13 +12,16 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import re
 import shutil
 import subprocess
 import sys
 import zipfile
+import zlib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -258,6 +261,75 @@ def test_packed_sources_are_warning_free_c99(fmu: Path, version: int, tmp_path: 
     assert result.returncode == 0, result.stderr
 
 
+def _packed_source_files(unzipped: Path, version: int) -> list[str]:
+    """The C files to compile, as the FMU itself lists them: ``<SourceFiles>`` of the model
+    description (FMI 2.0), ``sources/buildDescription.xml`` (FMI 3.0)."""
+    if version == 2:
+        md = ElementTree.parse(unzipped / "modelDescription.xml")
+        return [e.attrib["name"] for e in md.iterfind("CoSimulation/SourceFiles/File")]
+    build = ElementTree.parse(unzipped / "sources" / "buildDescription.xml")
+    return [e.attrib["name"] for e in build.iter("SourceFile")]
+
+
+def _global_fmi_functions(files: list[Path], version: int, dynamic: bool = False) -> set[str]:
+    """The defined global functions named ``[prefix]fmiN...`` in objects (``nm -g``) or the
+    dynamic symbol table of a shared library (``nm -D``)."""
+    flag = "-D" if dynamic else "-g"
+    listing = subprocess.run(
+        ["nm", flag, "--defined-only", *map(str, files)], capture_output=True, text=True,
+        check=True,
+    ).stdout  # fmt: skip
+    name = re.compile(rf"\w*fmi{version}[A-Z]\w*")
+    return {
+        parts[2]
+        for parts in (line.split() for line in listing.splitlines())
+        if len(parts) == 3 and parts[1] == "T" and name.fullmatch(parts[2])
+    }
+
+
+@each_case
+@each_version
+def test_packed_sources_honour_the_function_prefix(
+    fmu: Path, case: PlantCase, version: int, tmp_path: Path
+) -> None:
+    """The official headers' FMIN_FUNCTION_PREFIX: a static-linking build of the packed sources
+    with ``-DFMIN_FUNCTION_PREFIX=MyModel_`` defines only ``MyModel_fmiN...`` functions, one
+    for each standard name the unprefixed build (and the shipped binary) exports."""
+    cc = os.environ.get("CC", "cc")
+    if shutil.which(cc.split()[0]) is None or shutil.which("nm") is None:
+        pytest.skip("no C compiler or nm")
+    unzipped = tmp_path / "unzipped"
+    extract(str(fmu), unzipdir=str(unzipped))
+    sources = unzipped / "sources"
+    files = _packed_source_files(unzipped, version)
+    assert files == ["model.c", "fmu_core.c", f"fmi{version}Functions.c"]
+    symbols = {}
+    for prefix in ("", "MyModel_"):
+        out = tmp_path / (prefix or "bare")
+        out.mkdir()
+        define = [f"-DFMI{version}_FUNCTION_PREFIX={prefix}"] if prefix else []
+        objects = []
+        for name in files:
+            objects.append(out / (Path(name).stem + ".o"))
+            command = [
+                *cc.split(), "-std=c99", "-O2", "-fPIC", "-fvisibility=hidden", "-Wall",
+                "-Wextra", "-Wpedantic", "-Werror", "-I.", *define, "-c", name,
+                "-o", str(objects[-1]),
+            ]  # fmt: skip
+            result = subprocess.run(
+                command, cwd=sources, capture_output=True, text=True, check=False
+            )
+            assert result.returncode == 0, result.stderr
+        symbols[prefix] = _global_fmi_functions(objects, version)
+    bare, prefixed = symbols[""], symbols["MyModel_"]
+    assert {f"fmi{version}DoStep", f"fmi{version}GetDirectionalDerivative"} <= bare
+    assert all(name.startswith(f"fmi{version}") for name in bare)
+    assert f"MyModel_fmi{version}DoStep" in prefixed
+    assert prefixed == {"MyModel_" + name for name in bare}  # no bare fmiN name left
+    shipped = next((unzipped / "binaries").glob(f"*/{case.model}.*"))
+    assert _global_fmi_functions([shipped], version, dynamic=True) == bare
+
+
 # ------------------------------------------------------------------------------------------
 # 3. Model exchange vs co-simulation, declared dependencies
 # ------------------------------------------------------------------------------------------
@@ -467,6 +539,69 @@ def test_fmu_state_get_set_and_serialize(fmu: Path, case: PlantCase, version: in
     other.fmu.freeFMUState(fresh)
     plant.free()
     other.free()
+
+
+# Each byte XOR 0xFF, and each of its 8 single-bit flips.
+_CORRUPTIONS = (0xFF, *(1 << bit for bit in range(8)))
+
+
+def _with_crc(payload: bytes) -> bytes:
+    """A serialized state with a valid trailer: the CRC-32 (zlib's) of the payload, LE."""
+    return payload + zlib.crc32(payload).to_bytes(4, "little")
+
+
+@each_case
+@each_version
+def test_every_corrupted_byte_of_a_serialized_state_is_refused(
+    fmu: Path, case: PlantCase, version: int
+) -> None:
+    plant = Plant(fmu, version)
+    plant.initialize()
+    run_steps(case, plant, 0.0, 250)  # to t = 5
+    if version == 2:
+        serialize, deserialize = plant.fmu.serializeFMUstate, plant.fmu.deSerializeFMUstate
+    else:
+        serialize, deserialize = plant.fmu.serializeFMUState, plant.fmu.deserializeFMUState
+    state = plant.fmu.getFMUState()
+    blob = serialize(state)
+    reference = run_steps(case, plant, 5.0, 250)
+    # The trailer is the CRC-32 of everything before it (zlib.crc32 verifies a state).
+    assert blob == _with_crc(blob[:-4])
+
+    refused = 0
+    for i in range(len(blob)):
+        for mask in _CORRUPTIONS:
+            corrupt = bytearray(blob)
+            corrupt[i] ^= mask
+            plant.messages.clear()
+            with pytest.raises(FMICallException):
+                deserialize(bytes(corrupt))
+            assert "the state is corrupt (CRC-32 mismatch" in plant.errors(), (i, mask)
+            refused += 1
+    assert refused == len(_CORRUPTIONS) * len(blob)
+
+    # Behind the CRC the header and value checks still hold (a CRC is no signature).
+    magic = case.model.encode() + b"-state"
+    assert blob.startswith(magic)
+    token_at = 24  # after magic[16], layout, model_size
+    checks = {
+        "not a " + case.model + " FMU state": b"Z" + blob[1:-4],
+        "instantiation token mismatch": blob[:token_at] + b"0" + blob[token_at + 1 : -4],
+    }
+    for message, payload in checks.items():
+        plant.messages.clear()
+        with pytest.raises(FMICallException):
+            deserialize(_with_crc(payload))
+        assert message in plant.errors()
+
+    # The intact state still round-trips exactly; the run from it continues bit-identically.
+    restored = deserialize(blob)
+    assert serialize(restored) == blob
+    plant.fmu.setFMUState(restored)
+    np.testing.assert_array_equal(run_steps(case, plant, 5.0, 250), reference)
+    plant.fmu.freeFMUState(state)
+    plant.fmu.freeFMUState(restored)
+    plant.free()
 
 
 # ------------------------------------------------------------------------------------------

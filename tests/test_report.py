@@ -488,10 +488,11 @@ def test_summary_and_junit_agree_with_html(campaign: CampaignReport, tmp_path: P
     junit_verdicts = {}
     for case in suite.iter("testcase"):
         rid = case.get("name", "").split(":")[0]
+        failure = case.find("failure")  # its type: FAIL or INCONCLUSIVE (not accepted)
         kind = (
-            "FAIL"
-            if case.find("failure") is not None
-            else ("INCONCLUSIVE" if case.find("skipped") is not None else "PASS")
+            failure.get("type")
+            if failure is not None
+            else ("N/A" if case.find("skipped") is not None else "PASS")
         )
         junit_verdicts[rid] = kind
         assert case.get("classname") == "requirements"
@@ -502,8 +503,10 @@ def test_summary_and_junit_agree_with_html(campaign: CampaignReport, tmp_path: P
     assert suite.tag == "testsuite"
     assert suite.get("name") == "lbsc-fmi verification: LBSC"
     assert int(suite.get("tests", "-1")) == len(verdicts)
-    assert int(suite.get("failures", "-1")) == verdicts.count("FAIL")
-    assert int(suite.get("skipped", "-1")) == verdicts.count("INCONCLUSIVE")
+    assert int(suite.get("failures", "-1")) == verdicts.count("FAIL") + verdicts.count(
+        "INCONCLUSIVE"
+    )
+    assert int(suite.get("skipped", "-1")) == verdicts.count("N/A")
     assert summary["verdict"] == "FAIL"
     assert summary["scenarios"] == campaign.counts()
     failure = next(c for c in suite.iter("testcase") if c.find("failure") is not None)
@@ -719,7 +722,8 @@ def test_nice_ticks_random_ranges() -> None:
 
 def test_report_sizes(campaign_html: str, paper_html: str) -> None:
     svgs = re.findall(r"<svg.*?</svg>", campaign_html, flags=re.S)
-    assert len(svgs) == 3 * 6 - 1  # headway, v4, u4, V, two GP channels; one skipped
+    # headway and its zoom around the violation, v4, u4, V, two GP channels; one skipped
+    assert len(svgs) == 3 * 7 - 1
     assert max(len(s) for s in svgs) < 100_000
     assert len(campaign_html) < 1_500_000
     assert len(paper_html) < 1_500_000

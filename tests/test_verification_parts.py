@@ -10,6 +10,7 @@ import pytest
 from scipy.stats import binomtest
 
 from lbsc_fmi import ConfigError
+from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.problems.ccc import CccProblem, binding, paper_scenario
 from lbsc_fmi.problems.ccc.generator import CccGenerator, ScenarioSpace, draw_scenario
@@ -17,7 +18,7 @@ from lbsc_fmi.scenario import Fault, Sensors
 from lbsc_fmi.verification import monitors
 from lbsc_fmi.verification.catalogue import catalogue_from_dict, load_catalogue
 from lbsc_fmi.verification.envelope import EnvelopeContext, check_kinds
-from lbsc_fmi.verification.stats import clopper_pearson, verdict
+from lbsc_fmi.verification.stats import clopper_pearson, scenarios_to_pass, verdict
 from lbsc_fmi.verification.strategies import HypothesisDraw, NumpyDraw
 from lbsc_fmi.verification.strategies import sample_scenario as _sample
 
@@ -144,10 +145,65 @@ def test_verdict_rule():
     assert verdict(1, 200, 0.02, 0.95, "statistical")[0] == "INCONCLUSIVE"
     assert verdict(20, 200, 0.02, 0.95, "statistical")[0] == "FAIL"
     assert verdict(0, 10, 0.02, 0.95, "statistical")[0] == "INCONCLUSIVE"
-    assert verdict(1, 500, 0.0, 0.95, "statistical")[0] == "FAIL"
     assert verdict(0, 0, 0.02, 0.95, "statistical")[0] == "INCONCLUSIVE"
+    # zero tolerance: one violation in 500 fails, although [lower, upper] contains 1 %
+    assert verdict(1, 500, 0.01, 0.95, "statistical")[0] == "INCONCLUSIVE"
+    assert verdict(1, 500, 0.01, 0.95, "statistical", zero_tolerance=True)[0] == "FAIL"
+    # ... and PASSes only when the claimed bound is shown: not with 2 or 20 clean runs
+    for n in (2, 20, 367):
+        assert verdict(0, n, 0.01, 0.95, "statistical", zero_tolerance=True)[0] == "INCONCLUSIVE"
+    assert verdict(0, 368, 0.01, 0.95, "statistical", zero_tolerance=True)[0] == "PASS"
+    # applies to no in-envelope run: N/A (in either mode)
+    assert verdict(0, 0, 0.02, 0.95, "statistical", not_applicable=5)[0] == "N/A"
+    assert verdict(0, 0, 0.02, 0.95, "search", not_applicable=5)[0] == "N/A"
+    # search is falsification: FAIL or NO COUNTEREXAMPLE, never PASS
     assert verdict(1, 30, 0.02, 0.95, "search")[0] == "FAIL"
-    assert verdict(0, 30, 0.02, 0.95, "search")[0] == "PASS"
+    label, why = verdict(0, 30, 0.02, 0.95, "search", worst_margin=0.25, unit="m")
+    assert label == "NO COUNTEREXAMPLE" and "30" in why and "closest margin 0.25 m" in why
+    assert all(verdict(0, n, 1e-3, 0.95, "search")[0] != "PASS" for n in (1, 10_000))
+
+
+def test_inconclusive_says_how_many_more_scenarios_would_pass():
+    label, why = verdict(0, 100, 0.02, 0.95, "statistical")
+    assert label == "INCONCLUSIVE" and "83 more violation-free" in why and "n = 183" in why
+    label, why = verdict(3, 285, 0.02, 0.95, "statistical")
+    assert label == "INCONCLUSIVE" and f"{scenarios_to_pass(3, 0.02, 0.95) - 285} more" in why
+
+
+@pytest.mark.parametrize("k", [0, 1, 2, 3, 7, 20])
+@pytest.mark.parametrize("target", [0.5, 0.1, 0.02, 0.01, 0.001])
+@pytest.mark.parametrize("confidence", [0.9, 0.95, 0.99])
+def test_scenarios_to_pass_is_the_smallest_n_against_scipy(k, target, confidence):
+    n = scenarios_to_pass(k, target, confidence)
+    assert n is not None and n > k
+
+    def upper(m: int) -> float:
+        return binomtest(k, m).proportion_ci(confidence_level=confidence, method="exact").high
+
+    assert upper(n) <= target < upper(n - 1)
+    if k == 0:  # closed form: (1 - target)^n <= alpha / 2
+        alpha = 1 - confidence
+        assert n == math.ceil(math.log(alpha / 2) / math.log(1 - target) - 1e-9)
+
+
+def test_scenarios_to_pass_of_a_zero_target_is_none():
+    assert scenarios_to_pass(0, 0.0, 0.95) is None
+
+
+def test_a_zero_target_is_refused_with_the_way_out():
+    data = _catalogue_data()
+    _req(data, "INP-BOUNDS")["target"] = 0.0
+    with pytest.raises(ConfigError, match=r"INP-BOUNDS.*target"):
+        catalogue_from_dict(data, CCC)
+
+
+def test_every_must_hold_requirement_is_zero_tolerance_with_a_rationale():
+    for name in ("ccc", "acc"):
+        catalogue = load_catalogue(None, load_problem(name))
+        by_id = {r.id: r for r in catalogue.requirement}
+        for rid in ("INP-BOUNDS", "RT-SOLVED", "RT-BUDGET"):
+            assert by_id[rid].zero_tolerance and 0 < by_id[rid].target <= 0.02
+        assert all(r.rationale for r in catalogue.requirement)
 
 
 # -- envelope ----------------------------------------------------------------------------------

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from lbsc_fmi.report._svg_base import GRID, INK, SMALL, Frame, coord, text
+from lbsc_fmi.report._units import pretty_axis
 from lbsc_fmi.report.ticks import format_ticks
 
 __all__ = ["BOTTOM", "TITLE_H", "title_text", "x_axis", "y_axis"]
@@ -29,7 +30,13 @@ def y_axis(frame: Frame, ticks: Sequence[float], label: str) -> list[str]:
         out.append(text(frame.left - 5, ty + 4, lab, size=SMALL, anchor="end"))
     cy = frame.top + frame.height / 2
     out.append(
-        text(14, cy, label, anchor="middle", extra=f' transform="rotate(-90 14 {coord(cy)})"')
+        text(
+            14,
+            cy,
+            pretty_axis(label),
+            anchor="middle",
+            extra=f' transform="rotate(-90 14 {coord(cy)})"',
+        )
     )
     return out
 

@@ -18,10 +18,13 @@ __all__ = [
     "PALETTE",
     "REF",
     "SMALL",
+    "UNSAFE",
+    "WIDTH",
     "Frame",
     "LegendItem",
     "coord",
     "legend",
+    "marker_glyph",
     "points",
     "style",
     "svg_open",
@@ -46,6 +49,8 @@ FONT = 13.0
 SMALL = 12.0
 MIN_LEFT = 78.0
 MIN_RIGHT = 84.0
+WIDTH = 960.0  # viewBox width of every plot: drawn across the page at about 1:1
+UNSAFE = "#B00000"  # unsafe regions, violation intervals and the worst-margin marker
 
 
 def style(index: int) -> tuple[str, str]:
@@ -87,7 +92,7 @@ def svg_open(width: float, height: float, title: str) -> list[str]:
 class LegendItem:
     label: str
     style: int
-    kind: str  # "line" | "band" | "bar"
+    kind: str  # "line" | "band" | "bar" | "region" | "interval" | "marker"
 
 
 def legend(
@@ -120,6 +125,18 @@ def legend(
                 f'<rect x="{coord(x)}" y="{coord(y - 10)}" width="22" height="11" fill="{colour}" '
                 f'fill-opacity="0.22" stroke="{colour}" stroke-width="0.8"/>'
             )
+        elif item.kind == "region":
+            parts.append(
+                f'<rect x="{coord(x)}" y="{coord(y - 10)}" width="22" height="11" '
+                f'fill="{UNSAFE}" fill-opacity="0.12" stroke="{UNSAFE}" stroke-width="0.8" '
+                f'stroke-dasharray="2 1"/>'
+            )
+        elif item.kind == "interval":
+            parts.append(
+                f'<rect x="{coord(x)}" y="{coord(y - 7)}" width="22" height="5" fill="{UNSAFE}"/>'
+            )
+        elif item.kind == "marker":
+            parts.append(marker_glyph(x + 11, y - 4))
         else:
             fill = f"url(#{pattern_ids[item.style]})" if pattern_ids else colour
             parts.append(
@@ -129,6 +146,16 @@ def legend(
         parts.append(text(x + 26, y, item.label, size=SMALL))
         x += w
     return parts, y - top + 6
+
+
+def marker_glyph(cx: float, cy: float) -> str:
+    """The worst-margin marker: a ring with a cross, readable in grey print."""
+    return (
+        f'<g stroke="{UNSAFE}" stroke-width="1.6" fill="none">'
+        f'<circle cx="{coord(cx)}" cy="{coord(cy)}" r="5"/>'
+        f'<path d="M{coord(cx - 8)} {coord(cy)}H{coord(cx + 8)}M{coord(cx)} {coord(cy - 8)}'
+        f'V{coord(cy + 8)}"/></g>'
+    )
 
 
 def points(px: FloatArray, py: FloatArray) -> str:

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 from typing import Any
 from urllib.parse import quote, urlsplit
 
+from lbsc_fmi.report._units import pretty_unit
 from lbsc_fmi.report.figures import (
     Figure,
     bound_lines,
@@ -18,6 +19,7 @@ from lbsc_fmi.report.figures import (
     signal_figure,
 )
 from lbsc_fmi.report.paper import mae_label
+from lbsc_fmi.report.safety import safety_figures
 from lbsc_fmi.report.summary import overall_verdict, verdict_line
 from lbsc_fmi.verification.results import (
     CampaignReport,
@@ -38,6 +40,10 @@ class MarginRow:
     margin: float | None
     unit: str
     verdict: str
+
+    @property
+    def unit_text(self) -> str:
+        return pretty_unit(self.unit, "(fraction)")
 
 
 @dataclass(frozen=True)
@@ -95,22 +101,32 @@ def _margin_rows(outcome: ScenarioOutcome, reqs: dict[str, RequirementResult]) -
 
 
 def _trace_figures(
-    case: TracedCase, controller: str, channel_labels: dict[str, str]
+    case: TracedCase,
+    controller: str,
+    channel_labels: dict[str, str],
+    safety: set[str] | None = None,
+    units: dict[str, str] | None = None,
 ) -> list[Figure]:
+    """The case's plots: each safety quantity with its worst margin marked (and zoomed when
+    small), then the others (``safety``: their columns; None: the first plot, as the layout
+    orders them); ``units``: column -> unit for axes the layout gave none."""
+    safety = safety or set()
+    units = units or {}
     cols = case.columns
     spans = phase_spans(case.outcome.scenario.get("phases") or [])
     runs = {case.outcome.controller or controller: cols}
-    figures = [
-        signal_figure(
-            spec.title,
-            runs,
-            spec.column,
-            spec.axis,
-            hlines=bound_lines(spec.lines, [(label, label) for label in spec.lines]),
-            spans=spans,
+    figures: list[Figure] = []
+    for k, spec in enumerate(case.plots):
+        axis = spec.axis
+        if "[" not in axis and spec.column in units:
+            axis = f"{axis} [{units[spec.column]}]"
+        if spec.column in safety or (not safety and k == 0):
+            figures += safety_figures(spec.title, runs, spec.column, axis, spec.lines, spans=spans)
+            continue
+        hlines = bound_lines(spec.lines, [(label, label) for label in spec.lines])
+        figures.append(
+            signal_figure(spec.title, runs, spec.column, axis, hlines=hlines, spans=spans)
         )
-        for spec in case.plots
-    ]
     c = case.c_delta if math.isfinite(case.c_delta) else None
     for channel in gp_channels(cols):
         label = channel_labels.get(channel, channel)
@@ -153,6 +169,12 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
     """Everything ``campaign.html`` renders."""
     reqs = {r.id: r for r in report.requirements}
     labels = dict(report.layout.channel_labels) if report.layout else {}
+    safety = {s.column for s in report.layout.safety} if report.layout else set()
+    # The CLF has no unit in the layout; its decay requirement's margin is in V's unit.
+    units = {}
+    for r in report.requirements:
+        if report.layout and r.monitor == "clf_decay" and r.margin_unit:
+            units[report.layout.clf.column] = r.margin_unit
     traced = [
         TracedView(
             number=i,
@@ -160,7 +182,7 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
             outcome=case.outcome,
             margins=_margin_rows(case.outcome, reqs),
             replay_href=relative_href(case.outcome.replay_file),
-            figures=_trace_figures(case, report.controller, labels),
+            figures=_trace_figures(case, report.controller, labels, safety, units),
         )
         for i, case in enumerate(report.traced, start=1)
     ]

@@ -15,9 +15,10 @@ from markupsafe import Markup
 
 from lbsc_fmi._files import atomic_write_text
 from lbsc_fmi.binding.analysis import AnalysisSection
-from lbsc_fmi.binding.layout import ReportLayout
+from lbsc_fmi.binding.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report._json import dumps
 from lbsc_fmi.report._text import clean_text
+from lbsc_fmi.report._units import pretty_unit
 from lbsc_fmi.report.campaign import campaign_context
 from lbsc_fmi.report.junit import junit_xml
 from lbsc_fmi.report.paper import PaperRun, paper_context, paper_summary
@@ -49,7 +50,45 @@ def _pct(value: float | None) -> str:
 
 def _margin(value: float | None, unit: str = "") -> str:
     text = format_number(value)
+    unit = pretty_unit(unit, "(fraction)")
     return f"{text} {unit}".strip() if value is not None and math.isfinite(value) else text
+
+
+_KEY_NAMES = {
+    "mae": "MAE",
+    "sha256": "SHA-256",
+    "catalogue_sha256": "catalogue SHA-256",
+    "fmi_version": "FMI version",
+    "fmu": "FMU",
+    "date_utc": "date (UTC)",
+    "cpus": "CPUs",
+    "gp": "GP",
+    "gp_coverage": "GP coverage",
+    "qp_time_us": "QP time [\u00b5s]",
+    "step_time_us": "control step time [\u00b5s]",
+    "c_delta": "c_\u03b4 (GP band width in \u03c3)",
+    "v_d": "v_d (desired speed)",
+    "p99": "99th percentile",
+    "lbsc-fmi": "lbsc-fmi",
+}
+_KEY_UNITS = (("_us", "\u00b5s"), ("_ms", "ms"), ("_s", "s"), ("_mps", "m/s"), ("_m", "m"))
+
+
+def _key_name(key: Any) -> str:
+    """A readable name for a data key: ``safety_violation_steps`` -> ``safety violation
+    steps``, ``wall_time_s`` -> ``wall time [s]``; names with no underscore stay as they are
+    (they are symbols: FMU variable names such as ``v`` or ``F_w``)."""
+    name = str(key)
+    if name in _KEY_NAMES:
+        return _KEY_NAMES[name]
+    if "_" not in name:
+        return name
+    for suffix, unit in _KEY_UNITS:
+        if name.endswith(suffix) and len(name) > len(suffix):
+            return f"{name[: -len(suffix)].replace('_', ' ')} [{unit}]"
+    if name.startswith(("min_", "max_")):
+        return name  # a range of a recorded column: its identifier is the name
+    return name.replace("_", " ")
 
 
 def _general(value: float | None) -> str:
@@ -65,9 +104,9 @@ def _slug(value: str) -> str:
 
 def _scalar(value: Any) -> str:
     if value is None:
-        return "null"
+        return "not recorded"
     if isinstance(value, bool):
-        return "true" if value else "false"
+        return "yes" if value else "no"
     if isinstance(value, float):
         return repr(value) if math.isfinite(value) else format_number(value)
     return str(value)
@@ -77,6 +116,28 @@ def _is_scalar_list(value: Any) -> bool:
     return isinstance(value, list | tuple) and all(
         not isinstance(v, Mapping | list | tuple) for v in value
     )
+
+
+_SUFFIXES = (" against its bounds", " against its reference")
+
+
+def spec_name(spec: PlotSpec) -> str:
+    """What a plotted signal is, with its unit: ``Distance to the lead car [m]`` (not ``z``)."""
+    name = spec.title
+    for suffix in _SUFFIXES:
+        name = name.removesuffix(suffix)
+    unit = spec.axis[spec.axis.rfind("[") + 1 : -1] if spec.axis.endswith("]") else ""
+    unit = pretty_unit(unit)
+    symbol = f" {spec.column}" if spec.column.lower() not in name.lower() else ""
+    return f"{name}{symbol} [{unit}]" if unit else f"{name}{symbol}"
+
+
+def column_names(layout: ReportLayout) -> dict[str, str]:
+    """Column -> readable name with unit, for every signal the layout knows."""
+    specs = (*layout.context, layout.tracked, *layout.safety, *layout.inputs, layout.clf)
+    names = {spec.column: spec_name(spec) for spec in specs}
+    names["c_delta"] = _KEY_NAMES["c_delta"]
+    return names
 
 
 @cache
@@ -96,6 +157,9 @@ def _environment() -> Environment:
         margin=_margin,
         slug=_slug,
         scalar=_scalar,
+        key_name=_key_name,
+        spec_name=spec_name,
+        unit=pretty_unit,
         svg=Markup,
     )
     env.tests["scalar_list"] = _is_scalar_list
@@ -143,6 +207,7 @@ def render_paper_report(
         gp_controller=gp_controller,
         analysis=analysis,
     )
+    context["names"] = column_names(layout)
     return _environment().get_template("paper.html").render(context)
 
 

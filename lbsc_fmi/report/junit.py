@@ -1,4 +1,6 @@
-"""JUnit XML for CI: one test case per requirement (FAIL a failure, INCONCLUSIVE skipped)."""
+"""JUnit XML for CI: one test case per requirement. FAIL is a <failure>; INCONCLUSIVE and
+NO COUNTEREXAMPLE are a <failure> too (with why), or <skipped> with it when accepted
+(``--accept-inconclusive``); N/A is <skipped> with the reason; PASS passes."""
 
 from __future__ import annotations
 
@@ -21,12 +23,14 @@ def _details(report: CampaignReport, req: RequirementResult) -> str:
         f"violations: {req.violations} of n = {req.n}; Clopper-Pearson "
         f"{req.confidence:.0%} bounds on the violation probability: "
         f"[{format_number(req.lower_bound)}, {format_number(req.upper_bound)}], "
-        f"target {format_number(req.target)}",
+        f"target {format_number(req.target)}"
+        + (" (zero tolerance: any violation fails)" if req.zero_tolerance else ""),
         f"worst margin: {format_number(req.worst_margin)} {req.margin_unit}",
         f"not applicable: {req.not_applicable}, outside envelope: {req.outside_envelope}, "
         f"errors: {req.errors}",
         "",
         req.evidence,
+        *([f"target rationale: {req.rationale}"] if req.rationale else []),
     ]
     failing = [s for s in report.scenarios if s.verdicts.get(req.id) == "fail"]
     if failing:
@@ -40,17 +44,30 @@ def _details(report: CampaignReport, req: RequirementResult) -> str:
     return clean_text("\n".join(lines))
 
 
-def junit_xml(report: CampaignReport) -> str:
+_OPEN = ("INCONCLUSIVE", "NO COUNTEREXAMPLE")
+
+
+def _kind(req: RequirementResult, accept_inconclusive: bool) -> str:
+    """The JUnit kind of one requirement's test case: failure, skipped or passed."""
+    if req.verdict == "FAIL" or (req.verdict in _OPEN and not accept_inconclusive):
+        return "failure"
+    if req.verdict == "N/A" or req.verdict in _OPEN:
+        return "skipped"
+    return "passed"
+
+
+def junit_xml(report: CampaignReport, accept_inconclusive: bool = False) -> str:
     """The campaign's requirements as one ``<testsuite>`` (UTF-8 XML text)."""
     reqs = report.requirements
+    kinds = [_kind(r, accept_inconclusive) for r in reqs]
     suite = ET.Element(
         "testsuite",
         {
             "name": clean_text(f"lbsc-fmi verification: {report.controller}"),
             "tests": str(len(reqs)),
-            "failures": str(sum(r.verdict == "FAIL" for r in reqs)),
+            "failures": str(kinds.count("failure")),
             "errors": "0",
-            "skipped": str(sum(r.verdict == "INCONCLUSIVE" for r in reqs)),
+            "skipped": str(kinds.count("skipped")),
             "time": f"{sum(s.wall_time for s in report.scenarios):.3f}",
         },
     )
@@ -61,18 +78,20 @@ def junit_xml(report: CampaignReport) -> str:
         ("controller", report.controller),
     ):
         ET.SubElement(props, "property", {"name": name, "value": clean_text(value)})
-    for req in reqs:
+    for req, kind in zip(reqs, kinds, strict=True):
         case = ET.SubElement(
             suite,
             "testcase",
             {"classname": "requirements", "name": clean_text(f"{req.id}: {req.title}")},
         )
-        if req.verdict == "FAIL":
+        if kind == "failure":
             failure = ET.SubElement(
-                case, "failure", {"message": clean_text(req.evidence), "type": "FAIL"}
+                case, "failure", {"message": clean_text(req.evidence), "type": req.verdict}
             )
             failure.text = _details(report, req)
-        elif req.verdict == "INCONCLUSIVE":
-            ET.SubElement(case, "skipped", {"message": clean_text(req.evidence)})
+        elif kind == "skipped":
+            accepted = " (accepted)" if req.verdict in _OPEN else ""
+            message = clean_text(f"{req.verdict}{accepted}: {req.evidence}")
+            ET.SubElement(case, "skipped", {"message": message})
     ET.indent(suite)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(suite, "unicode") + "\n"

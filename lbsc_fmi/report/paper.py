@@ -15,6 +15,7 @@ import numpy as np
 from lbsc_fmi.binding.analysis import AnalysisSection
 from lbsc_fmi.binding.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report._json import jsonable
+from lbsc_fmi.report.claims import ClaimRow, claim_rows, claims_summary
 from lbsc_fmi.report.downsample import as_array
 from lbsc_fmi.report.figures import (
     Figure,
@@ -24,10 +25,12 @@ from lbsc_fmi.report.figures import (
     phase_spans,
     signal_figure,
 )
+from lbsc_fmi.report.safety import panel_figure, safety_figures
 from lbsc_fmi.report.svg import BarSeries, bar_chart
 
 __all__ = [
     "AnalysisView",
+    "ClaimRow",
     "PaperRun",
     "analysis_views",
     "inline_svg_problem",
@@ -72,13 +75,6 @@ class RunRow:
     qp_median_ms: float | None
     qp_p99_ms: float | None
     coverage: dict[str, float | None]
-
-
-@dataclass(frozen=True)
-class ClaimRow:
-    claim: str
-    reproduced: bool | None
-    evidence: str
 
 
 def _num(value: Any) -> float | None:
@@ -322,16 +318,32 @@ def paper_context(
         if not gp_figures:
             gp_figures.append(Figure("GP", note=f"The {gp_run.controller} run recorded no GP."))
 
-    comparison = [_spec_figure(spec, columns, spans, styles) for spec in layout.comparison]
-    comparison.append(_mae_chart(runs, styles, layout))
-    claim_rows = [
-        ClaimRow(
-            claim=str(c.get("claim", "")),
-            reproduced=c.get("reproduced") if isinstance(c.get("reproduced"), bool) else None,
-            evidence=str(c.get("evidence", "")),
+    comparison: list[Figure] = []
+    for spec in layout.inputs:  # the runs' inputs hide each other in one plot: one panel each
+        hlines = bound_lines(spec.lines, [(label, label) for label in spec.lines])
+        comparison.append(
+            panel_figure(
+                spec.figure_title,
+                columns,
+                spec.column,
+                spec.axis,
+                hlines=hlines,
+                spans=spans,
+                styles=styles,
+            )
         )
-        for c in claims
-    ]
+    comparison.append(_spec_figure(layout.tracked, columns, spans, styles))
+    for spec in layout.safety:
+        comparison += safety_figures(
+            spec.figure_title,
+            columns,
+            spec.column,
+            spec.axis,
+            spec.lines,
+            spans=spans,
+            styles=styles,
+        )
+    comparison.append(_mae_chart(runs, styles, layout))
     channels = list(dict.fromkeys(ch for r in _run_rows(runs) for ch in r.coverage))
     safety = [spec.column for spec in layout.safety]
     return {
@@ -340,7 +352,8 @@ def paper_context(
         "mae_label": mae_label(layout),
         "runs": runs,
         "bounds": layout.bounds,
-        "claims": claim_rows,
+        "claims": claim_rows(claims),
+        "claims_summary": claims_summary(claims),
         "provenance": provenance,
         "inputs_figures": inputs,
         "gp_figures": gp_figures,

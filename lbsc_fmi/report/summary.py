@@ -15,34 +15,79 @@ from lbsc_fmi.verification.results import (
 )
 
 __all__ = [
+    "EXIT_CODES",
     "campaign_summary",
     "counterexamples",
+    "exit_code",
     "overall_verdict",
     "verdict_line",
 ]
 
 
-def overall_verdict(requirements: Sequence[RequirementResult]) -> Verdict:
-    """FAIL if any requirement failed, else INCONCLUSIVE if any is, else PASS.
+#: What ``lbsc-fmi verify`` exits with (also in its --help epilog and README).
+EXIT_CODES = {
+    0: "every applicable requirement PASSed (or, with --accept-inconclusive, none failed)",
+    1: "a requirement FAILed, or an in-envelope violation was found (whatever the verdict)",
+    2: "usage or configuration error (nothing verified)",
+    3: "none failed, but some verdict is INCONCLUSIVE or NO COUNTEREXAMPLE",
+}
 
-    A campaign with no requirement at all verified nothing: INCONCLUSIVE, not PASS.
+
+def overall_verdict(requirements: Sequence[RequirementResult]) -> Verdict:
+    """FAIL if any requirement failed, else INCONCLUSIVE if any is, else NO COUNTEREXAMPLE if
+    any is (search mode), else PASS. N/A requirements are left out.
+
+    A campaign with no applicable requirement verified nothing: INCONCLUSIVE, not PASS.
     """
-    verdicts = [r.verdict for r in requirements]
+    verdicts = [r.verdict for r in requirements if r.verdict != "N/A"]
     if "FAIL" in verdicts:
         return "FAIL"
     if "INCONCLUSIVE" in verdicts or not verdicts:
         return "INCONCLUSIVE"
+    if "NO COUNTEREXAMPLE" in verdicts:
+        return "NO COUNTEREXAMPLE"
     return "PASS"
+
+
+def exit_code(report: CampaignReport, accept_inconclusive: bool = False) -> int:
+    """The CI gate: 1 on any FAIL or any in-envelope violation; 0 when every applicable
+    requirement PASSes; 3 otherwise (INCONCLUSIVE, NO COUNTEREXAMPLE), or 0 when
+    ``accept_inconclusive``."""
+    if report.failed:
+        return 1
+    if overall_verdict(report.requirements) == "PASS" or accept_inconclusive:
+        return 0
+    return 3
 
 
 def verdict_line(report: CampaignReport) -> str:
     """One sentence on what the overall verdict rests on (the verdict itself is shown apart)."""
-    verdicts = [r.verdict for r in report.requirements]
+    verdicts: list[str] = [r.verdict for r in report.requirements]
     c = report.counts()
+    parts = [f"{verdicts.count('FAIL')} of {len(verdicts)} requirements failed"]
+    labels = {
+        "INCONCLUSIVE": "inconclusive",
+        "NO COUNTEREXAMPLE": "without counterexample",
+        "PASS": "passed",
+        "N/A": "not applicable (N/A)",
+    }
+    parts += [
+        f"{verdicts.count(v)} {label}"
+        for v, label in labels.items()
+        if v in verdicts or v in ("INCONCLUSIVE", "PASS")
+    ]
+    violated = report.in_envelope_violations
+    lead = ""
+    if violated:
+        lead = (
+            "In-envelope violations found: "
+            + ", ".join(f"{rid} {k} of {n}" for rid, k, n in violated)
+            + ". "
+        )
     return (
-        f"{verdicts.count('FAIL')} of {len(verdicts)} requirements failed, "
-        f"{verdicts.count('INCONCLUSIVE')} inconclusive, {verdicts.count('PASS')} passed; "
-        f"{c['total']} scenarios: {c['failed']} failing, {c['errors']} with errors, "
+        lead
+        + ", ".join(parts)
+        + f"; {c['total']} scenarios: {c['failed']} failing, {c['errors']} with errors, "
         f"{c['outside_envelope']} outside the operating envelope."
     )
 
@@ -61,6 +106,13 @@ def campaign_summary(report: CampaignReport) -> dict[str, Any]:
             "mode": report.mode,
             "controller": report.controller,
             "verdict": overall_verdict(report.requirements),
+            "verdict_rule": report.verdict_rule,
+            "exit_code": exit_code(report),
+            "exit_codes": {str(k): v for k, v in EXIT_CODES.items()},
+            "in_envelope_violations": [
+                {"requirement": rid, "violations": k, "n": n}
+                for rid, k, n in report.in_envelope_violations
+            ],
             "requirements": [dataclasses.asdict(r) for r in report.requirements],
             "scenarios": report.counts(),
             "counterexamples": [

@@ -9,7 +9,6 @@ the plots still read when printed in grey.
 
 from __future__ import annotations
 
-import hashlib
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -17,13 +16,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbsc_fmi.report._svg_axes import BOTTOM, TITLE_H, title_text, x_axis, y_axis
+from lbsc_fmi.report._svg_bars import BarSeries, bar_chart
 from lbsc_fmi.report._svg_base import (
-    INK,
     MIN_LEFT,
     MIN_RIGHT,
     PALETTE,
     REF,
     SMALL,
+    WIDTH,
     Frame,
     LegendItem,
     coord,
@@ -34,6 +34,14 @@ from lbsc_fmi.report._svg_base import (
     text,
     text_width,
 )
+from lbsc_fmi.report._svg_marks import (
+    Marker,
+    Region,
+    clip_id,
+    draw_intervals,
+    draw_marker,
+    draw_regions,
+)
 from lbsc_fmi.report.downsample import (
     FloatArray,
     as_array,
@@ -41,13 +49,15 @@ from lbsc_fmi.report.downsample import (
     finite_runs,
     minmax_columns,
 )
-from lbsc_fmi.report.ticks import format_number, format_ticks, nice_ticks
+from lbsc_fmi.report.ticks import format_ticks, nice_ticks
 
 __all__ = [
     "PALETTE",
     "Band",
     "BarSeries",
     "HLine",
+    "Marker",
+    "Region",
     "Series",
     "Span",
     "bar_chart",
@@ -93,15 +103,6 @@ class Span:
     start: float
     end: float
     label: str = ""
-
-
-@dataclass(frozen=True)
-class BarSeries:
-    """One bar per group; ``None`` draws no bar and writes "n/a"."""
-
-    label: str
-    values: Sequence[float | None]
-    style: int | None = None
 
 
 def _finite_extent(arrays: Sequence[FloatArray]) -> tuple[float, float] | None:
@@ -181,6 +182,17 @@ def _hlines(frame: Frame, hlines: Sequence[HLine]) -> list[str]:
     return out
 
 
+def _window(s: Series, x_range: tuple[float, float]) -> Series:
+    """The samples of ``s`` inside ``x_range``, with one more on each side (the line reaches
+    the plot's edges; the clip path cuts it there)."""
+    sx, sy = as_array(s.x), as_array(s.y)
+    keep = np.flatnonzero((sx >= x_range[0]) & (sx <= x_range[1]))
+    if not len(keep):
+        return Series(s.label, sx[:0], sy[:0], s.style, s.width)
+    a, b = max(int(keep[0]) - 1, 0), min(int(keep[-1]) + 2, len(sx))
+    return Series(s.label, sx[a:b], sy[a:b], s.style, s.width)
+
+
 def _lines(frame: Frame, series: Sequence[Series]) -> list[str]:
     out = []
     for i, s in enumerate(series):
@@ -210,22 +222,37 @@ def line_plot(
     bands: Sequence[Band] = (),
     hlines: Sequence[HLine] = (),
     spans: Sequence[Span] = (),
-    width: float = 800,
+    regions: Sequence[Region] = (),
+    intervals: Sequence[tuple[float, float]] = (),
+    marker: Marker | None = None,
+    x_range: tuple[float, float] | None = None,
+    y_range: tuple[float, float] | None = None,
+    width: float = WIDTH,
     height: float = 300,
 ) -> str:
     """A line plot with a legend above it; NaN values break a line (a gap), never raise.
 
-    The y range covers every finite value, band and reference line; long series are reduced
-    to the minimum and maximum per pixel column.
+    The y range covers every finite value, band and reference line (``x_range`` and
+    ``y_range`` fix them instead: a zoomed panel, its data clipped to the plot area); long
+    series are reduced to the minimum and maximum per pixel column. ``regions`` are hatched
+    (unsafe: beyond a bound), ``intervals`` of x tinted and barred on the time axis (where a
+    bound is violated), ``marker`` a labelled point (the worst margin).
     """
+    if x_range is not None:  # the samples the (nice) zoomed axis shows
+        shown = nice_ticks(*x_range, target=max(3, int(width / 90)))
+        series = [_window(s, (shown[0], shown[-1])) for s in series]
     xs = [as_array(s.x) for s in series] + [as_array(b.x) for b in bands]
     ys = [as_array(s.y) for s in series] + [as_array(b.lower) for b in bands]
     uppers = [as_array(b.upper) for b in bands]
     refs = np.array([h.y for h in hlines], dtype=np.float64)
-    x_ext = _finite_extent(xs) or (0.0, 1.0)
+    x_ext = x_range or _finite_extent(xs) or (0.0, 1.0)
     has_data = any(finite_runs(x, y) for x, y in zip(xs, ys, strict=True))
-    lo, hi = _finite_extent([*ys, *uppers, refs]) or (0.0, 1.0)
-    pad = 0.02 * (hi - lo)  # headroom: a bound at the data's edge is not drawn onto the frame
+    if y_range is not None:
+        lo, hi, pad = y_range[0], y_range[1], 0.0
+        hlines = [h for h in hlines if lo <= h.y <= hi]
+    else:
+        lo, hi = _finite_extent([*ys, *uppers, refs]) or (0.0, 1.0)
+        pad = 0.02 * (hi - lo)  # headroom: a bound at the data's edge is not drawn on the frame
     y_ticks = nice_ticks(lo - pad, hi + pad, target=max(3, int(height / 60)))
     x_ticks = nice_ticks(*x_ext, target=max(3, int(width / 90)))
 
@@ -239,6 +266,9 @@ def line_plot(
         for i, s in enumerate(series)
         if s.label
     ] + [LegendItem(b.label, b.style, "band") for b in bands if b.label]
+    items += [LegendItem(r.label, 0, "region") for r in regions[:1] if r.label]
+    items += [LegendItem("violation intervals", 0, "interval")] if intervals else []
+    items += [LegendItem(marker.legend, 0, "marker")] if marker is not None else []
     legend_parts, legend_h = legend(items, left, plot_w, TITLE_H)
     strip_h = 15.0 if any(s.label for s in spans) else 0.0
     top = TITLE_H + legend_h + strip_h + 6
@@ -250,126 +280,24 @@ def line_plot(
     out = svg_open(width, total_h, title)
     out.append(title_text(left, title))
     out += legend_parts
+    cid = clip_id(frame, title)
+    out.append(
+        f'<clipPath id="{cid}"><rect x="{coord(frame.left)}" y="{coord(frame.top)}" '
+        f'width="{coord(frame.width)}" height="{coord(frame.height)}"/></clipPath>'
+    )
     out += _spans(frame, spans)
+    out += draw_regions(frame, regions, f"{cid}-unsafe")
+    out += draw_intervals(frame, intervals)
     out += y_axis(frame, y_ticks, y_label)
     out += x_axis(frame, x_ticks, x_label)
-    out += _bands(frame, bands)
+    out += [f'<g clip-path="url(#{cid})">', *_bands(frame, bands), "</g>"]
     out += _hlines(frame, hlines)
-    out += _lines(frame, series)
+    out += [f'<g clip-path="url(#{cid})">', *_lines(frame, series), "</g>"]
+    out += draw_marker(frame, marker)
     if not has_data:
         out.append(
             text(left + plot_w / 2, top + frame.height / 2, "no finite data", anchor="middle")
         )
-    out.append(frame.box())
-    out.append("</svg>")
-    return "\n".join(out)
-
-
-def _patterns(styles: Sequence[int], prefix: str) -> tuple[list[str], dict[int, str]]:
-    """One fill per style: the colour with white hatching that differs per style (for grey
-    print). Pattern ids carry a content hash so several charts can share one page."""
-    defs: list[str] = []
-    ids: dict[int, str] = {}
-    marks = {
-        0: "",
-        1: '<line x1="0" y1="0" x2="0" y2="6" stroke="#fff" stroke-width="2"/>',
-        2: '<circle cx="3" cy="3" r="1.3" fill="#fff"/>',
-        3: '<path d="M0 3H6M3 0V6" stroke="#fff" stroke-width="1.4"/>',
-    }
-    for st in dict.fromkeys(styles):
-        colour, _ = style(st)
-        pid = f"{prefix}-{st}"
-        ids[st] = pid
-        kind = st % 4
-        rotate = ' patternTransform="rotate(45)"' if kind in (1, 3) else ""
-        defs.append(
-            f'<pattern id="{pid}" width="6" height="6" patternUnits="userSpaceOnUse"{rotate}>'
-            f'<rect width="6" height="6" fill="{colour}"/>{marks[kind]}</pattern>'
-        )
-    return defs, ids
-
-
-def _bars(
-    frame: Frame,
-    groups: Sequence[str],
-    series: Sequence[BarSeries],
-    styles: Sequence[int],
-    pattern_ids: dict[int, str],
-) -> list[str]:
-    out = []
-    group_w = frame.width / max(len(groups), 1)
-    bar_w = group_w * 0.8 / max(len(series), 1)
-    label_size = min(SMALL, max(7.0, bar_w / 3.6))
-    base = frame.y(0.0)
-    for g, name in enumerate(groups):
-        gx = frame.left + g * group_w + group_w * 0.1
-        for k, (s, st) in enumerate(zip(series, styles, strict=True)):
-            x = gx + k * bar_w
-            v = s.values[g] if g < len(s.values) else None
-            cx = x + bar_w / 2
-            if v is None or not math.isfinite(v):
-                out.append(text(cx, base - 4, "n/a", size=label_size, anchor="middle"))
-                continue
-            vy = frame.y(v)
-            out.append(
-                f'<rect x="{coord(x + 1)}" y="{coord(min(vy, base))}" '
-                f'width="{coord(max(bar_w - 2, 1))}" height="{coord(abs(base - vy))}" '
-                f'fill="url(#{pattern_ids[st]})" stroke="{INK}" stroke-width="0.6"/>'
-            )
-            ly = vy - 4 if v >= 0 else vy + label_size + 2
-            out.append(text(cx, ly, format_number(v), size=label_size, anchor="middle"))
-        out.append(
-            text(
-                frame.left + (g + 0.5) * group_w,
-                frame.bottom + 17,
-                name,
-                size=SMALL,
-                anchor="middle",
-            )
-        )
-    out.append(
-        f'<line x1="{coord(frame.left)}" y1="{coord(base)}" x2="{coord(frame.right)}" '
-        f'y2="{coord(base)}" stroke="{INK}" stroke-width="0.9"/>'
-    )
-    return out
-
-
-def bar_chart(
-    groups: Sequence[str],
-    series: Sequence[BarSeries],
-    *,
-    title: str,
-    y_label: str,
-    width: float = 800,
-    height: float = 300,
-) -> str:
-    """Grouped bars: one group per entry of ``groups``, one bar per series in each group, the
-    value written above every bar."""
-    styles = [i if s.style is None else s.style for i, s in enumerate(series)]
-    values = [v for s in series for v in s.values if v is not None and math.isfinite(v)]
-    lo, hi = min([0.0, *values]), max([0.0, *values])
-    if hi == lo:
-        hi = 1.0
-    # Headroom above the tallest bar for its value label.
-    y_ticks = nice_ticks(lo, hi * 1.08 if hi > 0 else hi, target=max(3, int(height / 60)))
-    left = max(MIN_LEFT, 34 + max(text_width(t, SMALL) for t in format_ticks(y_ticks)))
-    plot_w = width - left - MIN_RIGHT
-    digest = hashlib.sha1(
-        repr((title, list(groups), [(s.label, list(s.values)) for s in series])).encode()
-    ).hexdigest()[:10]
-    defs, pattern_ids = _patterns(styles, f"bars-{digest}")
-    items = [LegendItem(s.label, st, "bar") for s, st in zip(series, styles, strict=True)]
-    legend_parts, legend_h = legend(items, left, plot_w, TITLE_H, pattern_ids)
-    top = TITLE_H + legend_h + 8
-    total_h = height + legend_h
-    frame = Frame(left, top, plot_w, total_h - top - BOTTOM, 0.0, 1.0, y_ticks[0], y_ticks[-1])
-
-    out = svg_open(width, total_h, title)
-    out.append(f"<defs>{''.join(defs)}</defs>")
-    out.append(title_text(left, title))
-    out += legend_parts
-    out += y_axis(frame, y_ticks, y_label)
-    out += _bars(frame, groups, series, styles, pattern_ids)
     out.append(frame.box())
     out.append("</svg>")
     return "\n".join(out)

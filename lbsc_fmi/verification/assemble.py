@@ -87,4 +87,5 @@ def campaign_provenance(plan: CampaignPlan) -> dict[str, Any]:
             "catalogue_sha256": hashlib.sha256(catalogue.encode()).hexdigest(),
         },
         fmi_version=plan.fmi_version,
+        problem=plan.binding,
     )

@@ -81,7 +81,12 @@ class Requirement:
     statement: str
     monitor: str
     unit: str
-    target: float = spec(ge=0.0, lt=1.0, doc="claimed bound on the violation probability")
+    target: float = spec(
+        gt=0.0,
+        lt=1.0,
+        doc="claimed bound on the violation probability: PASS needs the Clopper-Pearson "
+        "upper bound at or below it (0 can never be shown by sampling)",
+    )
     assumptions: tuple[str, ...] = ()
     deterministic: bool = True
     tolerance: float | None = spec(None, ge=0.0)
@@ -93,6 +98,12 @@ class Requirement:
     )
     delta: float | None = spec(None, gt=0.0, lt=1.0)
     barrier: str | None = spec(None, doc="the barrier a barrier monitor judges, by name")
+    zero_tolerance: bool = spec(
+        False,
+        doc="must hold in every run: any in-envelope violation FAILs it, whatever the "
+        "interval; `target` is then the bound it is claimed at for PASS",
+    )
+    rationale: str | None = spec(None, doc="why the target is what it is (shown in the report)")
 
     def problems(self) -> list[str]:
         from lbsc_fmi.verification.monitors import MONITORS

@@ -13,7 +13,14 @@ from lbsc_fmi.verification.store import ResultStore
 from lbsc_fmi.verification.strategies import sample_scenario
 from lbsc_fmi.verification.tasks import EvaluationTask, scenario_key
 
-__all__ = ["as_outcome", "comparison_tasks", "evaluate_all", "search", "statistical_tasks"]
+__all__ = [
+    "as_outcome",
+    "comparison_tasks",
+    "evaluate_all",
+    "phases",
+    "search",
+    "statistical_tasks",
+]
 
 
 def statistical_tasks(plan: CampaignPlan, done: set[str]) -> list[EvaluationTask]:
@@ -54,6 +61,17 @@ def as_outcome(task: EvaluationTask, result: ScenarioOutcome | Exception) -> Sce
     return task.error(f"{type(result).__name__}: {result}")
 
 
+def phases(tasks: list[EvaluationTask], label: str) -> list[tuple[str, list[EvaluationTask]]]:
+    """``tasks`` grouped by controller, one phase each: the controller under verification
+    first (``label`` is "verify NAME"), then each comparison controller in order of appearance."""
+    main = label.removeprefix("verify ") if label.startswith("verify ") else None
+    groups: dict[str, list[EvaluationTask]] = {}
+    for task in tasks:
+        groups.setdefault(task.controller, []).append(task)
+    order = sorted(groups, key=lambda c: c != main)  # stable: the main controller first
+    return [(f"verify {c}" if c == main else f"compare {c}", groups[c]) for c in order]
+
+
 def evaluate_all(
     executor: Executor,
     tasks: list[EvaluationTask],
@@ -61,17 +79,17 @@ def evaluate_all(
     label: str,
     progress: bool | None,
 ) -> None:
-    """Evaluate ``tasks``, committing each outcome to ``store`` as it arrives."""
-    if not tasks:
-        return
-    bar = Progress(len(tasks), label, enabled=progress)
-    try:
-        for task, result in executor.imap(evaluate_task, tasks):
-            outcome = as_outcome(task, result)
-            store.put(outcome)
-            bar.update(outcome.status)
-    finally:
-        bar.close()
+    """Evaluate ``tasks``, committing each outcome to ``store`` as it arrives; one phase (and
+    one progress bar, with that phase's counts) per controller."""
+    for name, group in phases(tasks, label):
+        bar = Progress(len(group), name, enabled=progress)
+        try:
+            for task, result in executor.imap(evaluate_task, group):
+                outcome = as_outcome(task, result)
+                store.put(outcome)
+                bar.update(outcome.status)
+        finally:
+            bar.close()
 
 
 def search(

@@ -28,7 +28,7 @@ from lbsc_fmi.master.truth import band_covers, barrier_values, channels, clf_val
 if TYPE_CHECKING:
     from lbsc_fmi.verification.catalogue import Requirement
 
-__all__ = ["MONITORS", "MonitorContext", "MonitorKind", "margin"]
+__all__ = ["MONITORS", "MonitorContext", "MonitorKind", "margin", "worst_time"]
 
 
 class MonitorContext:
@@ -52,6 +52,7 @@ class MonitorContext:
 
 
 Monitor = Callable[["Requirement", MonitorContext], float | None]
+WorstTime = Callable[["Requirement", MonitorContext], float | None]
 
 
 @dataclass(frozen=True)
@@ -60,16 +61,32 @@ class MonitorKind:
     params: tuple[str, ...]  # the Requirement fields it needs
     monitor: Monitor
     doc: str = ""
+    worst: WorstTime | None = None  # when the margin is attained (None: not one instant)
 
 
-def _barrier(req: Requirement, ctx: MonitorContext) -> float:
+def _time_at(ctx: MonitorContext, values: np.ndarray) -> float | None:
+    """The time of the step where ``values`` (one per step) is smallest."""
+    if values.size == 0 or not np.any(np.isfinite(values)):
+        return None
+    return float(ctx.trajectory["time"][int(np.argmin(values))])
+
+
+def _barrier_values(req: Requirement, ctx: MonitorContext) -> np.ndarray:
     assert req.barrier is not None
     if req.barrier not in ctx.barriers:
         raise ConfigError(
             f"{req.id}: barrier {req.barrier!r} is not a barrier of problem "
             f"{ctx.binding.name!r} ({', '.join(ctx.barriers)})"
         )
-    return float(np.min(ctx.barriers[req.barrier]))
+    return ctx.barriers[req.barrier]
+
+
+def _barrier(req: Requirement, ctx: MonitorContext) -> float:
+    return float(np.min(_barrier_values(req, ctx)))
+
+
+def _barrier_time(req: Requirement, ctx: MonitorContext) -> float | None:
+    return _time_at(ctx, _barrier_values(req, ctx))
 
 
 def _band_covers_all(traj: Trajectory, c_delta: float) -> np.ndarray:
@@ -81,7 +98,9 @@ def _band_covers_all(traj: Trajectory, c_delta: float) -> np.ndarray:
     return covered
 
 
-def _clf_decay(req: Requirement, ctx: MonitorContext) -> float | None:
+def _clf_steps(req: Requirement, ctx: MonitorContext) -> tuple[np.ndarray, np.ndarray] | None:
+    """Per step: the decay margin over the step (n - 1 values, inf where the premise does
+    not hold) and the slack unexplained on a free step (n values, inf elsewhere)."""
     traj, sc = ctx.trajectory, ctx.scenario
     eta = traj["slack_stability"]
     if traj.n < 2 or not np.all(np.isfinite(eta)):
@@ -107,14 +126,40 @@ def _clf_decay(req: Requirement, ctx: MonitorContext) -> float | None:
     decay = np.where(premise[:-1], decay, np.inf)
     free &= premise
     # on free steps the slack must be zero: nothing forced the controller to depart
-    excess = eta[free] - req.slack_tolerance
-    unexplained = -h * float(excess.max()) if np.any(excess > 0.0) else math.inf
-    return float(min(decay.min(), unexplained))
+    excess = eta - req.slack_tolerance
+    unexplained = np.where(free & (excess > 0.0), -h * excess, np.inf)
+    return decay, unexplained
+
+
+def _clf_decay(req: Requirement, ctx: MonitorContext) -> float | None:
+    steps = _clf_steps(req, ctx)
+    if steps is None:
+        return None
+    decay, unexplained = steps
+    return float(min(decay.min(), unexplained.min()))
+
+
+def _clf_time(req: Requirement, ctx: MonitorContext) -> float | None:
+    steps = _clf_steps(req, ctx)
+    if steps is None:
+        return None
+    decay, unexplained = steps
+    return _time_at(ctx, np.minimum(np.append(decay, np.inf), unexplained))
+
+
+def _input_slack(ctx: MonitorContext) -> np.ndarray:
+    """Per step: the distance of the closest input to its closest bound."""
+    u, lo, hi = ctx.inputs()
+    return np.minimum(np.min(u - lo, axis=1), np.min(hi - u, axis=1))
 
 
 def _input_bounds(req: Requirement, ctx: MonitorContext) -> float:
     u, lo, hi = ctx.inputs()
     return float(min(np.min(u - lo), np.min(hi - u)))
+
+
+def _input_time(req: Requirement, ctx: MonitorContext) -> float | None:
+    return _time_at(ctx, _input_slack(ctx))
 
 
 def _qp_solved(req: Requirement, ctx: MonitorContext) -> float | None:
@@ -131,6 +176,10 @@ def _step_budget(req: Requirement, ctx: MonitorContext) -> float:
     return req.budget - float(np.max(ctx.trajectory["step_cpu_us"])) / 1000.0
 
 
+def _step_time(req: Requirement, ctx: MonitorContext) -> float | None:
+    return _time_at(ctx, -np.asarray(ctx.trajectory["step_cpu_us"], dtype=float))
+
+
 def _gp_coverage(req: Requirement, ctx: MonitorContext) -> float | None:
     assert req.delta is not None
     traj, c_delta = ctx.trajectory, ctx.scenario.design.gp.c_delta
@@ -145,14 +194,23 @@ def _gp_coverage(req: Requirement, ctx: MonitorContext) -> float | None:
 MONITORS: dict[str, MonitorKind] = {
     k.name: k
     for k in (
-        MonitorKind("barrier", ("barrier",), _barrier, "min over steps of h on the true state"),
+        MonitorKind(
+            "barrier", ("barrier",), _barrier, "min over steps of h on the true state",
+            _barrier_time,
+        ),
         MonitorKind(
             "clf_decay", ("tolerance", "slack_tolerance", "active_tolerance"), _clf_decay,
             "V decays at the CLF's rate, departures explained by the stability slack",
+            _clf_time,
         ),
-        MonitorKind("input_bounds", (), _input_bounds, "inputs within their bounds"),
+        MonitorKind(
+            "input_bounds", (), _input_bounds, "inputs within their bounds", _input_time
+        ),
         MonitorKind("qp_solved", (), _qp_solved, "minus the number of steps not solved"),
-        MonitorKind("step_budget", ("budget", "remeasure"), _step_budget, "CPU time per step"),
+        MonitorKind(
+            "step_budget", ("budget", "remeasure"), _step_budget, "CPU time per step",
+            _step_time,
+        ),
         MonitorKind("gp_coverage", ("delta",), _gp_coverage, "GP band coverage per channel"),
     )
 }  # fmt: skip
@@ -165,3 +223,15 @@ def margin(
         return None
     ctx = MonitorContext(binding, scenario, trajectory)
     return MONITORS[requirement.monitor].monitor(requirement, ctx)
+
+
+def worst_time(
+    requirement: Requirement, trajectory: Trajectory, scenario: Any, binding: ProblemBinding
+) -> float | None:
+    """The time [s] of the step where the requirement's margin is attained (for a step:
+    its start), or None: no run, a monitor without one such instant (qp_solved, gp_coverage)
+    or a requirement that does not apply."""
+    kind = MONITORS[requirement.monitor]
+    if trajectory.n == 0 or kind.worst is None:
+        return None
+    return kind.worst(requirement, MonitorContext(binding, scenario, trajectory))

@@ -67,11 +67,15 @@ def load_campaign(
         raise ConfigError(
             f"{path}: problem: the campaign is for {definition.problem!r}, not {binding.name!r}"
         )
-    base = (
-        (path.parent / definition.base).resolve()
-        if definition.base is not None
-        else binding.default_scenario
-    )
+    if definition.base is None:
+        return definition, space, binding.load_scenario(binding.default_scenario)
+    base = (path.parent / definition.base).resolve()
+    if not base.is_file():
+        what = "is not a file" if base.exists() else "does not exist"
+        raise ConfigError(
+            f"{path}: base: the base scenario {base} {what} "
+            f"(base = {definition.base!r} is relative to the campaign file)"
+        )
     return definition, space, binding.load_scenario(base)
 
 

@@ -6,6 +6,7 @@ import datetime
 import importlib.metadata
 import os
 import platform
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -13,7 +14,7 @@ from typing import Any
 
 import lbsc_fmi
 
-__all__ = ["code_version", "provenance"]
+__all__ = ["code_record", "code_version", "provenance"]
 
 _PACKAGES = (
     "lbsc-fmi",
@@ -27,20 +28,74 @@ _PACKAGES = (
     "jinja2",
 )
 
+_BUILD_SOURCE = "build: setuptools-scm version file"
+_METADATA_SOURCE = "build: the installed version string"
+# setuptools-scm's local part: +g<hash>, with .d<date> when the tree was dirty
+_LOCAL = re.compile(r"\+(?:.*\.)?g(?P<node>[0-9a-f]{7,40})(?P<dirty>\.d\d{8})?")
 
-def code_version() -> str:
-    """``git describe`` of the source checkout when there is one, else the package version."""
+
+def _git(repo: Path, *args: str) -> str:
+    return subprocess.run(
+        ["git", "-C", str(repo), *args], capture_output=True, text=True, timeout=10, check=True
+    ).stdout.strip()
+
+
+def _dev_checkout() -> Path | None:
+    """The git work tree the package is imported from (an editable install or a source
+    checkout on the path), else None (a normal install: site-packages)."""
     repo = Path(lbsc_fmi.__file__).resolve().parent.parent
-    if (repo / ".git").exists():
+    return repo if (repo / ".git").exists() and (repo / "pyproject.toml").is_file() else None
+
+
+def code_record() -> dict[str, Any]:
+    """Version, commit, dirty flag and where the commit came from.
+
+    A normal install (``pip install .``) carries what setuptools-scm recorded when it was built
+    (lbsc_fmi/_version.py); only an editable or source checkout asks git now, since its
+    build-time record goes stale with every commit."""
+    version = lbsc_fmi.__version__
+    repo = _dev_checkout()
+    if repo is not None:
         try:
-            described = subprocess.run(
-                ["git", "-C", str(repo), "describe", "--always", "--dirty", "--tags"],
-                capture_output=True, text=True, timeout=10, check=True,
-            ).stdout.strip()  # fmt: skip
-            return f"{lbsc_fmi.__version__} (git {described})"
+            commit = _git(repo, "rev-parse", "HEAD")
+            dirty = bool(_git(repo, "status", "--porcelain", "--untracked-files=no"))
+            return {
+                "version": version,
+                "commit": commit,
+                "dirty": dirty,
+                "source": f"git at run time (editable checkout {repo})",
+            }
         except (OSError, subprocess.SubprocessError):
             pass
-    return lbsc_fmi.__version__
+    try:
+        from lbsc_fmi import _version
+
+        node = _version.commit
+        return {
+            "version": version,
+            "commit": node[1:] if node and node.startswith("g") else node,
+            "dirty": bool(_version.dirty),
+            "source": _BUILD_SOURCE,
+        }
+    except (ImportError, AttributeError):
+        pass
+    match = _LOCAL.search(version)
+    if match:
+        return {
+            "version": version,
+            "commit": match["node"],
+            "dirty": match["dirty"] is not None,
+            "source": _METADATA_SOURCE,
+        }
+    return {"version": version, "commit": None, "dirty": None, "source": "unknown"}
+
+
+def code_version(record: dict[str, Any] | None = None) -> str:
+    """One line: the version and, when known, the commit (``+dirty``: uncommitted changes)."""
+    rec = record if record is not None else code_record()
+    if not rec["commit"]:
+        return str(rec["version"])
+    return f"{rec['version']} (git {rec['commit'][:12]}{'+dirty' if rec['dirty'] else ''})"
 
 
 def _versions() -> dict[str, str]:
@@ -53,11 +108,17 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def _fmus(fmi_version: int) -> dict[str, Any]:
-    from lbsc_fmi.plant.build import fmu_path
+def _plant_fmu(fmi_version: int, problem: Any) -> Path:
+    """The problem's plant FMU (the default problem's when none is named)."""
+    from lbsc_fmi.binding import load_problem, plant_fmu
+
+    return plant_fmu(load_problem(problem), fmi_version)
+
+
+def _fmus(fmi_version: int, problem: Any = None) -> dict[str, Any]:
     from lbsc_fmi.plant.fmu import open_fmu
 
-    info = open_fmu(fmu_path(fmi_version))
+    info = open_fmu(_plant_fmu(fmi_version, problem))
     return {
         "file": info.path.name,
         "fmi_version": info.fmi_version,
@@ -68,11 +129,21 @@ def _fmus(fmi_version: int) -> dict[str, Any]:
 
 
 def provenance(
-    *, seeds: dict[str, Any], extra: dict[str, Any] | None = None, fmi_version: int = 2
+    *,
+    seeds: dict[str, Any],
+    extra: dict[str, Any] | None = None,
+    fmi_version: int = 2,
+    problem: Any = None,
 ) -> dict[str, Any]:
+    """``problem`` (a binding, name or file; default: ``extra["problem"]``) names the plant FMU
+    whose SHA-256 is recorded."""
+    if problem is None and extra:
+        problem = extra.get("problem")
+    code = code_record()
     return {
-        "code_version": code_version(),
-        "fmu": _fmus(fmi_version),
+        "code_version": code_version(code),
+        "code": code,
+        "fmu": _fmus(fmi_version, problem),
         "packages": _versions(),
         "seeds": seeds,
         "date_utc": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),

@@ -9,6 +9,7 @@ from typing import Any, Literal
 from lbsc_fmi.binding.layout import PlotSpec, ReportLayout
 
 __all__ = [
+    "VERDICT_RULE",
     "CampaignReport",
     "ControllerComparison",
     "RequirementResult",
@@ -17,7 +18,28 @@ __all__ = [
     "Verdict",
 ]
 
-Verdict = Literal["PASS", "FAIL", "INCONCLUSIVE"]
+Verdict = Literal["PASS", "FAIL", "INCONCLUSIVE", "N/A", "NO COUNTEREXAMPLE"]
+
+#: The verdict rule, as printed in campaign.html, summary.json and README (one per mode).
+VERDICT_RULE = {
+    "statistical": (
+        "k violations out of n in-envelope scenarios; two-sided Clopper-Pearson interval "
+        "[lower, upper] at the catalogue's confidence on the violation probability p. "
+        "FAIL when lower > target, or when k > 0 for a zero-tolerance requirement (one that "
+        "must hold in every run: any in-envelope violation fails it). PASS only when "
+        "upper <= target (for a zero-tolerance requirement, the bound on p it is claimed at). "
+        "Otherwise INCONCLUSIVE, with the number of further violation-free in-envelope "
+        "scenarios that would make it PASS. N/A when the requirement applies to no "
+        "in-envelope run of this controller (excluded from the overall verdict)."
+    ),
+    "search": (
+        "Falsification: the hypothesis search is not an i.i.d. sample, so it never shows a "
+        "bound. FAIL when it finds an in-envelope counterexample; otherwise NO COUNTEREXAMPLE, "
+        "with the n examples searched and the closest margin found (never PASS). N/A when "
+        "the requirement applies to no in-envelope run."
+    ),
+}
+VERDICT_RULE["paper"] = VERDICT_RULE["statistical"]
 ScenarioStatus = Literal["passed", "failed", "error", "outside_envelope"]
 
 
@@ -42,6 +64,9 @@ class RequirementResult:
     not_applicable: int = 0  # scenarios where this controller has nothing to check
     outside_envelope: int = 0  # scenarios excluded because an assumption was violated
     errors: int = 0  # scenarios that ended in an error (never counted as passes)
+    zero_tolerance: bool = False  # any in-envelope violation fails it
+    rationale: str | None = None  # why the target is what it is
+    more_to_pass: int | None = None  # INCONCLUSIVE: violation-free scenarios that would PASS it
 
 
 @dataclass(frozen=True)
@@ -112,4 +137,14 @@ class CampaignReport:
 
     @property
     def failed(self) -> bool:
-        return any(r.verdict == "FAIL" for r in self.requirements)
+        """Any requirement FAILed or any in-envelope violation was found (CI exit 1)."""
+        return any(r.verdict == "FAIL" or r.violations for r in self.requirements)
+
+    @property
+    def verdict_rule(self) -> str:
+        return VERDICT_RULE.get(self.mode, VERDICT_RULE["statistical"])
+
+    @property
+    def in_envelope_violations(self) -> tuple[tuple[str, int, int], ...]:
+        """(requirement id, violations, n) for each requirement violated inside its envelope."""
+        return tuple((r.id, r.violations, r.n) for r in self.requirements if r.violations)

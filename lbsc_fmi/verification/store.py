@@ -16,13 +16,54 @@ from typing import Any
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.verification.results import ScenarioOutcome
 
-__all__ = ["ResultStore", "outcome_from_dict"]
+__all__ = ["ResultStore", "describe_difference", "outcome_from_dict"]
+
+# what else enters the campaign id (CampaignPlan.identity), and the options that change it
+_NOT_DESCRIBED = (
+    "the scenario space, base scenario, catalogue, comparison or FMI version "
+    "(--campaign, --duration, --catalogue, --no-compare, --fmi-version)"
+)
+
+
+def describe_difference(stored: dict[str, Any] | None, requested: dict[str, Any]) -> str:
+    """Which settings differ, stored against requested (``mode: stored 'search', requested
+    'statistical'``); when the described ones agree, what else may differ."""
+    if stored is None:
+        return f"this store does not record its settings; requested {_brief(requested)}"
+    keys = [*requested, *(k for k in stored if k not in requested)]
+    differ = [
+        f"{k}: stored {_value(stored, k)}, requested {_value(requested, k)}"
+        for k in keys
+        if stored.get(k, _MISSING) != requested.get(k, _MISSING)
+    ]
+    if differ:
+        return "; ".join(differ)
+    return f"{', '.join(requested)} agree ({_brief(requested)}): {_NOT_DESCRIBED} differ"
+
+
+_MISSING = object()
+
+
+def _value(description: dict[str, Any], key: str) -> str:
+    return repr(description[key]) if key in description else "(not recorded)"
+
+
+def _brief(description: dict[str, Any]) -> str:
+    return ", ".join(f"{k} {v!r}" for k, v in description.items())
 
 
 def outcome_from_dict(data: dict[str, Any]) -> ScenarioOutcome:
     data = dict(data)
     data["envelope_violations"] = tuple(data.get("envelope_violations", ()))
     return ScenarioOutcome(**data)
+
+
+def _parse(text: str) -> dict[str, Any] | None:
+    try:
+        value = json.loads(text)
+    except ValueError:
+        return None
+    return value if isinstance(value, dict) else None
 
 
 class ResultStore:
@@ -48,8 +89,10 @@ class ResultStore:
                 old = self._db.execute(
                     "SELECT value FROM meta WHERE key = 'description'"
                 ).fetchone()
+                stored = _parse(old[0]) if old else None
                 raise ConfigError(
-                    f"{self.path}: holds results of a different campaign ({old[0] if old else '?'}); "
+                    f"{self.path}: holds results of a different campaign "
+                    f"({describe_difference(stored, description)}); "
                     "choose another --out directory or pass --fresh to discard them"
                 )
 

@@ -1,5 +1,6 @@
-"""Scenarios re-run for the report's plots: the counterexamples first, then the worst case of
-each safety and stability requirement, :data:`MAX_TRACED` at most."""
+"""Scenarios re-run for the report's plots: the counterexamples first (the worst first, see
+:func:`worst_first`: the command line suggests the same one), then the worst case of each
+safety and stability requirement, :data:`MAX_TRACED` at most."""
 
 from __future__ import annotations
 
@@ -7,12 +8,21 @@ from collections.abc import Sequence
 from typing import Any
 
 from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.master.cosim import RunResult
 from lbsc_fmi.verification.catalogue import Catalogue
 from lbsc_fmi.verification.comparison import SAFETY_MONITORS
 from lbsc_fmi.verification.evaluate import evaluate
 from lbsc_fmi.verification.results import ScenarioOutcome, TracedCase
 
-__all__ = ["MAX_TRACED", "trace", "trace_columns", "traced_cases", "worst"]
+__all__ = [
+    "MAX_TRACED",
+    "trace",
+    "trace_columns",
+    "traced_case",
+    "traced_cases",
+    "worst",
+    "worst_first",
+]
 
 MAX_TRACED = 6
 TRACED_MONITORS = (*SAFETY_MONITORS, "clf_decay")
@@ -45,6 +55,17 @@ def trace(
     _, result = evaluate(
         scenario, outcome.controller, catalogue, problem=binding, fmi_version=fmi_version
     )
+    return traced_case(outcome, result, scenario, reason, binding)
+
+
+def traced_case(
+    outcome: ScenarioOutcome,
+    result: RunResult | None,
+    scenario: Any,
+    reason: str,
+    binding: ProblemBinding,
+) -> TracedCase:
+    """The traced case of a run already made (``result``: None when there was none)."""
     columns: dict[str, list[float]] = {}
     if result is not None:
         problem = binding.control_problem(scenario)
@@ -72,6 +93,24 @@ def worst(outcomes: Sequence[ScenarioOutcome], requirement_id: str) -> ScenarioO
     return min(judged, key=lambda pair: pair[0])[1] if judged else None
 
 
+def _first_failure(outcome: ScenarioOutcome, requirement_ids: Sequence[str]) -> tuple[int, float]:
+    """(position in the catalogue of the first requirement the outcome fails, its margin)."""
+    for i, rid in enumerate(requirement_ids):
+        if outcome.verdicts.get(rid) == "fail":
+            m = outcome.margins.get(rid)
+            return i, m if m is not None else 0.0
+    return len(requirement_ids), 0.0
+
+
+def worst_first(
+    outcomes: Sequence[ScenarioOutcome], requirement_ids: Sequence[str]
+) -> list[ScenarioOutcome]:
+    """``outcomes`` ordered the worst first: by the first requirement each fails in catalogue
+    order (``requirement_ids``), then by its margin (smallest first); outcomes failing nothing
+    last. The report's traced cases and the command line's suggestion both use this order."""
+    return sorted(outcomes, key=lambda o: _first_failure(o, requirement_ids))
+
+
 def traced_cases(
     catalogue: Catalogue,
     outcomes: Sequence[ScenarioOutcome],
@@ -79,11 +118,21 @@ def traced_cases(
     binding: ProblemBinding,
     fmi_version: int = 2,
 ) -> tuple[TracedCase, ...]:
-    """The search's (shrunk) ``counterexamples``, then the worst of ``outcomes`` for each
-    traced requirement; each scenario once."""
+    """The search's (shrunk) ``counterexamples`` (none: the worst failing one of
+    ``outcomes``), the worst first, then the worst of ``outcomes`` for each traced
+    requirement; each scenario once."""
     traced: list[TracedCase] = []
     seen: set[str] = set()
-    for o in counterexamples:
+    ids = [r.id for r in catalogue.requirement]
+    if not counterexamples:
+        failing = worst_first([o for o in outcomes if o.status == "failed"], ids)
+        if failing:
+            o = failing[0]
+            rid = next(r for r in ids if o.verdicts.get(r) == "fail")
+            reason = f"counterexample: smallest margin of {rid}"
+            traced.append(trace(o, catalogue, reason, binding, fmi_version))
+            seen.add(o.key)
+    for o in worst_first(counterexamples, ids):
         if o.key not in seen and len(traced) < MAX_TRACED:
             violated = ", ".join(rid for rid, v in o.verdicts.items() if v == "fail")
             reason = f"counterexample (shrunk by hypothesis) of {violated}"

@@ -1,11 +1,12 @@
-"""The verdict on each requirement of the catalogue over a campaign's outcomes (PASS, FAIL or
-INCONCLUSIVE, with its bounds, worst margin and the evidence in one paragraph)."""
+"""The verdict on each requirement of the catalogue over a campaign's outcomes (PASS, FAIL,
+INCONCLUSIVE, N/A or, in search mode, NO COUNTEREXAMPLE; with its bounds, worst margin and the
+evidence in one paragraph). The rule: :data:`lbsc_fmi.verification.results.VERDICT_RULE`."""
 
 from __future__ import annotations
 
 from lbsc_fmi.verification.catalogue import Catalogue
 from lbsc_fmi.verification.results import RequirementResult, ScenarioOutcome
-from lbsc_fmi.verification.stats import clopper_pearson, verdict
+from lbsc_fmi.verification.stats import clopper_pearson, scenarios_to_pass, verdict
 
 __all__ = ["requirement_results"]
 
@@ -26,8 +27,24 @@ def requirement_results(
         n = len(judged)
         violations = sum(o.verdicts[req.id] == "fail" for o in judged)
         margins = [m for o in judged if (m := o.margins.get(req.id)) is not None]
-        label, why = verdict(violations, n, req.target, catalogue.confidence, mode)
-        lower, upper = clopper_pearson(violations, n, catalogue.confidence) if n else (None, None)
+        worst = min(margins) if margins else None
+        label, why = verdict(
+            violations,
+            n,
+            req.target,
+            catalogue.confidence,
+            mode,
+            zero_tolerance=req.zero_tolerance,
+            not_applicable=verdicts.count("n/a"),
+            worst_margin=worst,
+            unit=req.unit,
+        )
+        bounded = n and mode != "search"
+        lower, upper = (
+            clopper_pearson(violations, n, catalogue.confidence) if bounded else (None, None)
+        )
+        needed = scenarios_to_pass(violations, req.target, catalogue.confidence)
+        more = needed - n if label == "INCONCLUSIVE" and mode != "search" and needed else None
         extras = []
         if verdicts.count("outside"):
             extras.append(f"{verdicts.count('outside')} scenario(s) outside its envelope excluded")
@@ -59,12 +76,15 @@ def requirement_results(
                 target=req.target,
                 lower_bound=lower,
                 upper_bound=upper,
-                worst_margin=min(margins) if margins else None,
+                worst_margin=worst,
                 margin_unit=req.unit,
                 evidence=". ".join([why, *extras]) + ".",
                 not_applicable=verdicts.count("n/a"),
                 outside_envelope=verdicts.count("outside"),
                 errors=errors,
+                zero_tolerance=req.zero_tolerance,
+                rationale=req.rationale,
+                more_to_pass=more,
             )
         )
     return tuple(results)

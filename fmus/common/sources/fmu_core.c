@@ -563,8 +563,9 @@ FmuStatus fmu_do_step(FmuModel *m, const FmuLogger *lg, double current_communica
  * ---------------------------------------------------------------------------------------- */
 
 #define FMU_STATE_MAGIC MODEL_IDENTIFIER "-state" /* e.g. "CCCPlant-state", < 16 bytes */
-#define FMU_STATE_LAYOUT 1u
+#define FMU_STATE_LAYOUT 2u /* 2: with the CRC-32 trailer */
 #define FMU_TOKEN_BYTES 64
+#define FMU_CRC_BYTES 4
 
 typedef struct {
     char magic[16];
@@ -573,7 +574,24 @@ typedef struct {
     char token[FMU_TOKEN_BYTES];
 } FmuStateHeader;
 
-size_t fmu_serialized_size(void) { return sizeof(FmuStateHeader) + sizeof(FmuModel); }
+/* header, FmuModel, then the CRC-32 of both (little-endian) */
+size_t fmu_serialized_size(void) {
+    return sizeof(FmuStateHeader) + sizeof(FmuModel) + FMU_CRC_BYTES;
+}
+
+/* CRC-32 (IEEE 802.3, reflected polynomial 0xEDB88320, initial value and final XOR
+ * 0xFFFFFFFF): the checksum of zlib, PNG and zip, so any tool can verify a state. Detects
+ * every error burst of at most 32 bits, in particular every corrupted byte. */
+static uint32_t crc32_of(const unsigned char *bytes, size_t n) {
+    uint32_t crc = 0xFFFFFFFFu;
+    size_t i;
+    int bit;
+    for (i = 0; i < n; i++) {
+        crc ^= bytes[i];
+        for (bit = 0; bit < 8; bit++) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+    }
+    return crc ^ 0xFFFFFFFFu;
+}
 
 static void state_header(FmuStateHeader *header, const char *token) {
     memset(header, 0, sizeof *header);
@@ -585,9 +603,14 @@ static void state_header(FmuStateHeader *header, const char *token) {
 
 void fmu_serialize(const FmuModel *m, const char *token, unsigned char *buffer) {
     FmuStateHeader header;
+    const size_t payload = sizeof header + sizeof *m;
+    uint32_t crc;
+    int k;
     state_header(&header, token);
     memcpy(buffer, &header, sizeof header);
     memcpy(buffer + sizeof header, m, sizeof *m);
+    crc = crc32_of(buffer, payload);
+    for (k = 0; k < FMU_CRC_BYTES; k++) buffer[payload + k] = (unsigned char)(crc >> (8 * k));
 }
 
 static int valid_mode(int mode) {
@@ -601,10 +624,21 @@ FmuStatus fmu_deserialize(FmuModel *m, const FmuLogger *lg, const char *token,
     FmuStateHeader header;
     FmuStateHeader expected;
     FmuModel candidate;
-    int j;
+    const size_t payload = sizeof header + sizeof candidate;
+    uint32_t stored, computed;
+    int j, k;
     if (buffer == NULL || size != fmu_serialized_size()) {
         LOG_ERROR(lg, "deserializeFMUState: expected %u bytes, got %u.",
                   (unsigned)fmu_serialized_size(), (unsigned)size);
+        return FMU_ERROR;
+    }
+    stored = 0;
+    for (k = 0; k < FMU_CRC_BYTES; k++) stored |= (uint32_t)buffer[payload + k] << (8 * k);
+    computed = crc32_of(buffer, payload);
+    if (stored != computed) {
+        LOG_ERROR(lg, "deserializeFMUState: the state is corrupt (CRC-32 mismatch: stored "
+                      "0x%08lx, computed 0x%08lx); refused.",
+                  (unsigned long)stored, (unsigned long)computed);
         return FMU_ERROR;
     }
     memcpy(&header, buffer, sizeof header);

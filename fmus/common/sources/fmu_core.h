@@ -155,8 +155,9 @@ FmuStatus fmu_get_event_indicators(const FmuModel *m, const FmuLogger *lg, doubl
 FmuStatus fmu_do_step(FmuModel *m, const FmuLogger *lg, double current_communication_point,
                       double communication_step_size);
 
-/* FMU state serialization: a fixed header (magic, layout version, size, token) followed by
- * the bytes of FmuModel. */
+/* FMU state serialization: a fixed header (magic, layout version, size, token), the bytes of
+ * FmuModel, and the CRC-32 of both (4 bytes, little-endian). fmu_deserialize refuses a
+ * wrong size, a CRC mismatch (any corrupted byte), another model, layout or build. */
 size_t fmu_serialized_size(void);
 void fmu_serialize(const FmuModel *m, const char *token, unsigned char *buffer);
 FmuStatus fmu_deserialize(FmuModel *m, const FmuLogger *lg, const char *token,

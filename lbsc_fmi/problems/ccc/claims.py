@@ -20,6 +20,36 @@ def _phase(summary: dict[str, Any], index: int) -> dict[str, Any]:
     return summary["phases"][index]
 
 
+def _f(value: Any, fmt: str = ".3f") -> str:
+    return format(value, fmt) if isinstance(value, int | float) else "\u2014"
+
+
+def _headway_text(phase: dict[str, Any]) -> str:
+    return f"[{_f(phase.get('min_headway'), '.2f')}, {_f(phase.get('max_headway'), '.2f')}] m"
+
+
+def _mae_reason(mine: dict[str, Any], theirs: dict[str, Any], other: str) -> str:
+    """Where LBSC's MAE is not below the other's, phase by phase."""
+    worse = [
+        f"{p['name']} ({_f(a['mae'])} vs {_f(p['mae'])} m/s)"
+        for a, p in zip(mine["phases"], theirs["phases"], strict=True)
+        if a["mae"] is not None and p["mae"] is not None and a["mae"] >= p["mae"]
+    ]
+    return (
+        f"LBSC's MAE is not below {other.upper()}'s in {', '.join(worse) or 'no phase'}; the "
+        f"episode MAE ({_f(mine['mae'])} vs {_f(theirs['mae'])} m/s) is dominated by phase 2, "
+        "where the headway barrier stops both from tracking v_d. The paper gives no numbers "
+        f"for {other.upper()}'s design (horizon, sampling, weights): the values in paper.toml "
+        "are this reproduction's choice."
+    )
+
+
+def _tv_by_phase(run: RunResult, phases: list[dict[str, Any]]) -> list[float]:
+    t = np.asarray(run.trajectory["time"], dtype=float)
+    du = np.abs(np.diff(np.asarray(run.trajectory["u4"], dtype=float)))
+    return [float(np.sum(du[(t[1:] > p["t_start"]) & (t[1:] <= p["t_end"])])) for p in phases]
+
+
 def paper_claims(
     summaries: dict[str, dict[str, Any]], runs: dict[str, RunResult] | None = None
 ) -> list[dict[str, Any]]:
@@ -27,8 +57,17 @@ def paper_claims(
     lbsc, lbsc_n = summaries.get("lbsc"), summaries.get("lbsc-n")
     claims: list[dict[str, Any]] = []
 
-    def add(claim: str, reproduced: bool | None, evidence: str) -> None:
-        claims.append({"claim": claim, "reproduced": reproduced, "evidence": evidence})
+    def add(claim: str, reproduced: bool | None, evidence: str, reason: str = "") -> None:
+        """``reason``: the measured facts behind a claim that does not reproduce (and what
+        the paper leaves open), shown beside it in the report."""
+        claims.append(
+            {
+                "claim": claim,
+                "reproduced": reproduced,
+                "evidence": evidence,
+                "reason": reason if reproduced is not True else "",
+            }
+        )
 
     if lbsc:
         bad = [p["name"] for p in lbsc["phases"] if p["safety_violation_steps"]]
@@ -37,6 +76,15 @@ def paper_claims(
             not bad and lbsc["status"] == "completed",
             f"headway range {lbsc['min_headway']:.2f} .. {lbsc['max_headway']:.2f} m; "
             f"violation steps per phase {[p['safety_violation_steps'] for p in lbsc['phases']]}",
+            (
+                f"run status {lbsc['status']}; "
+                + "; ".join(
+                    f"{p['name']}: {p['safety_violation_steps']} violation steps, headway "
+                    + _headway_text(p)
+                    for p in lbsc["phases"]
+                    if p["safety_violation_steps"]
+                )
+            ),
         )
     if lbsc_n and len(lbsc_n["phases"]) >= 3:
         v = [p["safety_violation_steps"] for p in lbsc_n["phases"]]
@@ -45,6 +93,14 @@ def paper_claims(
             v[1] > 0 and v[2] > 0,
             f"LBSC-N violation steps per phase {v}; headway range "
             f"{lbsc_n['min_headway']:.2f} .. {lbsc_n['max_headway']:.2f} m",
+            "; ".join(
+                f"in {p['name']} LBSC-N's headway stays in {_headway_text(p)}, inside [25, 100] m"
+                for p in lbsc_n["phases"][1:3]
+                if not p["safety_violation_steps"]
+            )
+            + ". The paper gives the phase-3 grade (2.5 sin(0.5 t)) but not the amplitude of "
+            "the lead car's oscillation (\"slightly\"); with paper.toml's 1 m/s sine LBSC-N's "
+            "phase-3 headway stays inside the bounds.",
         )
     if lbsc:
         for other in ("cbf-clf-qp", "gpas"):
@@ -62,6 +118,7 @@ def paper_claims(
                 f"episode MAE {overall_mine:.3f} vs {overall_theirs:.3f} m/s; per phase "
                 + ", ".join(f"{a:.3f} vs {b:.3f}" for a, b in zip(mine, theirs, strict=True))
                 + f" (LBSC lower in {sum(below)} of {len(below)} phases)",
+                _mae_reason(lbsc, summaries[other], other),
             )
         if "gpas" in summaries:
             a, b = _phase(lbsc, 0)["mae"], _phase(summaries["gpas"], 0)["mae"]
@@ -69,12 +126,23 @@ def paper_claims(
                 "In phase 1 LBSC converges to v_d faster than GPAS",
                 a < b,
                 f"phase-1 MAE {a:.3f} vs {b:.3f} m/s",
+                f"LBSC's phase-1 MAE is {a / b:.1f} times GPAS's"
+                + (
+                    f"; LBSC-N's is {_phase(lbsc_n, 0)['mae']:.3f} m/s, so the learned model "
+                    "is not what slows it: LBSC's QP asks V to decay only at the CLF's rate "
+                    "c = 0.6, a constraint GPAS's MPC does not have"
+                    if lbsc_n
+                    else ""
+                )
+                + ". The paper shows the convergence only as a plot (Fig. 4 b) without "
+                "numbers and states no GPAS horizon or weights.",
             )
         p1, p2 = _phase(lbsc, 0)["mae"], _phase(lbsc, 1)["mae"]
         add(
             "LBSC's phase-2 MAE is much larger than its phase-1 MAE (safety wins the conflict)",
             p2 > 2.0 * p1,
             f"phase 1 {p1:.3f} m/s, phase 2 {p2:.3f} m/s (ratio {p2 / p1:.1f})",
+            f"the phase-2 MAE is only {p2 / p1:.1f} times the phase-1 MAE (needed: > 2)",
         )
         cov = lbsc["gp_coverage"]
         add(
@@ -82,6 +150,8 @@ def paper_claims(
             all(v is not None and v >= 0.95 for v in cov.values()),
             "fraction of steps inside the band: "
             + ", ".join(f"{k} {v:.4f}" for k, v in cov.items() if v is not None),
+            "below 95 % inside the band: "
+            + ", ".join(f"{k} {v:.4f}" for k, v in cov.items() if v is None or v < 0.95),
         )
         step = lbsc["step_time_us"]["median"]
         qp = lbsc["qp_time_us"]["median"]
@@ -93,9 +163,24 @@ def paper_claims(
         )
     if runs and "lbsc" in runs and "gpas" in runs:
         tv = {n: float(np.sum(np.abs(np.diff(runs[n].trajectory["u4"])))) for n in ("lbsc", "gpas")}
+        phases = summaries["lbsc"]["phases"] if "lbsc" in summaries else []
+        per = {n: _tv_by_phase(runs[n], phases) for n in ("lbsc", "gpas")}
+        reason = ""
+        if phases and tv["lbsc"] > 0:
+            k = int(np.argmax(per["lbsc"]))
+            reason = (
+                "per phase, LBSC "
+                + ", ".join(f"{v:.3g}" for v in per["lbsc"])
+                + " N against GPAS "
+                + ", ".join(f"{v:.3g}" for v in per["gpas"])
+                + f" N: {100 * per['lbsc'][k] / tv['lbsc']:.0f} % of LBSC's variation is in "
+                f"{phases[k]['name']} (see the wheel-force panels of Fig. 4 a). The paper "
+                "does not say how it measures smoothness; here: the total variation of u4."
+            )
         add(
             "LBSC's wheel force is smoother than GPAS's",
             tv["lbsc"] < tv["gpas"],
             f"total variation of u4: LBSC {tv['lbsc']:.3g} N, GPAS {tv['gpas']:.3g} N",
+            reason,
         )
     return claims

@@ -1,0 +1,112 @@
+"""What a line plot of :mod:`lbsc_fmi.report.svg` marks on top of its data: regions of y that
+are unsafe (beyond a bound: hatched), intervals of x where a bound is violated (a bar on the
+time axis and a tint over the plot), and one marked point (the worst margin) with its label."""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from lbsc_fmi.report._svg_base import (
+    SMALL,
+    UNSAFE,
+    Frame,
+    coord,
+    marker_glyph,
+    text,
+    text_width,
+)
+
+__all__ = ["Marker", "Region", "clip_id", "draw_intervals", "draw_marker", "draw_regions"]
+
+
+@dataclass(frozen=True)
+class Region:
+    """A band of y beyond a bound (``lower`` or ``upper`` None: up to the plot's edge)."""
+
+    lower: float | None
+    upper: float | None
+    label: str = "unsafe"
+
+
+@dataclass(frozen=True)
+class Marker:
+    """One marked point (the worst margin), labelled next to it."""
+
+    x: float
+    y: float
+    label: str
+    legend: str = "worst margin"  # its legend entry
+
+
+def clip_id(frame: Frame, title: str) -> str:
+    """A page-unique id for this plot area (the frame and title decide it)."""
+    key = repr((frame, title)).encode()
+    return "clip-" + hashlib.sha1(key).hexdigest()[:10]
+
+
+def draw_regions(frame: Frame, regions: Sequence[Region], pid: str) -> list[str]:
+    """Unsafe bands: a light tint and diagonal hatching (still visible in grey print)."""
+    if not regions:
+        return []
+    out = [
+        f'<defs><pattern id="{pid}" width="7" height="7" patternUnits="userSpaceOnUse" '
+        f'patternTransform="rotate(45)"><line x1="0" y1="0" x2="0" y2="7" '
+        f'stroke="{UNSAFE}" stroke-width="1" stroke-opacity="0.45"/></pattern></defs>'
+    ]
+    for r in regions:
+        lo = frame.y0 if r.lower is None else max(r.lower, frame.y0)
+        hi = frame.y1 if r.upper is None else min(r.upper, frame.y1)
+        if hi <= lo:
+            continue
+        y_top, y_bottom = frame.y(hi), frame.y(lo)
+        attrs = (
+            f'x="{coord(frame.left)}" y="{coord(y_top)}" width="{coord(frame.width)}" '
+            f'height="{coord(y_bottom - y_top)}"'
+        )
+        out.append(f'<rect {attrs} fill="{UNSAFE}" fill-opacity="0.06"/>')
+        out.append(f'<rect {attrs} fill="url(#{pid})"/>')
+    return out
+
+
+def draw_intervals(frame: Frame, intervals: Sequence[tuple[float, float]]) -> list[str]:
+    """Violation intervals: a tint over the plot and a solid bar along the time axis (at least
+    2 units wide, so a one-sample violation shows)."""
+    out = []
+    for a, b in intervals:
+        a, b = max(a, frame.x0), min(b, frame.x1)
+        if b < a:
+            continue
+        pa, pb = frame.x(a), frame.x(b)
+        if pb - pa < 2:
+            mid = (pa + pb) / 2
+            pa, pb = mid - 1, mid + 1
+        w = coord(pb - pa)
+        out.append(
+            f'<rect x="{coord(pa)}" y="{coord(frame.top)}" width="{w}" '
+            f'height="{coord(frame.height)}" fill="{UNSAFE}" fill-opacity="0.10"/>'
+        )
+        out.append(
+            f'<rect x="{coord(pa)}" y="{coord(frame.bottom - 5)}" width="{w}" height="5" '
+            f'fill="{UNSAFE}"/>'
+        )
+    return out
+
+
+def draw_marker(frame: Frame, marker: Marker | None) -> list[str]:
+    """The marker and its label, on a white halo, placed inside the plot area."""
+    if marker is None or not (frame.x0 <= marker.x <= frame.x1):
+        return []
+    cx, cy = frame.x(marker.x), frame.y(min(max(marker.y, frame.y0), frame.y1))
+    w = text_width(marker.label, SMALL)
+    right = cx + 12 + w <= frame.right - 4
+    lx = cx + 12 if right else cx - 12
+    above = cy - 10 > frame.top + SMALL
+    ly = cy - 8 if above else cy + SMALL + 8
+    halo = ' stroke="#fff" stroke-width="4" paint-order="stroke" font-weight="bold"'
+    anchor = "start" if right else "end"
+    return [
+        marker_glyph(cx, cy),
+        text(lx, ly, marker.label, size=SMALL, anchor=anchor, extra=halo),
+    ]

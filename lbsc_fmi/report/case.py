@@ -1,0 +1,94 @@
+"""One counterexample on its own page (``lbsc-fmi replay FILE --out DIR``): the case's margins
+with the time each is attained, its plots (as in the campaign report) and its data."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lbsc_fmi._files import atomic_write_text
+from lbsc_fmi.binding.layout import ReportLayout
+from lbsc_fmi.report.campaign import _trace_figures
+from lbsc_fmi.verification.catalogue import Catalogue
+from lbsc_fmi.verification.results import TracedCase
+
+__all__ = ["CaseMargin", "case_context", "render_case", "write_case"]
+
+
+@dataclass(frozen=True)
+class CaseMargin:
+    id: str
+    title: str
+    margin: float | None
+    unit: str
+    verdict: str
+    time: float | None  # when the margin is attained [s] (None: not one instant)
+    failed_before: bool  # the replay file says it failed in the campaign
+
+
+def case_context(
+    case: TracedCase,
+    catalogue: Catalogue,
+    times: Mapping[str, float | None],
+    failing: tuple[str, ...] | list[str] = (),
+    *,
+    source: str = "",
+    layout: ReportLayout | None = None,
+) -> dict[str, Any]:
+    """Everything ``case.html`` renders; its plots as in the campaign report (``layout``: the
+    problem's, for the scenario)."""
+    o = case.outcome
+    labels = dict(layout.channel_labels) if layout else {}
+    safety = {s.column for s in layout.safety} if layout else set()
+    units: dict[str, str] = {}
+    for r in catalogue.requirement:
+        if layout and r.monitor == "clf_decay" and r.unit:
+            units[layout.clf.column] = r.unit  # the CLF's axis has no unit in the layout
+    rows = [
+        CaseMargin(
+            id=r.id,
+            title=r.title,
+            margin=o.margins.get(r.id),
+            unit=r.unit,
+            verdict=o.verdicts.get(r.id, ""),
+            time=times.get(r.id),
+            failed_before=r.id in failing,
+        )
+        for r in catalogue.requirement
+        if r.id in o.margins or r.id in o.verdicts
+    ]
+    reproduced = all(o.verdicts.get(rid) == "fail" for rid in failing)
+    return {
+        "case": case,
+        "outcome": o,
+        "margins": rows,
+        "figures": _trace_figures(case, o.controller, labels, safety, units),
+        "source": source,
+        "failing": list(failing),
+        "reproduced": reproduced,
+    }
+
+
+def render_case(
+    case: TracedCase, catalogue: Catalogue, times: Mapping[str, float | None], **kw: Any
+) -> str:
+    from lbsc_fmi.report.html import _environment
+
+    return (
+        _environment().get_template("case.html").render(case_context(case, catalogue, times, **kw))
+    )
+
+
+def write_case(
+    case: TracedCase,
+    catalogue: Catalogue,
+    times: Mapping[str, float | None],
+    out_dir: str | Path,
+    **kw: Any,
+) -> Path:
+    """Write ``case.html`` into ``out_dir`` (atomically); its path."""
+    path = Path(out_dir) / "case.html"
+    atomic_write_text(path, render_case(case, catalogue, times, **kw))
+    return path
