@@ -15,6 +15,7 @@ from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.master.cosim import RunResult, plant_session, run_episode
 from lbsc_fmi.master.summary import summarize
+from lbsc_fmi.master.truth import true_barrier_columns
 
 __all__ = ["compare", "format_phase_table", "problem_report", "simulate"]
 
@@ -97,6 +98,15 @@ def _num(value: float | None, fmt: str) -> str:
     return "n/a" if value is None else format(value, fmt)
 
 
+def _columns(binding: ProblemBinding, result: RunResult) -> dict[str, list[float]]:
+    """A run's recorded columns and the derived ``true_<barrier>`` ones, for the figures."""
+    traj = result.trajectory
+    columns = {c: traj[c].tolist() for c in traj.columns}
+    problem = binding.control_problem(result.scenario)
+    columns.update({k: v.tolist() for k, v in true_barrier_columns(binding, problem, traj).items()})
+    return columns
+
+
 def problem_report(
     out: str | Path,
     *,
@@ -121,7 +131,7 @@ def problem_report(
     runs = {
         name: PaperRun(
             controller=name,
-            columns={c: result.trajectory[c].tolist() for c in result.trajectory.columns},
+            columns=_columns(binding, result),
             summary=summary,
         )
         for name, (result, summary) in results.items()

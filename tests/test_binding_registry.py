@@ -49,7 +49,7 @@ def test_a_binding_that_contradicts_itself_lists_every_problem():
     broken = ccc.replace(inputs=(), tracked=ccc.tracked.__class__("speed", "a speed", "m/s"))
     found = broken.problems()
     assert any("a problem needs at least one controlled input" in p for p in found)
-    assert any("plots: 'speed' is not a measurement" in p for p in found)
+    assert any("plots: 'speed' is neither a measurement nor true_<barrier>" in p for p in found)
     doubled = ccc.replace(inputs=(*ccc.inputs, ControlInput("headway", "m")))
     assert "inputs: 'headway' is also in measurements" in doubled.problems()
     twice = ccc.replace(measurements=(*ccc.measurements, Measurement("v4", "m/s")))

@@ -55,7 +55,10 @@ class ReportLayout:
 def _spec(binding: ProblemBinding, trace: Trace, scenario: Any, what: str) -> PlotSpec:
     lines = dict(trace.lines(scenario))
     title = f"{trace.label} {what}".strip() if lines else trace.label
-    axis = f"{trace.column} [{trace.unit}]" if trace.unit else trace.column
+    name = trace.column
+    if name.startswith("true_"):  # a derived column: the barrier on the true state
+        name = f"{name.removeprefix('true_')} (true state)"
+    axis = f"{name} [{trace.unit}]" if trace.unit else name
     figure = binding.figure_titles.get(trace.column, "")
     return PlotSpec(trace.column, title, axis, lines, figure)
 

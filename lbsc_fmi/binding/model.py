@@ -161,7 +161,9 @@ class ProblemBinding:
     exogenous_inputs: Callable[[Any], ExogenousInputs]
     tracked: Trace
     reference: Callable[[Any], float]  # what the tracked signal should be
-    safety_traces: tuple[Trace, ...]  # each barrier's quantity with its bounds
+    # each barrier's quantity with its bounds: a measurement, or ``true_<barrier>`` (the
+    # barrier's h on the true state, derived from the record)
+    safety_traces: tuple[Trace, ...]
     default_scenario: Path
     catalogue: Path
     campaign: Path
@@ -216,8 +218,9 @@ class ProblemBinding:
             out.append("inputs: a problem needs at least one controlled input")
         known = set(self.measurement_names)
         for trace in (self.tracked, *self.safety_traces):
-            if trace.column not in known:
-                out.append(f"plots: {trace.column!r} is not a measurement")
+            derived = trace is not self.tracked and trace.column.startswith("true_")
+            if trace.column not in known and not derived:
+                out.append(f"plots: {trace.column!r} is neither a measurement nor true_<barrier>")
         return out
 
     # -- scenarios ---------------------------------------------------------------------------

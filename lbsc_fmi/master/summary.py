@@ -10,7 +10,7 @@ import numpy as np
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.master.cosim import RunResult
-from lbsc_fmi.master.truth import band_coverage, barrier_values
+from lbsc_fmi.master.truth import band_coverage, barrier_values, signal
 
 __all__ = ["summarize"]
 
@@ -26,11 +26,13 @@ def _finite(x: Any) -> float | None:
     return float(x) if np.isfinite(x) else None
 
 
-def _ranges(binding: ProblemBinding, traj: Any, mask: np.ndarray) -> dict[str, float | None]:
+def _ranges(
+    binding: ProblemBinding, problem: Any, traj: Any, mask: np.ndarray
+) -> dict[str, float | None]:
     """``min_<q>`` and ``max_<q>`` of each safety quantity q over the masked steps."""
     out: dict[str, float | None] = {}
     for trace in binding.safety_traces:
-        values = traj[trace.column][mask]
+        values = signal(binding, problem, traj, trace.column)[mask]
         out[f"min_{trace.column}"] = _finite(values.min()) if values.size else None
         out[f"max_{trace.column}"] = _finite(values.max()) if values.size else None
     return out
@@ -43,9 +45,10 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> dict[
     t = traj["time"]
     tracked = traj[binding.tracked.column]
     reference = binding.reference(sc)
+    control = binding.control_problem(sc)
     violated = np.zeros(traj.n, dtype=bool)
     if traj.n:
-        for h in barrier_values(binding, binding.control_problem(sc), traj).values():
+        for h in barrier_values(binding, control, traj).values():
             violated |= h < 0.0
     rows = []
     for phase in sc.episode_phases():
@@ -57,7 +60,7 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> dict[
                 "t_end": phase.end,
                 "samples": int(mask.sum()),
                 "mae": _finite(np.mean(np.abs(tracked[mask] - reference))) if mask.any() else None,
-                **_ranges(binding, traj, mask),
+                **_ranges(binding, control, traj, mask),
                 "safety_violation_steps": int(np.sum(violated[mask])),
             }
         )
@@ -76,7 +79,7 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> dict[
         "tracked": binding.tracked.column,
         "reference": reference,
         "mae": _finite(np.mean(np.abs(tracked - reference))) if traj.n else None,
-        **_ranges(binding, traj, everything),
+        **_ranges(binding, control, traj, everything),
         "safety_violation_steps": int(np.sum(violated)),
         "gp_coverage": band_coverage(traj, sc.design.gp.c_delta),
         "qp_fallback_steps": int(np.sum(status_codes == 1) + np.sum(status_codes == 2)),

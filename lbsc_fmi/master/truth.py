@@ -17,6 +17,9 @@ __all__ = [
     "barrier_values",
     "channels",
     "clf_values",
+    "fraction_inside",
+    "signal",
+    "true_barrier_columns",
     "true_outputs",
 ]
 
@@ -33,6 +36,26 @@ def barrier_values(binding: Any, problem: Any, traj: Trajectory) -> dict[str, Fl
     """Each barrier's h on the true state, per step."""
     x = problem.state(true_outputs(binding, traj))
     return {b.name: np.asarray(b.h(x), dtype=float) for b in problem.barriers}
+
+
+#: The prefix of a derived column: ``true_<barrier>`` is that barrier's h on the true state.
+TRUE_PREFIX = "true_"
+
+
+def true_barrier_columns(binding: Any, problem: Any, traj: Trajectory) -> dict[str, FloatArray]:
+    """``true_<name>`` for each barrier: h on the plant's true state, per step (what the
+    monitors judge; the record's own ``<name>`` column is what the controller computed from its
+    measurements)."""
+    if traj.n == 0:
+        return {f"{TRUE_PREFIX}{b.name}": np.zeros(0) for b in problem.barriers}
+    return {f"{TRUE_PREFIX}{k}": v for k, v in barrier_values(binding, problem, traj).items()}
+
+
+def signal(binding: Any, problem: Any, traj: Trajectory, column: str) -> FloatArray:
+    """A recorded column, or a derived ``true_<barrier>`` one."""
+    if column.startswith(TRUE_PREFIX) and column not in traj.index:
+        return true_barrier_columns(binding, problem, traj)[column]
+    return traj[column]
 
 
 def clf_values(binding: Any, problem: Any, traj: Trajectory) -> FloatArray:

@@ -9,6 +9,7 @@ from typing import Any
 
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.master.cosim import RunResult
+from lbsc_fmi.master.truth import true_barrier_columns
 from lbsc_fmi.verification.catalogue import Catalogue
 from lbsc_fmi.verification.comparison import SAFETY_MONITORS
 from lbsc_fmi.verification.evaluate import evaluate
@@ -69,9 +70,12 @@ def traced_case(
     columns: dict[str, list[float]] = {}
     if result is not None:
         problem = binding.control_problem(scenario)
+        derived = true_barrier_columns(binding, problem, result.trajectory)
         for name in trace_columns(binding, problem):
             if name in result.trajectory.index:
                 columns[name] = result.trajectory[name].tolist()
+            elif name in derived:
+                columns[name] = derived[name].tolist()
     layout = binding.report_layout(scenario)
     return TracedCase(
         outcome=outcome,

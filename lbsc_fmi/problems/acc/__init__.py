@@ -112,7 +112,7 @@ def binding() -> ProblemBinding:
             "v", "Speed of the car", "m/s", lambda s: {"v_d": s.settings["desired_speed"]}
         ),
         reference=lambda s: s.settings["desired_speed"],
-        safety_traces=(Trace("z", "Distance to the lead car", "m"),),
+        safety_traces=(Trace("true_h", "Barrier h (true state)", "m", lambda s: {"min": 0.0}),),
         default_scenario=root / "scenarios" / "ames2014.toml",
         catalogue=root / "requirements.toml",
         campaign=root / "campaigns" / "default.toml",

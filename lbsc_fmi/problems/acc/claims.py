@@ -28,8 +28,8 @@ def acc_claims(summaries: dict[str, dict[str, Any]], runs: dict[str, Any]) -> li
         add(
             "LBSC keeps h >= 0 at every step under the stated model mismatch",
             lbsc["status"] == "completed" and lbsc["safety_violation_steps"] == 0,
-            f"violation steps {lbsc['safety_violation_steps']}; distance z in "
-            f"[{lbsc['min_z']:.2f}, {lbsc['max_z']:.2f}] m",
+            f"violation steps {lbsc['safety_violation_steps']}; h on the true state in "
+            f"[{lbsc['min_true_h']:.4g}, {lbsc['max_true_h']:.4g}] m",
             f"run status {lbsc['status']}; {lbsc['safety_violation_steps']} of "
             f"{lbsc['steps']} steps with h < 0 on the true state",
         )
@@ -39,8 +39,8 @@ def acc_claims(summaries: dict[str, dict[str, Any]], runs: dict[str, Any]) -> li
             nominal["safety_violation_steps"] > 0,
             f"violation steps {nominal['safety_violation_steps']} of {nominal['steps']}",
             f"no step with h < 0: the stated mismatch is not enough for the nominal QP to leave "
-            f"the safe set on this scenario (distance z in [{nominal['min_z']:.2f}, "
-            f"{nominal['max_z']:.2f}] m)",
+            f"the safe set on this scenario (h on the true state >= "
+            f"{nominal['min_true_h']:.4g} m)",
         )
     if lbsc and "lbsc" in runs:
         trajectory, scenario = runs["lbsc"].trajectory, runs["lbsc"].scenario
