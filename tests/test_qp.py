@@ -335,6 +335,21 @@ _FOUND = [
             ([-1.0], [-0.5]),
         ],
     },
+    # A weighted level whose cost is a nonzero constant over an interval (g1's constant row,
+    # g0 zero for u <= 0): every point of it minimizes the level, and the level below (g2)
+    # must choose among them; the closed form returned a single point (found in CI).
+    {
+        "kind": "paper",
+        "lo": -4855.95,
+        "hi": 4855.95,
+        "H": 3.6730945821854913e-07,
+        "weights": [1e30, 1e20, 1e10],
+        "groups": [
+            ([1.893939393939394e-05], [-0.0]),
+            ([0.0, -0.0006060606060606061], [0.1839375, -2.943]),
+            ([0.006060606060606061], [29.43]),
+        ],
+    },
 ]
 
 

@@ -198,11 +198,19 @@ class ScalarClosedForm:
             if A > 0.0:
                 vertices.append(min(max(-B / A, p0), p1))
         at_vertices = [_slacks(grow, vertices) for _, grow in parts]
-        for v, f in zip(vertices, F(vertices, at_vertices), strict=True):
+        vertex_vals = F(vertices, at_vertices)
+        for v, f in zip(vertices, vertex_vals, strict=True):
             if f < best_f or (f == best_f and abs(v) < abs(best_v)):
                 best_v, best_f = v, f
         if with_input:
             return best_v, best_v
+        # F constant at its minimum on an interval (a group whose slack is a constant row
+        # there, the others zero): every point of it is a minimizer, and the levels below
+        # choose among them; F is convex, so the minimizers are the span of those attaining it
+        flat = [v for v, f in zip(bps, vals, strict=True) if f == best_f]
+        flat += [v for v, f in zip(vertices, vertex_vals, strict=True) if f == best_f]
+        if best_f > 0.0 and len(flat) > 1:
+            return min(flat), max(flat)
         # F = 0 (every slack zero to the rounding of its rows) on an interval of breakpoints?
         zero: list[float] = []
         for i, v in enumerate(bps):
