@@ -353,6 +353,10 @@ _FOUND = [
 ]
 
 
+#: How many of ``_FOUND`` the golden outputs (tests/data/qp_golden.npz) were captured with.
+_FOUND_AT_CAPTURE = len(_FOUND) - 1
+
+
 def _with_found(test: Callable[..., None]) -> Callable[..., None]:
     for problem in _FOUND:
         test = example(problem=problem)(test)
@@ -900,7 +904,9 @@ def golden_cases() -> list[tuple[dict, list, dict]]:
         kw = {"groups": [("a", 1e30), ("b", 1e20), ("c", 1e10)][:ng], "H": np.eye(m) * H_PAPER}
         kw |= {"u_min": np.full(m, U_MIN), "u_max": np.full(m, U_MAX), "scalar_exact": False}
         cases.append((kw, rows, {}))
-    for problem in _FOUND:  # the counterexamples hypothesis found, on both paths
+    # the counterexamples hypothesis had found when the golden outputs were captured (later
+    # ones are checked against the exact reference, not against pre-refactor outputs)
+    for problem in _FOUND[:_FOUND_AT_CAPTURE]:
         for exact in (True, False):
             kw = {"groups": [(f"g{j}", w) for j, w in enumerate(problem["weights"])]}
             kw |= {"H": problem["H"], "u_min": problem["lo"], "u_max": problem["hi"]}
