@@ -10,7 +10,7 @@ import numpy as np
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.master.cosim import RunResult
-from lbsc_fmi.master.truth import band_coverage, barrier_values, signal
+from lbsc_fmi.master.truth import band_coverage, true_barrier_columns
 
 __all__ = ["summarize"]
 
@@ -27,12 +27,14 @@ def _finite(x: Any) -> float | None:
 
 
 def _ranges(
-    binding: ProblemBinding, problem: Any, traj: Any, mask: np.ndarray
+    binding: ProblemBinding, traj: Any, derived: dict[str, np.ndarray], mask: np.ndarray
 ) -> dict[str, float | None]:
-    """``min_<q>`` and ``max_<q>`` of each safety quantity q over the masked steps."""
+    """``min_<q>`` and ``max_<q>`` of each safety quantity q over the masked steps (q a
+    recorded column or a derived ``true_<barrier>`` one)."""
     out: dict[str, float | None] = {}
     for trace in binding.safety_traces:
-        values = signal(binding, problem, traj, trace.column)[mask]
+        column = derived[trace.column] if trace.column in derived else traj[trace.column]
+        values = column[mask]
         out[f"min_{trace.column}"] = _finite(values.min()) if values.size else None
         out[f"max_{trace.column}"] = _finite(values.max()) if values.size else None
     return out
@@ -46,10 +48,10 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> dict[
     tracked = traj[binding.tracked.column]
     reference = binding.reference(sc)
     control = binding.control_problem(sc)
+    derived = true_barrier_columns(binding, control, traj)  # h of each barrier, true state
     violated = np.zeros(traj.n, dtype=bool)
-    if traj.n:
-        for h in barrier_values(binding, control, traj).values():
-            violated |= h < 0.0
+    for h in derived.values():
+        violated |= h < 0.0
     rows = []
     for phase in sc.episode_phases():
         mask = (t >= phase.start) & (t < phase.end)
@@ -60,7 +62,7 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> dict[
                 "t_end": phase.end,
                 "samples": int(mask.sum()),
                 "mae": _finite(np.mean(np.abs(tracked[mask] - reference))) if mask.any() else None,
-                **_ranges(binding, control, traj, mask),
+                **_ranges(binding, traj, derived, mask),
                 "safety_violation_steps": int(np.sum(violated[mask])),
             }
         )
@@ -79,7 +81,7 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> dict[
         "tracked": binding.tracked.column,
         "reference": reference,
         "mae": _finite(np.mean(np.abs(tracked - reference))) if traj.n else None,
-        **_ranges(binding, control, traj, everything),
+        **_ranges(binding, traj, derived, everything),
         "safety_violation_steps": int(np.sum(violated)),
         "gp_coverage": band_coverage(traj, sc.design.gp.c_delta),
         "qp_fallback_steps": int(np.sum(status_codes == 1) + np.sum(status_codes == 2)),

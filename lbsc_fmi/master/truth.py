@@ -18,7 +18,6 @@ __all__ = [
     "channels",
     "clf_values",
     "fraction_inside",
-    "signal",
     "true_barrier_columns",
     "true_outputs",
 ]
@@ -49,13 +48,6 @@ def true_barrier_columns(binding: Any, problem: Any, traj: Trajectory) -> dict[s
     if traj.n == 0:
         return {f"{TRUE_PREFIX}{b.name}": np.zeros(0) for b in problem.barriers}
     return {f"{TRUE_PREFIX}{k}": v for k, v in barrier_values(binding, problem, traj).items()}
-
-
-def signal(binding: Any, problem: Any, traj: Trajectory, column: str) -> FloatArray:
-    """A recorded column, or a derived ``true_<barrier>`` one."""
-    if column.startswith(TRUE_PREFIX) and column not in traj.index:
-        return true_barrier_columns(binding, problem, traj)[column]
-    return traj[column]
 
 
 def clf_values(binding: Any, problem: Any, traj: Trajectory) -> FloatArray:

@@ -22,12 +22,12 @@ from lbsc_fmi.binding.model import (
     Trace,
     Variable,
 )
-from lbsc_fmi.binding.scenarios import generic_start_values
+from lbsc_fmi.binding.scenarios import generic_exogenous, generic_start_values
 from lbsc_fmi.problems.acc.claims import acc_claims
 from lbsc_fmi.problems.acc.plant import MODEL, AccPlantParameters
 from lbsc_fmi.problems.acc.problem import AccProblem
 from lbsc_fmi.scenario.generic import GenericScenario
-from lbsc_fmi.scenario.signals import ExogenousInputs, communication_times
+from lbsc_fmi.scenario.signals import communication_times
 from lbsc_fmi.verification.space import GenericGenerator
 
 __all__ = ["AccProblem", "binding"]
@@ -36,6 +36,8 @@ _UNITS = {
     "m": "kg", "g": "m/s2", "f0": "N", "f1": "N.s/m", "f2": "N.s2/m2", "c_a": "1", "c_d": "1",
     "p_init": "m", "v_init": "m/s", "z_init": "m", "internal_step": "s",
 }  # fmt: skip
+
+EXOGENOUS = (Variable("v_lead", "m/s", "the lead car's speed"),)
 
 SETTINGS = (
     Setting("desired_speed", 24.0, "m/s", "v_d, the speed the driver set"),
@@ -61,12 +63,6 @@ def _start_values(scenario: GenericScenario) -> dict[str, float]:
     values = AccPlantParameters().start_values()
     values.update(generic_start_values(scenario))
     return values
-
-
-def _exogenous(scenario: GenericScenario) -> ExogenousInputs:
-    time = communication_times(scenario.n_steps, scenario.control_period)
-    values = scenario.exogenous["v_lead"].sample(time[:-1])[:, None]
-    return ExogenousInputs(names=("v_lead",), time=time, values=values)
 
 
 def _problems(scenario: Any) -> list[str]:
@@ -101,13 +97,13 @@ def binding() -> ProblemBinding:
             Measurement("F", "N"),
         ),
         inputs=(ControlInput("F_w", "N", description="Wheel force F_w"),),
-        exogenous=(Variable("v_lead", "m/s", "the lead car's speed"),),
+        exogenous=EXOGENOUS,
         parameters=tuple(Variable(name, unit) for name, unit in _UNITS.items()),
         settings=SETTINGS,
         scenario_type=GenericScenario,
         control_problem=AccProblem,
         start_values=_start_values,
-        exogenous_inputs=_exogenous,
+        exogenous_inputs=generic_exogenous(EXOGENOUS),
         tracked=Trace(
             "v", "Speed of the car", "m/s", lambda s: {"v_d": s.settings["desired_speed"]}
         ),
