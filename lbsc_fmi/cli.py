@@ -25,6 +25,7 @@ from lbsc_fmi.cli_fmu import cmd_fmu_info as _cmd_fmu_info
 from lbsc_fmi.cli_fmu import cmd_fmu_path as _cmd_fmu_path
 from lbsc_fmi.cli_fmu import cmd_problems as _cmd_problems
 from lbsc_fmi.cli_replay import cmd_replay as _cmd_replay
+from lbsc_fmi.cli_report import add_report_parser
 from lbsc_fmi.errors import LbscError
 
 __all__ = ["main"]
@@ -40,6 +41,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         args.out,
         problem=binding,
         fmi_version=args.fmi_version,
+        core=args.core,
     )
     shown = ("problem", "controller", "coupling", "status", "mae", "safety_violation_steps")
     ranges = [k for k in summary if k.startswith(("min_", "max_"))]
@@ -56,7 +58,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     binding = _binding(args)
     results = compare(
-        _scenario(args, binding), args.out, problem=binding, fmi_version=args.fmi_version
+        _scenario(args, binding),
+        args.out,
+        problem=binding,
+        fmi_version=args.fmi_version,
+        core=args.core,
     )
     print(format_phase_table({name: summary for name, (_, summary) in results.items()}))
     print(f"\nwrote {Path(args.out) / 'summary.json'}")
@@ -88,6 +94,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         problem=args.problem,
         coupling=args.coupling,
         engine=args.engine,
+        core=args.core,
     )
     report = run_campaign(options)
     files = write_campaign_report(report, args.out)
@@ -129,41 +136,6 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     return code
 
 
-def _cmd_report(args: argparse.Namespace) -> int:
-    from lbsc_fmi.experiments import format_phase_table, problem_report
-    from lbsc_fmi.report.claims import claims_summary
-
-    binding = _binding(args)
-    result = problem_report(
-        args.out,
-        problem=binding,
-        scenario=_scenario(args, binding),
-        fmi_version=args.fmi_version,
-    )
-    print(format_phase_table(result["summaries"]))
-    print()
-    for claim in result["claims"]:
-        mark = {True: "reproduced", False: "NOT reproduced", None: "measured"}[claim["reproduced"]]
-        print(f"[{mark}] {claim['claim']}: {claim['evidence']}")
-        if claim.get("reason") and claim["reproduced"] is False:
-            print(f"    why not: {claim['reason']}")
-    print(f"\nwrote {result['files']['html']}")
-    if result["claims"]:
-        print(claims_summary(result["claims"]))
-    return 0
-
-
-def _cmd_report_diff(args: argparse.Namespace) -> int:
-    from lbsc_fmi.report.diff import diff_campaigns, format_diff, write_diff
-
-    diff = diff_campaigns(args.old, args.new)
-    print(format_diff(diff))
-    if args.out:
-        files = write_diff(diff, args.out)
-        print(f"\nwrote {files['html']} and {files['text']}")
-    return 0
-
-
 def _cmd_bench(args: argparse.Namespace) -> int:
     from lbsc_fmi import bench
 
@@ -178,6 +150,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 def _parser() -> argparse.ArgumentParser:
     from lbsc_fmi.control.base import CONTROLLERS
+    from lbsc_fmi.control.core import CORES
     from lbsc_fmi.scenario.base import COUPLINGS
     from lbsc_fmi.verification.options import CAMPAIGN_ENGINES
 
@@ -219,8 +192,17 @@ def _parser() -> argparse.ArgumentParser:
             "default: the scenario's (gauss-seidel unless it says otherwise)",
         )
 
+    def core_arg(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--core",
+            choices=CORES,
+            help="the controllers' per-step core: compiled (C extensions) or reference "
+            "(NumPy, what the compiled one is tested against); default: compiled when built",
+        )
+
     def scenario_args(p: argparse.ArgumentParser) -> None:
         problem_arg(p)
+        core_arg(p)
         p.add_argument(
             "--scenario",
             help="scenario TOML file, or a replay file (default: the problem's own)",
@@ -290,6 +272,7 @@ def _parser() -> argparse.ArgumentParser:
         help="native: lbsc-fmi's master (default); libcosim / fmpy-ssp: the exported FMUs "
         "(controller, plant, scenario source) as an SSP loop in that engine, Jacobi coupling",
     )
+    core_arg(p)
     p.add_argument(
         "--accept-inconclusive",
         action="store_true",
@@ -318,38 +301,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
     p.set_defaults(func=_cmd_replay)
 
-    p = sub.add_parser(
-        "report",
-        help="the reproduction report of a problem's scenario; "
-        "`report diff OLD NEW`: what changed between two campaigns",
-    )
-    p.add_argument(
-        "--paper",
-        action="store_true",
-        help="the problem's built-in scenario (the default; for ccc, the paper's)",
-    )
-    problem_arg(p)
-    p.add_argument("--scenario", help="scenario TOML file (default: the problem's own)")
-    coupling_arg(p)
-    p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
-    p.add_argument("--out", help="output directory (required, but for `report diff`)")
-
-    def report_paper(args: argparse.Namespace, parser: argparse.ArgumentParser = p) -> int:
-        if not args.out:  # required here, not in `report diff`
-            parser.error("the following arguments are required: --out")
-        return _cmd_report(args)
-
-    p.set_defaults(func=report_paper)
-    d = p.add_subparsers(dest="report_command", metavar="diff").add_parser(
-        "diff",
-        help="what changed between two campaign outputs (their summary.json)",
-        description="Verdict changes per requirement, new and vanished counterexamples, the "
-        "shift of each worst margin and upper bound, provenance differences.",
-    )
-    d.add_argument("old", help="the earlier campaign's --out directory")
-    d.add_argument("new", help="the later campaign's --out directory")
-    d.add_argument("--out", help="also write DIR/diff.html and DIR/diff.txt")
-    d.set_defaults(func=_cmd_report_diff)
+    add_report_parser(sub, problem_arg, coupling_arg)
 
     add_export_parser(sub, problem_arg, CONTROLLERS)
 

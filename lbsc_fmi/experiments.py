@@ -31,11 +31,17 @@ def simulate(
     *,
     problem: ProblemBinding | str | None = None,
     fmi_version: int = 2,
+    core: str | None = None,
 ) -> tuple[RunResult, dict[str, Any]]:
-    """Run one episode; with ``out``, write ``trajectory.csv`` and ``summary.json`` there."""
+    """Run one episode; with ``out``, write ``trajectory.csv`` and ``summary.json`` there.
+    ``core``: ``compiled`` or ``reference`` (None: compiled when built)."""
     binding = load_problem(problem)
     result = run_episode(
-        scenario, make_controller(controller, scenario), problem=binding, fmi_version=fmi_version
+        scenario,
+        make_controller(controller, scenario, core=core),
+        problem=binding,
+        fmi_version=fmi_version,
+        core=core,
     )
     summary = summarize(result, binding)
     if out is not None:
@@ -52,14 +58,20 @@ def compare(
     problem: ProblemBinding | str | None = None,
     controllers: Sequence[str] = CONTROLLERS,
     fmi_version: int = 2,
+    core: str | None = None,
 ) -> dict[str, tuple[RunResult, dict[str, Any]]]:
-    """Run every controller on the same scenario and plant FMU (one instance, reset between)."""
+    """Run every controller on the same scenario and plant FMU (one instance, reset between);
+    ``core`` as for :func:`simulate`."""
     binding = load_problem(problem)
     results: dict[str, tuple[RunResult, dict[str, Any]]] = {}
     with plant_session(fmi_version, problem=binding) as slave:
         for name in controllers:
             result = run_episode(
-                scenario, make_controller(name, scenario), problem=binding, slave=slave
+                scenario,
+                make_controller(name, scenario, core=core),
+                problem=binding,
+                slave=slave,
+                core=core,
             )
             results[name] = (result, summarize(result, binding))
             if out is not None:

@@ -232,7 +232,7 @@ def test_an_error_is_recorded_and_the_campaign_goes_on(tmp_path, monkeypatch):
 
     import lbsc_fmi.verification.evaluate as ev
 
-    monkeypatch.setattr(ev, "make_controller", lambda name, sc: Boom())
+    monkeypatch.setattr(ev, "make_controller", lambda name, sc, core=None: Boom())
     outcome, result = evaluate(scenario, "lbsc", catalogue)
     assert outcome.status == "error" and "ZeroDivisionError: bad luck" in outcome.error
     assert result is not None and result.trajectory.n == 0

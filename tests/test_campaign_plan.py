@@ -56,13 +56,18 @@ def test_the_campaign_id_depends_on_the_results_not_on_how_they_are_run(tmp_path
     assert _plan(tmp_path, workers=1, progress=False).campaign_id() == plan.campaign_id()
     assert _plan(tmp_path, seed=1).campaign_id() != plan.campaign_id()
     assert _plan(tmp_path, compare=False).campaign_id() != plan.campaign_id()
-    assert plan.description() == {
+    # the reference core (what every campaign ran before the compiled one): no "core" key,
+    # so the ids and resumable stores of those campaigns stay what they were
+    reference = _plan(tmp_path, core="reference")
+    assert reference.description() == {
         "problem": "ccc",
         "mode": "statistical",
         "controller": "lbsc",
         "seed": plan.seed,
         "examples": plan.examples,
     }
+    compiled = {"core": "compiled"} if plan.core == "compiled" else {}
+    assert plan.description() == {**reference.description(), **compiled}
 
 
 def test_tasks_are_keyed_and_survive_pickling(tmp_path):

@@ -130,7 +130,9 @@ def test_the_report_and_the_command_line_put_the_same_counterexample_first(monke
     monkeypatch.setattr(
         tracing,
         "trace",
-        lambda o, cat, reason, b, v=2, e="native": SimpleNamespace(outcome=o, reason=reason),
+        lambda o, cat, reason, b, v=2, e="native", **kept: SimpleNamespace(
+            outcome=o, reason=reason
+        ),
     )
     outcomes = [
         _outcome("h2", {"SAF-H1": 0.5, "SAF-H2": -0.2}),

@@ -19,8 +19,14 @@ from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 
 from lbsc_fmi.bench.gp import benchmark_gp
-from lbsc_fmi.control.gp import SlidingWindowGP
+from lbsc_fmi.control.gp import CompiledWindowGP, SlidingWindowGP
 from lbsc_fmi.errors import ConfigError
+
+# Every property below holds for the reference and for the compiled core alike.
+GPClass = type[SlidingWindowGP] | type[CompiledWindowGP]
+both_cores = pytest.mark.parametrize(
+    "GP", [SlidingWindowGP, CompiledWindowGP], ids=["reference", "compiled"]
+)
 
 TOL = 1e-9
 
@@ -42,7 +48,11 @@ def window_of(X: np.ndarray, y: np.ndarray, i: int, w: int) -> tuple[np.ndarray,
 
 
 def check_against_sklearn(
-    gp: SlidingWindowGP, Xw: np.ndarray, yw: np.ndarray, Xq: np.ndarray, tol: float = TOL
+    gp: SlidingWindowGP | CompiledWindowGP,
+    Xw: np.ndarray,
+    yw: np.ndarray,
+    Xq: np.ndarray,
+    tol: float = TOL,
 ) -> None:
     s2, ls, noise = gp.signal_variance_, gp.length_scales_, gp.noise_variance_
     ref_m, ref_s = sklearn_reference(Xw, yw, s2, ls, noise, Xq)
@@ -55,16 +65,15 @@ def check_against_sklearn(
         assert abs(m1 - ref_m[q]) <= tol and abs(s1 - ref_s[q]) <= tol
 
 
-def test_sliding_window_matches_sklearn_over_many_updates() -> None:
+@both_cores
+def test_sliding_window_matches_sklearn_over_many_updates(GP: GPClass) -> None:
     """1000 sliding updates of a 30-point window along a random-walk trajectory (nearly
     collinear points, as at 50 Hz): after every 37th, mean and std equal sklearn's."""
     rng = np.random.default_rng(0)
     n, d = 1000, 3
     X = np.cumsum(rng.normal(scale=0.1, size=(n, d)), axis=0)
     y = np.sin(X).sum(axis=1) + 0.05 * rng.normal(size=n)
-    gp = SlidingWindowGP(
-        d, window=30, signal_variance=1.3, length_scales=[0.7, 1.1, 2.0], noise_variance=1e-2
-    )
+    gp = GP(d, window=30, signal_variance=1.3, length_scales=[0.7, 1.1, 2.0], noise_variance=1e-2)
     for i in range(n):
         gp.update(X[i], y[i])
         if i % 37 == 36 or i == n - 1:
@@ -75,12 +84,13 @@ def test_sliding_window_matches_sklearn_over_many_updates() -> None:
     assert gp.jitter_ == 0.0
 
 
-def test_partially_filled_window_matches_sklearn() -> None:
+@both_cores
+def test_partially_filled_window_matches_sklearn(GP: GPClass) -> None:
     rng = np.random.default_rng(1)
     d = 2
     X = rng.uniform(-2, 2, size=(12, d))
     y = np.cos(X[:, 0]) + X[:, 1] ** 2 / 4
-    gp = SlidingWindowGP(d, window=12, signal_variance=0.8, length_scales=0.9, noise_variance=3e-3)
+    gp = GP(d, window=12, signal_variance=0.8, length_scales=0.9, noise_variance=3e-3)
     Xq = rng.uniform(-2, 2, size=(6, d))
     # empty window: the prior (mean 0, std sqrt(s2))
     m, s = gp.predict(Xq[0])
@@ -92,12 +102,13 @@ def test_partially_filled_window_matches_sklearn() -> None:
         check_against_sklearn(gp, X[: i + 1], y[: i + 1], Xq)
 
 
-def test_fit_loads_the_last_window_rows() -> None:
+@both_cores
+def test_fit_loads_the_last_window_rows(GP: GPClass) -> None:
     rng = np.random.default_rng(2)
     X = rng.normal(size=(50, 2))
     y = rng.normal(size=50)
     X[45, 1] = np.nan  # skipped and counted
-    gp = SlidingWindowGP(2, window=20).fit(X, y)
+    gp = GP(2, window=20).fit(X, y)
     ok = np.isfinite(X).all(axis=1)
     Xw, yw = X[ok][-20:], y[ok][-20:]
     assert gp.n_obs_ == 20 and gp.n_rejected_ == 1
@@ -125,9 +136,10 @@ def windows(draw: st.DrawFn) -> dict:
     }
 
 
+@both_cores
 @settings(max_examples=200, deadline=None)
 @given(case=windows())
-def test_random_windows_match_sklearn(case: dict) -> None:
+def test_random_windows_match_sklearn(GP: GPClass, case: dict) -> None:
     """Any window size, fill level, number of slides and hyper-parameters (noise >= 1e-3 of
     order-1 data keeps the reference itself accurate to well below 1e-9)."""
     rng = np.random.default_rng(case["seed"])
@@ -135,7 +147,7 @@ def test_random_windows_match_sklearn(case: dict) -> None:
     X = np.cumsum(rng.normal(scale=case["step"], size=(n, d)), axis=0)
     X -= X.mean(axis=0)
     y = np.tanh(X).sum(axis=1) + 0.1 * rng.normal(size=n)
-    gp = SlidingWindowGP(
+    gp = GP(
         d,
         window=w,
         signal_variance=case["s2"],
@@ -164,6 +176,7 @@ def sklearn_lml(X: np.ndarray, y: np.ndarray, theta: np.ndarray) -> tuple[float,
     return float(value), np.asarray(grad)
 
 
+@both_cores
 @settings(max_examples=200, deadline=None)
 @given(
     d=st.integers(1, 3),
@@ -174,14 +187,20 @@ def sklearn_lml(X: np.ndarray, y: np.ndarray, theta: np.ndarray) -> tuple[float,
     log_ls=st.lists(st.floats(-1.5, 1.5), min_size=3, max_size=3),
 )
 def test_log_marginal_likelihood_and_gradient_match_sklearn(
-    d: int, n: int, seed: int, log_s2: float, log_noise: float, log_ls: list[float]
+    GP: GPClass,
+    d: int,
+    n: int,
+    seed: int,
+    log_s2: float,
+    log_noise: float,
+    log_ls: list[float],
 ) -> None:
     """theta = log([s2, l_1..l_d, noise]), the same ordering and log-space as sklearn's
     ConstantKernel * RBF + WhiteKernel."""
     rng = np.random.default_rng(seed)
     X = rng.uniform(-2, 2, size=(n, d))
     y = np.sin(2 * X).sum(axis=1) + 0.1 * rng.normal(size=n)
-    gp = SlidingWindowGP(d, window=30).fit(X, y)
+    gp = GP(d, window=30).fit(X, y)
     theta = np.array([log_s2, *log_ls[:d], log_noise])
     ref_value, ref_grad = sklearn_lml(X, y, theta)
     value, grad = gp.log_marginal_likelihood(theta, eval_gradient=True)
@@ -190,7 +209,8 @@ def test_log_marginal_likelihood_and_gradient_match_sklearn(
     assert gp.log_marginal_likelihood(theta) == pytest.approx(value, rel=1e-15)
 
 
-def test_refit_increases_the_likelihood_and_respects_bounds() -> None:
+@both_cores
+def test_refit_increases_the_likelihood_and_respects_bounds(GP: GPClass) -> None:
     rng = np.random.default_rng(4)
     X = rng.uniform(-3, 3, size=(30, 2))
     y = 2.0 * np.sin(X[:, 0]) + 0.3 * X[:, 1] + 0.05 * rng.normal(size=30)
@@ -199,7 +219,7 @@ def test_refit_increases_the_likelihood_and_respects_bounds() -> None:
         "length_scale_bounds": (0.1, 5.0),
         "noise_variance_bounds": (1e-4, 1.0),
     }
-    gp = SlidingWindowGP(
+    gp = GP(
         2, window=30, signal_variance=0.05, length_scales=4.0, noise_variance=0.5, **bounds
     ).fit(X, y)
     before = gp.log_marginal_likelihood()
@@ -217,33 +237,31 @@ def test_refit_increases_the_likelihood_and_respects_bounds() -> None:
     # predictions now use the new hyper-parameters, exactly
     check_against_sklearn(gp, X, y, rng.uniform(-3, 3, size=(4, 2)))
     # the optimum hits a bound: the refit stays inside it
-    tight = SlidingWindowGP(2, window=30, noise_variance=0.5, noise_variance_bounds=(0.2, 1.0)).fit(
-        X, y
-    )
+    tight = GP(2, window=30, noise_variance=0.5, noise_variance_bounds=(0.2, 1.0)).fit(X, y)
     tight.refit()
     assert 0.2 <= tight.noise_variance_ <= 1.0
 
 
-def test_refit_time_limit_stops_early_and_never_worsens() -> None:
+@both_cores
+def test_refit_time_limit_stops_early_and_never_worsens(GP: GPClass) -> None:
     rng = np.random.default_rng(6)
     X = rng.uniform(-3, 3, size=(30, 2))
     y = np.sin(X[:, 0]) + 0.05 * rng.normal(size=30)
-    gp = SlidingWindowGP(
-        2, window=30, signal_variance=0.05, noise_variance=0.5, refit_time_limit=1e-9
-    ).fit(X, y)
+    gp = GP(2, window=30, signal_variance=0.05, noise_variance=0.5, refit_time_limit=1e-9).fit(X, y)
     before = gp.log_marginal_likelihood()
     gp.refit()  # stops after its first iteration
     assert gp.log_marginal_likelihood() >= before
-    full = SlidingWindowGP(2, window=30, signal_variance=0.05, noise_variance=0.5).fit(X, y)
+    full = GP(2, window=30, signal_variance=0.05, noise_variance=0.5).fit(X, y)
     full.refit()
     assert full.log_marginal_likelihood() >= gp.log_marginal_likelihood()
     with pytest.raises(ConfigError, match="refit_time_limit"):
-        SlidingWindowGP(2, refit_time_limit=0.0)
+        GP(2, refit_time_limit=0.0)
 
 
-def test_automatic_refit_schedule() -> None:
+@both_cores
+def test_automatic_refit_schedule(GP: GPClass) -> None:
     rng = np.random.default_rng(5)
-    gp = SlidingWindowGP(1, window=30, refit_every=10, refit_min_points=10)
+    gp = GP(1, window=30, refit_every=10, refit_min_points=10)
     for i in range(25):
         x = np.array([0.1 * i])
         gp.update(x, math.sin(x[0]) + 0.01 * rng.normal())
@@ -255,8 +273,9 @@ def test_automatic_refit_schedule() -> None:
 # --------------------------------------------------------------------- robustness and arguments
 
 
-def test_non_finite_observations_are_skipped_and_counted() -> None:
-    gp = SlidingWindowGP(2, window=5)
+@both_cores
+def test_non_finite_observations_are_skipped_and_counted(GP: GPClass) -> None:
+    gp = GP(2, window=5)
     for i in range(5):
         gp.update([0.1 * i, 0.0], float(i))
     before = gp.predict([0.2, 0.1])
@@ -268,10 +287,11 @@ def test_non_finite_observations_are_skipped_and_counted() -> None:
     assert all(math.isnan(v) for v in gp.predict([math.nan, 0.0]))
 
 
-def test_duplicate_inputs_with_negligible_noise_use_jitter() -> None:
+@both_cores
+def test_duplicate_inputs_with_negligible_noise_use_jitter(GP: GPClass) -> None:
     """30 identical inputs and noise 1e-17 of s2 make K + noise I singular in double
     precision; the factorization falls back to diagonal jitter instead of failing."""
-    gp = SlidingWindowGP(1, window=30, noise_variance=1e-17, noise_variance_bounds=(1e-18, 1.0))
+    gp = GP(1, window=30, noise_variance=1e-17, noise_variance_bounds=(1e-18, 1.0))
     for i in range(30):
         gp.update([1.0], 0.5 + 0.001 * i)
     assert gp.n_jittered_ > 0 and gp.jitter_ > 0.0
@@ -299,15 +319,17 @@ def test_duplicate_inputs_with_negligible_noise_use_jitter() -> None:
         ({"refit_min_points": 1}, "refit_min_points"),
     ],
 )
-def test_bad_arguments_raise_config_error(kwargs: dict, name: str) -> None:
+@both_cores
+def test_bad_arguments_raise_config_error(GP: GPClass, kwargs: dict, name: str) -> None:
     args = {"n_features": 2}
     args.update(kwargs)
     with pytest.raises(ConfigError, match=name):
-        SlidingWindowGP(**args)
+        GP(**args)
 
 
-def test_bad_shapes_raise_config_error() -> None:
-    gp = SlidingWindowGP(2)
+@both_cores
+def test_bad_shapes_raise_config_error(GP: GPClass) -> None:
+    gp = GP(2)
     with pytest.raises(ConfigError, match="x"):
         gp.update([1.0, 2.0, 3.0], 0.0)
     with pytest.raises(ConfigError, match="x"):
@@ -318,8 +340,9 @@ def test_bad_shapes_raise_config_error() -> None:
         gp.log_marginal_likelihood(np.zeros(3))
 
 
-def test_estimator_conventions_and_benchmark_smoke() -> None:
-    gp = SlidingWindowGP(3, window=10, length_scales=2.0)
+@both_cores
+def test_estimator_conventions_and_benchmark_smoke(GP: GPClass) -> None:
+    gp = GP(3, window=10, length_scales=2.0)
     assert not hasattr(gp, "n_obs_")  # the constructor only stores parameters
     assert gp.get_params()["length_scales"] == 2.0
     assert gp.update(np.zeros(3), 1.0) is gp

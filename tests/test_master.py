@@ -89,37 +89,44 @@ def test_non_finite_input_is_caught_before_the_fmu(slave):
     assert "non-finite input" in result.reason and result.trajectory.n == 5
 
 
-def _run_with_fault(slave, at: int, fault) -> RunResult:
+def _run_with_fault(slave, at: int, fault, core: str) -> RunResult:
     """An episode in which ``fault()`` runs just before the ``at``-th doStep (1-based), after
-    the master has set that step's inputs."""
-    original = slave.step
+    the master has set that step's exogenous inputs: injected from the controller's step,
+    which runs between the master's reading of the outputs and its setting u and stepping
+    (on both cores: the compiled one makes those FMI calls from C)."""
+    hold = Hold()
     calls = {"n": 0}
 
-    def step(h):
-        calls["n"] += 1
-        if calls["n"] == at:
-            fault()
-        original(h)
+    class Faulty:
+        name = "faulty"
 
-    slave.step = step
-    try:
-        return run_episode(SHORT, Hold(), slave=slave)
-    finally:
-        del slave.step
+        def start(self, problem):
+            hold.start(problem)
+            return self
+
+        def step(self, t, y):
+            calls["n"] += 1
+            if calls["n"] == at:
+                fault()
+            return hold.step(t, y)
+
+    return run_episode(SHORT, Faulty(), slave=slave, core=core)
 
 
-def test_fmu_error_ends_run_cleanly(slave):
+@pytest.mark.parametrize("core", ["compiled", "reference"])
+def test_fmu_error_ends_run_cleanly(slave, core):
     """An FMU whose doStep fails mid-run (the wrong communication point, forced)."""
 
     def wrong_point():
         slave.time += 1.0  # the FMU refuses a doStep from a wrong point
 
-    result = _run_with_fault(slave, 20, wrong_point)
+    result = _run_with_fault(slave, 20, wrong_point, core)
     assert result.status == "fmu-error" and result.failed_step == 19
     assert "DoStep returned Error" in result.reason and result.trajectory.n == 20
 
 
-def test_fmu_discard_ends_run_cleanly(slave):
+@pytest.mark.parametrize("core", ["compiled", "reference"])
+def test_fmu_discard_ends_run_cleanly(slave, core):
     """An FMU that discards a step mid-run (its state would overflow: a grade of 1e308 forced
     in after the master set the inputs): the run ends with the FMU's reason, partial record kept."""
     grade = slave.inputs(["g_dtheta"])
@@ -128,7 +135,7 @@ def test_fmu_discard_ends_run_cleanly(slave):
         grade.values[0] = 1e308
         grade.write()
 
-    result = _run_with_fault(slave, 30, overflowing_grade)
+    result = _run_with_fault(slave, 30, overflowing_grade, core)
     assert result.status == "fmu-error" and result.failed_step == 29
     assert "DoStep returned Discard" in result.reason and "non-finite" in result.reason
     assert result.trajectory.n == 30 and np.isfinite(result.trajectory["p4"]).all()

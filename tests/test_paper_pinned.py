@@ -24,7 +24,10 @@ PINNED = json.loads((Path(__file__).parent / "data" / "paper_compare_pinned.json
 
 @pytest.fixture(scope="module")
 def runs():
-    return compare(paper_scenario())
+    # the reference core, bit for bit; the compiled core agrees with it within the issue's
+    # tolerances (tests/test_core_agreement.py), not to the bit (its GP's exp and sums
+    # round differently in the last place)
+    return compare(paper_scenario(), core="reference")
 
 
 @pytest.mark.parametrize("controller", sorted(PINNED))

@@ -44,6 +44,18 @@ EPS = 2.0**-52
 
 Rows = list[tuple[Fraction, Fraction]]
 
+#: (scalar_exact, core) of the m = 1 solvers: the closed form on the reference and on the
+#: compiled core (lbsc_fmi/control/qp/_cscalar.c), and quadprog (the same on both cores)
+MODES = pytest.mark.parametrize(
+    ("scalar_exact", "core"),
+    [
+        pytest.param(True, "reference", id="closed-form"),
+        pytest.param(False, "reference", id="quadprog"),
+        pytest.param(True, "compiled", id="compiled"),
+    ],
+)
+CORES = pytest.mark.parametrize("core", ["reference", "compiled"])
+
 
 # --------------------------------------------------------------------- exact reference
 
@@ -363,7 +375,7 @@ def _with_found(test: Callable[..., None]) -> Callable[..., None]:
     return test
 
 
-@pytest.mark.parametrize("scalar_exact", [True, False], ids=["closed-form", "quadprog"])
+@MODES
 @settings(
     max_examples=10_000,
     deadline=None,
@@ -371,7 +383,7 @@ def _with_found(test: Callable[..., None]) -> Callable[..., None]:
 )
 @_with_found
 @given(problem=scalar_problems())
-def test_matches_exact_weighted_optimum(problem: dict, scalar_exact: bool) -> None:
+def test_matches_exact_weighted_optimum(problem: dict, scalar_exact: bool, core: str) -> None:
     """(a) never fails; (b) weighted objective within 1e-6 relative of the exact optimum, plus
     the floor below; (c) a lone top-priority group gets its exact minimal slack.
 
@@ -390,7 +402,7 @@ def test_matches_exact_weighted_optimum(problem: dict, scalar_exact: bool) -> No
     the row itself is 1e-16 of that).
     """
     lo, hi, H, K, groups = (problem[k] for k in ("lo", "hi", "H", "weights", "groups"))
-    assert_near_exact_optimum(lo, hi, H, K, groups, scalar_exact)
+    assert_near_exact_optimum(lo, hi, H, K, groups, scalar_exact, core)
 
 
 def assert_near_exact_optimum(
@@ -400,10 +412,12 @@ def assert_near_exact_optimum(
     K: list[float],
     groups: list[tuple[list[float], list[float]]],
     scalar_exact: bool,
+    core: str = "reference",
 ) -> None:
     """The assertions (a)-(c) of test_matches_exact_weighted_optimum."""
     names = [f"g{j}" for j in range(len(groups))]
-    qp = PriorityQP(list(zip(names, K, strict=True)), H, lo, hi, scalar_exact=scalar_exact)
+    groups_k = list(zip(names, K, strict=True))
+    qp = PriorityQP(groups_k, H, lo, hi, scalar_exact=scalar_exact, core=core)
     rows = _as_rows(groups)
     res = qp.solve(rows)
     assert res.status == "optimal", res.message  # (a)
@@ -445,9 +459,9 @@ def assert_near_exact_optimum(
         assert s_u <= smin + Fraction(1e-9) * max(smin, Fraction(scale)), (float(s_u), float(smin))
 
 
-@pytest.mark.parametrize("scalar_exact", [True, False], ids=["closed-form", "quadprog"])
+@MODES
 @pytest.mark.parametrize("mag", [1e-250, 1e-150, 1e100, 1e130])
-def test_extreme_magnitudes(mag: float, scalar_exact: bool) -> None:
+def test_extreme_magnitudes(mag: float, scalar_exact: bool, core: str) -> None:
     """Rows from 1e-250 to 1e130 (objective terms up to 1e290) and rows many orders flatter
     than their group's steepest: still exact (products K nu^2 that would under- or overflow
     are never formed)."""
@@ -456,7 +470,7 @@ def test_extreme_magnitudes(mag: float, scalar_exact: bool) -> None:
         ([2.0, 1e-12], [1.0, 3e-12]),
     ]
     for K in ([1e30, 1e20], [1.0, 1.0], [1e-3, 1e10]):
-        assert_near_exact_optimum(-3.0, 2.0, 0.7, K, groups, scalar_exact)
+        assert_near_exact_optimum(-3.0, 2.0, 0.7, K, groups, scalar_exact, core)
 
 
 # --------------------------------------------------------------------- explicit priorities
@@ -480,14 +494,16 @@ def exact_lexicographic(
     return slacks, min(max(Fraction(0), L), U)
 
 
-@pytest.mark.parametrize("scalar_exact", [True, False], ids=["closed-form", "quadprog"])
+@MODES
 @settings(max_examples=1000, deadline=None)
 @_with_found
 @given(problem=scalar_problems())
-def test_explicit_priorities_are_lexicographic(problem: dict, scalar_exact: bool) -> None:
+def test_explicit_priorities_are_lexicographic(
+    problem: dict, scalar_exact: bool, core: str
+) -> None:
     lo, hi, H, groups = problem["lo"], problem["hi"], problem["H"], problem["groups"]
     levels = [[(f"g{j}", 1.0)] for j in range(len(groups))]
-    qp = PriorityQP.from_priorities(levels, H, lo, hi, scalar_exact=scalar_exact)
+    qp = PriorityQP.from_priorities(levels, H, lo, hi, scalar_exact=scalar_exact, core=core)
     res = qp.solve(_as_rows(groups))
     assert res.ok, res.message
     slacks, ustar = exact_lexicographic(groups, lo, hi)
@@ -522,7 +538,8 @@ def _paper_rows() -> list[tuple[np.ndarray, np.ndarray]]:
     return [(A_s, b_s), (A_c, b_c)]
 
 
-def test_literal_paper_qp_fails_where_ours_is_right() -> None:
+@CORES
+def test_literal_paper_qp_fails_where_ours_is_right(core: str) -> None:
     """The paper's QP handed to quadprog literally (variables u, eps, eta; G = diag(M^-2,
     2e30, 2e20)) is declared "constraints are inconsistent" on this feasible problem (CVXOPT
     ends with status 'unknown' on it); ours returns the exact answer: u on the safety boundary
@@ -542,7 +559,7 @@ def test_literal_paper_qp_fails_where_ours_is_right() -> None:
     with pytest.raises(ValueError, match="inconsistent"):
         quadprog.solve_qp(G, np.zeros(3), C, bvec, 0)
 
-    qp = PriorityQP.from_weights(1e30, 1e20, H_PAPER, U_MIN, U_MAX)
+    qp = PriorityQP.from_weights(1e30, 1e20, H_PAPER, U_MIN, U_MAX, core=core)
     res = qp.solve(_paper_rows())
     assert res.ok
     assert res.u[0] == pytest.approx(1000.0, abs=1e-9)
@@ -556,20 +573,21 @@ def test_literal_paper_qp_fails_where_ours_is_right() -> None:
     assert 0 <= res.objective / float(Jstar) - 1 <= 2.5e-9 * 1.0001
 
 
-def test_lbsc_n_trades_safety_for_stability() -> None:
+@CORES
+def test_lbsc_n_trades_safety_for_stability(core: str) -> None:
     """Equal weights (LBSC-N) make one level: both slacks end up positive, as the weighted
     problem says; the paper's weights keep safety exact."""
     rows = [
         (np.array([[-1.0 / M]]), np.array([1000.0 / M])),
         (np.array([[1.0 / M]]), np.array([1000.0 / M])),
     ]
-    n = PriorityQP.from_weights(1e30, 1e30, H_PAPER, U_MIN, U_MAX)
+    n = PriorityQP.from_weights(1e30, 1e30, H_PAPER, U_MIN, U_MAX, core=core)
     assert n.levels(rows) == [["safety", "stability"], ["input"]]
     res = n.solve(rows)
     assert res.u[0] == pytest.approx(0.0, abs=1e-9)
     assert res.slack("safety") == pytest.approx(1000.0 / M, rel=1e-9)
     assert res.slack("stability") == pytest.approx(1000.0 / M, rel=1e-9)
-    paper = PriorityQP.from_weights(1e30, 1e20, H_PAPER, U_MIN, U_MAX).solve(rows)
+    paper = PriorityQP.from_weights(1e30, 1e20, H_PAPER, U_MIN, U_MAX, core=core).solve(rows)
     assert paper.slack("safety") <= 1e-15
     assert paper.u[0] == pytest.approx(1000.0, abs=1e-9)
 
@@ -661,13 +679,17 @@ def test_two_inputs_strict_priority() -> None:
 # --------------------------------------------------------------------- failures and fallbacks
 
 
-def _paper_qp(scalar_exact: bool = True) -> PriorityQP:
-    return PriorityQP.from_weights(1e30, 1e20, H_PAPER, U_MIN, U_MAX, scalar_exact=scalar_exact)
+def _paper_qp(scalar_exact: bool = True, core: str = "reference") -> PriorityQP:
+    kw = {"scalar_exact": scalar_exact, "core": core}
+    return PriorityQP.from_weights(1e30, 1e20, H_PAPER, U_MIN, U_MAX, **kw)
 
 
 @pytest.mark.parametrize("where", ["A", "b"])
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
-def test_non_finite_data_gives_invalid_status_and_fallback(where: str, bad: float) -> None:
+@CORES
+def test_non_finite_data_gives_invalid_status_and_fallback(
+    where: str, bad: float, core: str
+) -> None:
     rows = _paper_rows()
     A, b = rows[1]
     A, b = A.copy(), b.copy()
@@ -676,13 +698,13 @@ def test_non_finite_data_gives_invalid_status_and_fallback(where: str, bad: floa
     else:
         b[0] = bad
     rows[1] = (A, b)
-    res = _paper_qp().solve(rows, fallback=[1e6])
+    res = _paper_qp(core=core).solve(rows, fallback=[1e6])
     assert res.status == "invalid-data"
     assert not res.ok
     assert "stability" in res.message
     assert res.u[0] == U_MAX  # the fallback, projected onto the bounds
     assert all(math.isnan(s) for s in res.slacks)
-    res = _paper_qp().solve(rows)
+    res = _paper_qp(core=core).solve(rows)
     assert res.status == "invalid-data" and res.u[0] == 0.0
 
 
@@ -726,20 +748,22 @@ def test_solver_failure_with_lp_failure_uses_projected_fallback(
     assert "fallback" in res.message
 
 
-def test_infeasible_safety_minimizes_safety_violation() -> None:
+@CORES
+def test_infeasible_safety_minimizes_safety_violation(core: str) -> None:
     """Safety asks for u >= 1.2 u_max: the input saturates at u_max (the least violation)."""
     rows = [
         (np.array([[-1.0 / M]]), np.array([1.2 * U_MAX / M])),
         (np.array([[1.0 / M]]), np.array([0.0])),
     ]
-    res = _paper_qp().solve(rows)
+    res = _paper_qp(core=core).solve(rows)
     assert res.ok
     assert res.u[0] == U_MAX
     assert res.slack("safety") == pytest.approx(0.2 * U_MAX / M, rel=1e-12)
 
 
-def test_empty_groups_and_constant_rows() -> None:
-    qp = _paper_qp()
+@CORES
+def test_empty_groups_and_constant_rows(core: str) -> None:
+    qp = _paper_qp(core=core)
     res = qp.solve([(np.zeros((0, 1)), np.zeros(0)), (np.zeros((0, 1)), np.zeros(0))])
     assert res.ok and res.u[0] == 0.0 and res.slacks == (0.0, 0.0)
     # a constant violated row fixes that slack; the other rows still act
@@ -794,8 +818,9 @@ def test_non_positive_definite_matrix_h() -> None:
         PriorityQP([("a", 1.0)], [[1.0, 0.5], [0.0, 1.0]], [-1, -1], [1, 1])
 
 
-def test_bad_rows_raise_config_error() -> None:
-    qp = _paper_qp()
+@CORES
+def test_bad_rows_raise_config_error(core: str) -> None:
+    qp = _paper_qp(core=core)
     with pytest.raises(ConfigError, match="rows"):
         qp.solve([_paper_rows()[0]])
     with pytest.raises(ConfigError, match=r"rows\[1\]"):
@@ -928,12 +953,13 @@ def golden_cases() -> list[tuple[dict, list, dict]]:
     return cases
 
 
-def golden_results() -> dict[str, np.ndarray]:
-    """The solver's outputs on :func:`golden_cases`, as flat arrays."""
+def golden_results(core: str = "reference") -> dict[str, np.ndarray]:
+    """The solver's outputs on :func:`golden_cases` (on ``core``), as flat arrays."""
     out: dict[str, list] = {k: [] for k in ("u", "u_len", "slacks", "slacks_len", "status")}
     out |= {k: [] for k in _RESULT_FIELDS}
     for kw, rows, solve_kw in golden_cases():
         kw = dict(kw)
+        kw["core"] = core
         res = PriorityQP(kw.pop("groups"), kw.pop("H"), kw.pop("u_min"), kw.pop("u_max"), **kw)
         res = res.solve(rows, **solve_kw)
         out["u"] += res.u.tolist()
@@ -946,11 +972,13 @@ def golden_results() -> dict[str, np.ndarray]:
     return {k: np.array(v, dtype=str if k == "status" else None) for k, v in out.items()}
 
 
-def test_bit_identical_to_golden_outputs() -> None:
+@CORES
+def test_bit_identical_to_golden_outputs(core: str) -> None:
     """u, slacks and the rest of every result are bit for bit those the solver gave before it
-    was restructured (tests/data/capture_qp_golden.py wrote them, at commit 02b757d)."""
+    was restructured (tests/data/capture_qp_golden.py wrote them, at commit 02b757d), on
+    both cores."""
     want = np.load(GOLDEN)
-    got = golden_results()
+    got = golden_results(core)
     assert set(got) == set(want.files)
     assert len(got["status"]) >= 200
     for k, v in got.items():

@@ -42,7 +42,8 @@ def _outcome(i: int, verdicts: dict[str, str], margins: dict[str, float | None])
 
 
 def _catalogue(**targets: float):
-    """SAF-H1 (2 %), INP-BOUNDS (zero tolerance) and GP-COV of the CCC catalogue."""
+    """SAF-H1 (the catalogue's 1e-3 unless given), INP-BOUNDS (zero tolerance, 2 %) and
+    GP-COV of the CCC catalogue."""
     data = tomllib.loads(CCC.catalogue.read_text())
     keep = {"SAF-H1", "INP-BOUNDS", "GP-COV"}
     data["requirement"] = [r for r in data["requirement"] if r["id"] in keep]
@@ -87,7 +88,7 @@ def test_a_two_scenario_campaign_passes_nothing():
 
 
 def test_na_is_shown_skipped_and_left_out_of_the_overall_verdict():
-    report = _report(200)  # 200 clean runs show p <= 2 %
+    report = _report(200, SAF_H1=0.02)  # 200 clean runs show p <= 2 %
     gp = next(r for r in report.requirements if r.id == "GP-COV")
     assert gp.verdict == "N/A" and gp.n == 0 and gp.not_applicable == 200
     assert overall_verdict(report.requirements) == "PASS" and exit_code(report) == 0
@@ -101,7 +102,7 @@ def test_na_is_shown_skipped_and_left_out_of_the_overall_verdict():
 
 
 def test_inconclusive_exits_3_and_is_a_junit_failure_unless_accepted():
-    report = _report(50)
+    report = _report(50, SAF_H1=0.02)
     assert overall_verdict(report.requirements) == "INCONCLUSIVE" and exit_code(report) == 3
     kind, message = _junit(report)["SAF-H1"]
     assert kind == "failure" and "133 more violation-free" in message
@@ -111,7 +112,7 @@ def test_inconclusive_exits_3_and_is_a_junit_failure_unless_accepted():
 
 
 def test_any_in_envelope_violation_exits_1_whatever_the_statistical_verdict():
-    report = _report(285, saf_fail=3)  # [0.2 %, 3.0 %] contains 2 %: INCONCLUSIVE
+    report = _report(285, saf_fail=3, SAF_H1=0.02)  # [0.2 %, 3.0 %] contains 2 %: INCONCLUSIVE
     saf = next(r for r in report.requirements if r.id == "SAF-H1")
     assert saf.verdict == "INCONCLUSIVE" and saf.more_to_pass and saf.more_to_pass > 0
     assert exit_code(report) == 1 and exit_code(report, accept_inconclusive=True) == 1
@@ -119,6 +120,20 @@ def test_any_in_envelope_violation_exits_1_whatever_the_statistical_verdict():
     assert campaign_summary(report)["in_envelope_violations"] == [
         {"requirement": "SAF-H1", "violations": 3, "n": 285}
     ]
+
+
+def test_the_catalogues_safety_target_needs_the_certification_campaign():
+    """SAF-H1's catalogue target is 1e-3: the default campaign's 200 clean scenarios are
+    INCONCLUSIVE on it, naming the 3688 it needs (what campaigns/certify.toml is sized for);
+    3688 clean ones PASS; a violation in 285 (lower bound 2.2e-3 > 1e-3) FAILs."""
+    small = next(r for r in _report(200).requirements if r.id == "SAF-H1")
+    assert small.target == 0.001 and small.verdict == "INCONCLUSIVE"
+    assert small.more_to_pass == 3688 - 200 and "n = 3688 in all" in small.evidence
+    certified = next(r for r in _report(3688).requirements if r.id == "SAF-H1")
+    assert certified.verdict == "PASS" and certified.upper_bound <= 0.001
+    assert next(r for r in _report(3687).requirements if r.id == "SAF-H1").verdict != "PASS"
+    failed = next(r for r in _report(285, saf_fail=3).requirements if r.id == "SAF-H1")
+    assert failed.verdict == "FAIL" and failed.lower_bound > 0.001
 
 
 def test_search_mode_never_passes():

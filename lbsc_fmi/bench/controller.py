@@ -1,5 +1,7 @@
-"""``lbsc-fmi bench controller``: LBSC's cost per step, per QP and per episode, and the paper's
-recipe measured in the same run on the same scenario.
+"""``lbsc-fmi bench controller``: LBSC's cost per step, per QP and per episode on the compiled
+core and on the reference core side by side (so their ratio is measured in one run), the
+nominal CBF-CLF-QP likewise, and the paper's recipe measured in the same run on the same
+scenario.
 
 The paper's recipe (Sec. V-B: scikit-learn GPs "implemented and tuned", CVXOPT for the QP):
 per step and per learned channel a ``GaussianProcessRegressor`` with
@@ -96,55 +98,90 @@ def paper_recipe_step_times(
     return times
 
 
-def bench_controller(repeats: int = 5, problem: str | None = None) -> dict[str, Any]:
+#: What ``bench controller`` runs, back to back in every repeat: the default design and the
+#: paper's LBSC, and the nominal CBF-CLF-QP (the learning-free path), each on both cores.
+VARIANTS = (
+    ("lbsc", "compiled"),
+    ("lbsc", "reference"),
+    ("lbsc-paper", "compiled"),
+    ("lbsc-paper", "reference"),
+    ("cbf-clf-qp", "compiled"),
+    ("cbf-clf-qp", "reference"),
+)
+
+
+def _key(name: str, core: str) -> str:
+    return f"{name.replace('-', '_')}_{core}"
+
+
+def bench_controller(
+    repeats: int = 5, problem: str | None = None, recipe: bool = True
+) -> dict[str, Any]:
+    """Per variant (:data:`VARIANTS`): the median step (controller only), its 99th
+    percentile, the median QP and the episode's wall time (master, plant and controller),
+    medians over ``repeats`` interleaved rounds, with ranges; then the compiled core's
+    speed-up over the reference per controller, as the median and range of the per-round
+    ratios (both measured in the same round). ``recipe``: also the paper's recipe."""
     from lbsc_fmi.binding import load_problem
+    from lbsc_fmi.control.core import resolve_core
     from lbsc_fmi.control.registry import make_controller
     from lbsc_fmi.master.cosim import plant_session, run_episode
 
+    resolve_core("compiled")  # a clear error if it is not built
     binding = load_problem(problem)
     scenario = binding.load_scenario()
-    names = ("lbsc", "lbsc-paper")  # the default design and the paper's, back to back
-    episodes: dict[str, list[float]] = {n: [] for n in names}
-    step_medians: dict[str, list[float]] = {n: [] for n in names}
-    qp_medians: dict[str, list[float]] = {n: [] for n in names}
+    steps: dict[tuple[str, str], list[float]] = {v: [] for v in VARIANTS}
+    p99: dict[tuple[str, str], list[float]] = {v: [] for v in VARIANTS}
+    qps: dict[tuple[str, str], list[float]] = {v: [] for v in VARIANTS}
+    episodes: dict[tuple[str, str], list[float]] = {v: [] for v in VARIANTS}
     result = None
 
-    def episode(name: str) -> Any:
-        controller = make_controller(name, scenario)
-        return run_episode(scenario, controller, problem=binding, slave=slave)
+    def episode(name: str, core: str) -> Any:
+        controller = make_controller(name, scenario, core=core)
+        return run_episode(scenario, controller, problem=binding, slave=slave, core=core)
 
     with plant_session(2, problem=binding) as slave:
-        for name in names:
-            episode(name)  # warm-up
+        for variant in VARIANTS:
+            episode(*variant)  # warm-up
         for _ in range(max(1, repeats)):
-            for name in names:
+            for variant in VARIANTS:
                 t0 = time.perf_counter()
-                run = episode(name)
-                episodes[name].append(time.perf_counter() - t0)
-                step_medians[name].append(float(np.median(run.trajectory["step_time_us"])))
-                qp_medians[name].append(float(np.median(run.trajectory["qp_time_us"])))
-                if name == "lbsc":
+                run = episode(*variant)
+                episodes[variant].append(time.perf_counter() - t0)
+                times = run.trajectory["step_time_us"]
+                steps[variant].append(float(np.median(times)))
+                p99[variant].append(float(np.percentile(times, 99)))
+                qps[variant].append(float(np.median(run.trajectory["qp_time_us"])))
+                if variant == ("lbsc", "reference"):
                     result = run
-    assert result is not None
-    with threadpool_limits(limits=1, user_api="blas"):
-        recipe = paper_recipe_step_times(result.trajectory, scenario, binding)
-    recipe_us = statistics.median(recipe) * 1e6
-    lbsc_us = statistics.median(step_medians["lbsc"])
-    paper_us = statistics.median(step_medians["lbsc-paper"])
-    ratios = [a / b for a, b in zip(step_medians["lbsc"], step_medians["lbsc-paper"], strict=True)]
-    return {
-        "lbsc_step_us_median": lbsc_us,
-        "lbsc_step_us_p99": float(np.percentile(result.trajectory["step_time_us"], 99)),
-        "qp_us_median": statistics.median(qp_medians["lbsc"]),
-        "episode_s_median": statistics.median(episodes["lbsc"]),
-        "lbsc_paper_step_us_median": paper_us,
-        "lbsc_paper_episode_s_median": statistics.median(episodes["lbsc-paper"]),
-        "lbsc_over_lbsc_paper_step": lbsc_us / paper_us,
-        "lbsc_over_lbsc_paper_range": f"{min(ratios):.3f}-{max(ratios):.3f}",
-        "paper_recipe_step_us_median": recipe_us,
-        "paper_recipe_steps_measured": len(recipe),
-        "speedup_vs_paper_recipe": recipe_us / lbsc_us,
-        "paper_published_step_us": 9800.0,
-        "paper_published_qp_us": 2450.0,
-        "paper_published_episode_s": 49.0,
-    }
+    figures: dict[str, Any] = {"problem": binding.name, "steps_per_episode": scenario.n_steps}
+    for variant in VARIANTS:
+        key = _key(*variant)
+        figures[f"{key}_step_us_median"] = statistics.median(steps[variant])
+        figures[f"{key}_step_us_range"] = _range(steps[variant], "{:.1f}")
+        figures[f"{key}_step_us_p99"] = statistics.median(p99[variant])
+        figures[f"{key}_qp_us_median"] = statistics.median(qps[variant])
+        figures[f"{key}_episode_s_median"] = statistics.median(episodes[variant])
+        figures[f"{key}_episode_s_range"] = _range(episodes[variant], "{:.3f}")
+    for name in dict.fromkeys(n for n, _ in VARIANTS):
+        fast, ref = (name, "compiled"), (name, "reference")
+        for label, table in (("step", steps), ("episode", episodes)):
+            ratios = [r / c for r, c in zip(table[ref], table[fast], strict=True)]
+            key = f"{name.replace('-', '_')}_{label}_speedup"
+            figures[key] = statistics.median(ratios)
+            figures[f"{key}_range"] = _range(ratios, "{:.2f}")
+    if recipe and result is not None:
+        with threadpool_limits(limits=1, user_api="blas"):
+            recipe_times = paper_recipe_step_times(result.trajectory, scenario, binding)
+        recipe_us = statistics.median(recipe_times) * 1e6
+        figures["paper_recipe_step_us_median"] = recipe_us
+        figures["paper_recipe_steps_measured"] = len(recipe_times)
+        figures["speedup_vs_paper_recipe"] = recipe_us / figures["lbsc_compiled_step_us_median"]
+        figures["paper_published_step_us"] = 9800.0
+        figures["paper_published_qp_us"] = 2450.0
+        figures["paper_published_episode_s"] = 49.0
+    return figures
+
+
+def _range(values: list[float], fmt: str) -> str:
+    return f"{fmt.format(min(values))}-{fmt.format(max(values))}"

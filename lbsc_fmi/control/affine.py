@@ -13,23 +13,31 @@ learned channels (columns of B). A subclass sets ``input_names``, ``channel_name
   broadcast to x's leading shape;
 * ``measured_derivative(y)``: x' as measured (the learned error is ``B^+ (x'_measured - f - g u)``).
 
+``measured_derivative_batch(Y)`` (rows of Y, for :meth:`model_error_batch`) defaults to a loop
+over ``measured_derivative``; a problem with an array-polymorphic one overrides it.
 ``f_jacobian(x)`` (needed by relative-degree-2 barriers) defaults to central differences;
 write it in closed form where you have it. A problem with bounded exogenous disturbances
 ``D w``, ``|w_i| <= w_max_i`` (known bounds, made robust against by every row) sets
 ``disturbance_basis`` (D, n x r) and ``disturbance_bound`` (w_max). :meth:`model` and
-:meth:`rollout` are provided.
+:meth:`rollout` are provided, and :meth:`model_error_batch` (the record's model errors in
+one vectorized pass). :meth:`step_kernel` returns None: the controller assembles this
+problem's rows in Python (a subclass with a compiled assembly overrides it, as ACC does).
 """
 
 from __future__ import annotations
 
 import functools
-from typing import Any
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.control.constraints import AffineModel, Barrier, ControlLyapunovFunction
 from lbsc_fmi.control.problem import ErrorModel
+
+if TYPE_CHECKING:
+    from lbsc_fmi.control.kernel import StepKernel
 
 __all__ = ["ControlAffineProblem"]
 
@@ -64,6 +72,10 @@ class ControlAffineProblem:
 
     def measured_derivative(self, y: FloatArray) -> FloatArray:
         raise NotImplementedError
+
+    def measured_derivative_batch(self, Y: FloatArray) -> FloatArray:
+        """x' as measured for every row of Y, ``(n, n_x)`` (a loop; override to vectorize)."""
+        return np.array([self.measured_derivative(y) for y in Y], dtype=np.float64)
 
     def f_jacobian(self, x: FloatArray) -> FloatArray:
         """``df/dx`` at one state by central differences (override with the closed form)."""
@@ -100,6 +112,22 @@ class ControlAffineProblem:
     def features(self, t: float, y: FloatArray) -> list[FloatArray]:
         x = self.state(y)
         return self.state_features(np.full(x.shape[:-1], t), x)
+
+    def model_error_batch(self, Y: FloatArray, U: FloatArray) -> FloatArray:
+        """``model_error`` of every row of Y (n, n_y) against U (n, m), ``(n, q)``: one pass
+        of the batch f and g (array-polymorphic by this class's contract)."""
+        X = self.state(Y)
+        G = np.broadcast_to(self.g(X), (len(X), X.shape[1], U.shape[1]))
+        residual = self.measured_derivative_batch(Y) - self.f(X) - np.einsum("nij,nj->ni", G, U)
+        errors: FloatArray = residual @ self.error_map.T
+        return errors
+
+    def step_kernel(
+        self, c_delta: float, margins: Sequence[float], smoothing: float
+    ) -> StepKernel | None:
+        """No compiled constraint assembly for a generic problem: None (the controller
+        assembles the rows with Barrier.row and ControlLyapunovFunction.row)."""
+        return None
 
     def rollout(
         self,

@@ -32,11 +32,17 @@ class GpasController:
     name = "gpas"
 
     def __init__(
-        self, *, design: GpasDesign | None = None, gp: GpDesign | None = None, period: float = 0.02
+        self,
+        *,
+        design: GpasDesign | None = None,
+        gp: GpDesign | None = None,
+        period: float = 0.02,
+        core: str | None = None,
     ) -> None:
         self.design = design
         self.gp = gp
         self.period = period
+        self.core = core  # the GPs' (lbsc_fmi.control.core); the rollouts are NumPy either way
 
     def start(self, problem: ControlProblem) -> GpasController:
         d = self.design or GpasDesign()
@@ -71,7 +77,7 @@ class GpasController:
     def step(self, t: float, y: FloatArray) -> Decision:
         problem = self.problem_
         if self.learners_ is None:
-            self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y)
+            self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y, core=self.core)
         learners = self.learners_
         learners.observe_and_predict(t, y, self.u_prev_, problem.model(y))
         t0 = time.perf_counter()

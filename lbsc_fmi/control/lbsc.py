@@ -23,6 +23,8 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.control.base import QP_STATUS, Decision
 from lbsc_fmi.control.constraints import ErrorBound
+from lbsc_fmi.control.core import resolve_core
+from lbsc_fmi.control.kernel import StepKernel
 from lbsc_fmi.control.learning import ChannelLearners, warm_up
 from lbsc_fmi.control.problem import ControlProblem
 from lbsc_fmi.control.qp import PriorityQP
@@ -54,6 +56,7 @@ class LbscController:
         barrier_margins: dict[str, float] | None = None,
         input_delay: int = 0,
         clf_smoothing: float | None = None,
+        core: str | None = None,
     ) -> None:
         self.name = name
         self.K_eps = K_eps
@@ -65,12 +68,15 @@ class LbscController:
         self.barrier_margins = barrier_margins
         self.input_delay = input_delay
         self.clf_smoothing = clf_smoothing
+        self.core = core
 
     def start(self, problem: ControlProblem) -> LbscController:
         for label, value in (("K_eps", self.K_eps), ("K_eta", self.K_eta)):
             if not (np.isfinite(value) and value > 0):
                 raise ConfigError(f"{label}: slack weight must be finite and > 0, got {value!r}")
         self.problem_ = problem
+        self.core_ = resolve_core(self.core)
+        qp_core = {"core": self.core_}
         if self.learn:
             warm_up()
         design = self.gp or GpDesign()
@@ -95,10 +101,11 @@ class LbscController:
                 problem.H,
                 problem.u_min,
                 problem.u_max,
+                **qp_core,
             )
         else:
             self.qp_ = PriorityQP.from_weights(
-                self.K_eps, self.K_eta, problem.H, problem.u_min, problem.u_max
+                self.K_eps, self.K_eta, problem.H, problem.u_min, problem.u_max, **qp_core
             )
         margins = dict(self.barrier_margins or {})
         names = [b.name for b in problem.barriers]
@@ -120,14 +127,83 @@ class LbscController:
         self.learners_: ChannelLearners | None = None
         self._nan = [math.nan] * len(problem.channel_names)
         self._zero_bound = ErrorBound.zero(len(problem.channel_names))
+        self._zeros = [0.0] * len(problem.channel_names)
+        # the compiled core's lean step: the problem's compiled constraint assembly (the
+        # built-in problems have one; a user's problem assembles its rows in Python, with
+        # the compiled GP and QP all the same)
+        make_kernel = getattr(problem, "step_kernel", None)
+        kernel = None
+        if self.core_ == "compiled" and make_kernel is not None and len(problem.u_min) == 1:
+            kernel = make_kernel(self.c_delta_, self.margins_, self.smoothing_)
+        self.kernel_: StepKernel | None = kernel
         return self
 
     def step(self, t: float, y: FloatArray) -> Decision:
+        """The decision at (t, y): :meth:`_lean_step` on the compiled core with a problem
+        kernel, else :meth:`_step` (the rows assembled in Python)."""
+        if self.kernel_ is not None:
+            return self._lean_step(t, y)
+        return self._step(t, y)
+
+    def _lean_step(self, t: float, y: FloatArray) -> Decision:
+        """One decision in a few foreign calls (m = 1): the kernel's model, learning data
+        and rows, the compiled GPs, one compiled QP solve; the same decision as
+        :meth:`_step` (tests/test_core_agreement.py)."""
+        kernel = self.kernel_
+        assert kernel is not None
+        kernel.at(y)
+        if self.learn:
+            learners = self.learners_
+            if learners is None:
+                learners = self.learners_ = ChannelLearners(
+                    self.problem_, self.gp or GpDesign(), y, core="compiled"
+                )
+            errors, features = kernel.learning_data(t, float(self.u_applied_[0]))
+            learners.observe_values(features, errors)
+            mu, sigma = learners.mu.tolist(), learners.sigma.tolist()
+            A, b, values = kernel.rows(mu, sigma)
+        else:
+            mu, sigma = self._nan, self._nan
+            A, b, values = kernel.rows(self._zeros, self._zeros)
+        nb = len(values) - 1
+        t0 = time.perf_counter()
+        u_prev = float(self.u_prev_[0])
+        if self.input_rate_max is None:
+            counts: tuple[int, ...] = (nb, 1)
+            al, bl = A, b
+        else:
+            step = self.step_change_
+            counts = (nb, 2, 1)
+            al = (*A[:nb], 1.0, -1.0, A[nb])
+            bl = (*b[:nb], -u_prev - step, u_prev - step, b[nb])
+        solution = self.qp_.solve_scalar(al, bl, counts, u_prev)
+        qp_time = time.perf_counter() - t0
+        u = solution.u
+        self.u_applied_ = self.u_prev_ if self.input_delay else u
+        self.u_prev_ = u
+        ui = float(u[0])
+        residual = max([A[i] * ui + b[i] for i in range(nb)])
+        return Decision(
+            u=u,
+            barrier_values=values[:nb],
+            clf_value=values[nb],
+            slack_safety=solution.slacks[0],
+            slack_stability=solution.slacks[-1],
+            safety_residual=residual,
+            mu=mu,
+            sigma=sigma,
+            qp_status=QP_STATUS.get(solution.status, QP_STATUS["fallback"]),
+            qp_time=qp_time,
+        )
+
+    def _step(self, t: float, y: FloatArray) -> Decision:
         problem = self.problem_
         model = problem.model(y)
         if self.learn:
             if self.learners_ is None:
-                self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y)
+                self.learners_ = ChannelLearners(
+                    problem, self.gp or GpDesign(), y, core=self.core_
+                )
             learners = self.learners_
             learners.observe_and_predict(t, y, self.u_applied_, model)
             mu, sigma = learners.mu.tolist(), learners.sigma.tolist()

@@ -3,16 +3,19 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.control.constraints import AffineModel
+from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.gp import SlidingWindowGP
 from lbsc_fmi.control.problem import ControlProblem, model_error
 from lbsc_fmi.scenario.design import GpDesign
 
-__all__ = ["ChannelLearners", "propagated_noise", "warm_up"]
+__all__ = ["ChannelLearners", "FloatList", "propagated_noise", "warm_up"]
 
 _warm = False
 
@@ -38,17 +41,42 @@ def warm_up() -> None:
 FloatArray = NDArray[np.float64]
 
 
+class FloatList(list[float]):
+    """The per-channel ``mu`` / ``sigma``: a plain list (cheap to write per step, and what the
+    QP wants) that also has ndarray's ``tolist()``, for callers written against arrays."""
+
+    def tolist(self) -> list[float]:
+        return [float(v) for v in self]
+
+
 class ChannelLearners:
     """One sliding-window GP per learned channel of a problem.
 
     Each channel's first feature is time and the others are velocities, so the initial length
-    scales are (length_scale_time, length_scale_velocity, ...).
+    scales are (length_scale_time, length_scale_velocity, ...). ``core`` picks the GP class:
+    ``compiled`` (:class:`~lbsc_fmi.control.gp.CompiledWindowGP`, the per-step work in C),
+    ``reference`` (:class:`~lbsc_fmi.control.gp.SlidingWindowGP`), None: compiled if built.
+    After each observation ``mu`` and ``sigma`` hold the per-channel prediction.
     """
 
-    def __init__(self, problem: ControlProblem, design: GpDesign, y0: FloatArray) -> None:
+    def __init__(
+        self,
+        problem: ControlProblem,
+        design: GpDesign,
+        y0: FloatArray,
+        core: str | None = None,
+    ) -> None:
         self.problem = problem
         self.design = design
-        self.gps = []
+        self.core = resolve_core(core)
+        gp_class: Any = SlidingWindowGP
+        if self.core == "compiled":
+            from lbsc_fmi.control.gp._cwindow import observe_all
+            from lbsc_fmi.control.gp.compiled import CompiledWindowGP
+
+            gp_class = CompiledWindowGP
+            self._observe_all = observe_all
+        self.gps: list[Any] = []
         noise = getattr(problem, "measurement_noise", None)
         floors = (
             propagated_noise(problem, y0, np.asarray(noise, dtype=float))
@@ -60,7 +88,7 @@ class ChannelLearners:
             k = len(features)
             scales = [design.length_scale_time] + [design.length_scale_velocity] * (k - 1)
             self.gps.append(
-                SlidingWindowGP(
+                gp_class(
                     k,
                     window=design.window,
                     signal_variance=design.signal_variance,
@@ -74,9 +102,13 @@ class ChannelLearners:
                 ).reset()
             )
         q = len(self.gps)
-        self.mu = np.zeros(q)
-        self.sigma = np.zeros(q)
+        self.mu = FloatList([0.0] * q)
+        self.sigma = FloatList([0.0] * q)
         self.n_surprises = 0
+        # The C windows, for one observe_all call per step (CompiledWindowGP.reset keeps them).
+        self._windows = tuple(gp.core_ for gp in self.gps) if self.core == "compiled" else None
+        self._band = float(design.c_delta)
+        self._surprise = bool(design.surprise_refit)
 
     def observe_and_predict(
         self, t: float, y: FloatArray, u_applied: FloatArray, model: AffineModel
@@ -87,22 +119,67 @@ class ChannelLearners:
         If the new observation lies outside mu +- c_delta sigma, the hyper-parameters are
         refitted at once (the model error changed) and the prediction is made again.
         """
-        errors = model_error(self.problem, model, y, u_applied)
-        band = self.design.c_delta
-        for j, (gp, x) in enumerate(zip(self.gps, self.problem.features(t, y), strict=True)):
+        errors = model_error(self.problem, model, y, u_applied).tolist()
+        self.observe_values(self.problem.features(t, y), errors)
+
+    def observe_values(
+        self, features: Sequence[Sequence[float] | FloatArray], errors: Sequence[float]
+    ) -> None:
+        """Add observation ``(features[j], errors[j])`` to channel j and predict there (into
+        ``mu``, ``sigma``), refitting on the first full window or a surprise (see
+        :meth:`observe_and_predict`). Tuples of floats are the cheapest input."""
+        if self._windows is not None:
+            flags = self._observe_all(
+                self._windows, features, errors, self._band, self._surprise, self.mu, self.sigma
+            )
+            if flags is not None:  # some channel wants a refit: the general path for those
+                for j, flag in enumerate(flags):
+                    if flag:
+                        self._after_update(j, features[j], float(errors[j]), flag)
+            return
+        for j, (gp, x) in enumerate(zip(self.gps, features, strict=True)):
             observed = float(errors[j])
             mu, latent = gp.update_predict(x, observed)
+            self._settle(j, gp, x, observed, mu, latent)
+
+    def _after_update(
+        self, j: int, x: Sequence[float] | FloatArray, observed: float, flag: int
+    ) -> None:
+        """The rest of channel j's step after observe_all asked for a refit (``flag``)."""
+        gp = self.gps[j]
+        if flag & 4:  # the GP's own refit schedule was due: update_predict would refit here
+            gp.refit()
+            mu, latent = gp.predict(x)
+            self._settle(j, gp, x, observed, mu, latent)
+            return
+        # flag 1: first full window, flag 2: surprise (observe_all already decided)
+        gp.refit()
+        mu, latent = gp.predict(x)
+        self.mu[j], self.sigma[j] = float(mu), math.sqrt(latent * latent + gp.noise_variance_)
+        self.n_surprises += bool(flag & 2)
+
+    def _settle(
+        self,
+        j: int,
+        gp: Any,
+        x: Sequence[float] | FloatArray,
+        observed: float,
+        mu: float,
+        latent: float,
+    ) -> None:
+        sigma = math.sqrt(latent * latent + gp.noise_variance_)
+        first_full = gp.n_seen_ == gp.window  # fit the hyper-parameters to the first window
+        surprised = (
+            self.design.surprise_refit
+            and abs(observed - mu) > self.design.c_delta * sigma
+            and gp.n_obs_ >= 3
+        )
+        if first_full or surprised:
+            gp.refit()
+            mu, latent = gp.predict(x)
             sigma = math.sqrt(latent * latent + gp.noise_variance_)
-            first_full = gp.n_seen_ == gp.window  # fit the hyper-parameters to the first window
-            surprised = (
-                self.design.surprise_refit and abs(observed - mu) > band * sigma and gp.n_obs_ >= 3
-            )
-            if first_full or surprised:
-                gp.refit()
-                mu, latent = gp.predict(x)
-                sigma = math.sqrt(latent * latent + gp.noise_variance_)
-                self.n_surprises += surprised
-            self.mu[j], self.sigma[j] = mu, sigma
+            self.n_surprises += surprised
+        self.mu[j], self.sigma[j] = float(mu), sigma
 
     def mean(self, channel: int, step: int, features: FloatArray) -> FloatArray:
         """Batch GP mean of one channel (an ErrorModel for rollouts)."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import gc
 import itertools
+import math
 import time as _time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -36,8 +37,9 @@ from threadpoolctl import threadpool_limits
 
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem, plant_fmu
-from lbsc_fmi.control.base import Controller
-from lbsc_fmi.control.problem import model_error
+from lbsc_fmi.control.base import Controller, Decision
+from lbsc_fmi.control.core import resolve_core
+from lbsc_fmi.control.problem import model_errors
 from lbsc_fmi.errors import ConfigError, FmuError, NonFiniteOutputError
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.sensors import SensorModel
@@ -115,6 +117,7 @@ def run_episode(
     coupling: str | None = None,
     zero_first_inputs: bool = False,
     clock: str = "exact",
+    core: str | None = None,
 ) -> RunResult:
     """One closed-loop episode. Pass ``slave`` to reuse an FMU instance across episodes.
 
@@ -129,7 +132,9 @@ def run_episode(
     (what the exported controller's start values are). ``clock="nanoseconds"`` emulates
     libcosim's time: an integer nanosecond grid, each FMU given ``t_k+1 - t_k`` as a double,
     a few ulp off h. Both are master keywords, not scenario fields: they reproduce an
-    engine, they are not properties of the experiment.
+    engine, they are not properties of the experiment. ``core`` (``compiled``, ``reference``;
+    None: compiled when built) picks how the plant's per-step FMI calls are made: one
+    foreign call per step phase from C, or the ctypes ports (the same values).
     """
     binding = load_problem(problem)
     coupling = scenario.coupling if coupling is None else coupling
@@ -147,7 +152,9 @@ def run_episode(
                 coupling=coupling,
                 zero_first_inputs=zero_first_inputs,
                 clock=clock,
+                core=core,
             )
+    core = resolve_core(core)
     jacobi = coupling == "jacobi"
     control = binding.control_problem(scenario)
     n, h = scenario.n_steps, scenario.control_period
@@ -157,9 +164,7 @@ def run_episode(
     schema = binding.record_schema(control)
     traj = Trajectory(schema.columns, n)
     data = traj.data
-    s_out, s_exo, s_u, s_h = schema.outputs, schema.exogenous, schema.inputs, schema.barriers
-    s_mu, s_sigma, s_err = schema.mu, schema.sigma, schema.error
-    history = data[:, s_out]  # true outputs per step, for the sensor model
+    history = data[:, schema.outputs]  # true outputs per step, for the sensor model
     sensors = SensorModel(scenario.sensors, binding.measurements, n, h)
     names = binding.measurement_names
 
@@ -170,52 +175,43 @@ def run_episode(
     slave.initialize(binding.start_values(scenario))
     exo_port = slave.inputs(binding.exogenous_names)
     u_port = slave.inputs(binding.input_names)
-    y_port = slave.outputs(names)
-    u_applied = u_port.read().copy()  # the input's start value: what the plant ran with so far
+    u_start = u_port.read().copy()  # the input's start value: what the plant ran with so far
+    io = slave.step_io(
+        binding.exogenous_names, binding.input_names, names, compiled=core == "compiled"
+    )
     previous: NDArray[np.float64] | None = None  # jacobi: the decision of the step before
+    exogenous = exo_values.shape[1] > 0
+    decided: list[tuple[NDArray[np.float64], Decision, float, float]] = []
     k = 0
     # Single-threaded BLAS: the controller's matrices are tiny, and BLAS worker threads stall
     # (hundreds of ms) whenever the other cores are busy, e.g. with parallel campaign workers.
     blas = threadpool_limits(limits=1, user_api="blas")
     # No cyclic garbage collection inside the loop: a full collection in a long-lived worker
     # process can take tens of milliseconds, i.e. a missed real-time deadline. The loop makes
-    # no reference cycles; what it frees goes by reference counting.
+    # no reference cycles; what it frees goes by reference counting. (No forced collection
+    # before it either: that cost ~10 ms per episode; the collector runs between episodes.)
     collecting = gc.isenabled()
-    gc.collect()
     gc.disable()
     try:
         controller.start(control)
         wall, cpu = _time.perf_counter, _time.thread_time
-        exogenous = exo_values.shape[1] > 0
+        times = exo.time.tolist()
+        record = decided.append
         for k in range(n):
             # Jacobi: an engine hands over outputs between steps, computed with the inputs
             # of the step before, so step k's exogenous inputs are set after reading them
             late = jacobi and k > 0
-            if exogenous and not late:
-                exo_port.values[:] = exo_values[k]
-                exo_port.write()
-            y_true = y_port.read()
-            if exogenous and late:
-                exo_port.values[:] = exo_values[k]
-                exo_port.write()
-            row = data[k]
-            row[0] = exo.time[k]
-            row[s_out] = y_true
-            row[s_exo] = exo_values[k]
-            # the true model error against the command the plant ran with up to now: what the
-            # controller's model (and its QP) take as u; saturation the controller does not
-            # know of (a heavier car's smaller force bound) is part of the error
-            row[s_err] = model_error(control, control.model(y_true), y_true, u_applied)
+            history[k] = io.observe(exo_values[k] if exogenous else None, not late)
             y = sensors.measure(k, history)
             t0, c0 = wall(), cpu()
             try:
-                d = controller.step(exo.time[k], y)
+                d = controller.step(times[k], y)
             except Exception as exc:
                 status, reason, failed = "controller-error", f"{type(exc).__name__}: {exc}", k
                 break
             t1, c1 = wall(), cpu()
             u = d.u
-            if not np.isfinite(u).all():
+            if not all(map(math.isfinite, u.tolist())):
                 status, reason, failed = "controller-error", f"non-finite input u={u.tolist()}", k
                 break
             # what the plant runs with over step k: this decision, or (jacobi, k >= 1) the
@@ -228,24 +224,8 @@ def run_episode(
                 if exogenous:
                     exo_port.values[:] = 0.0
                     exo_port.write()
-                    row[s_exo] = 0.0
-            u_port.values[:] = applied
-            u_port.write()
-            u_applied = applied
-            row[s_u] = applied
-            row[s_h] = d.barrier_values
-            row[schema.clf] = d.clf_value
-            row[schema.slack_safety] = d.slack_safety
-            row[schema.slack_stability] = d.slack_stability
-            row[schema.safety_residual] = d.safety_residual
-            row[s_mu] = d.mu
-            row[s_sigma] = d.sigma
-            row[schema.qp_status] = d.qp_status
-            row[schema.step_time] = (t1 - t0) * 1e6
-            row[schema.step_cpu] = (c1 - c0) * 1e6
-            row[schema.qp_time] = d.qp_time * 1e6
-            traj.n = k + 1
-            slave.step(steps[k])
+            record((applied, d, t1 - t0, c1 - c0))
+            io.advance(applied, steps[k])
     except NonFiniteOutputError as exc:
         status, reason, failed = "non-finite", str(exc), k
     except FmuError as exc:
@@ -254,6 +234,8 @@ def run_episode(
         blas.restore_original_limits()
         if collecting:
             gc.enable()
+    _fill_record(traj, schema, exo, decided, zero_first_inputs and exogenous)
+    _record_model_errors(control, traj, schema, u_start)
     return RunResult(
         scenario=scenario,
         controller=getattr(controller, "name", type(controller).__name__),
@@ -271,6 +253,58 @@ def run_episode(
         zero_first_inputs=zero_first_inputs,
         clock=clock,
     )
+
+
+def _fill_record(
+    traj: Trajectory,
+    schema: Any,
+    exo: Any,
+    decided: list[tuple[NDArray[np.float64], Decision, float, float]],
+    zero_first_exogenous: bool,
+) -> None:
+    """The record's columns other than the true outputs (written per step: the sensor model
+    reads them), one column-wise pass after the run: per step a tuple was kept instead of a
+    dozen small-array writes."""
+    n = traj.n = len(decided)
+    if n == 0:
+        return
+    data = traj.data[:n]
+    data[:, 0] = exo.time[:n]
+    data[:, schema.exogenous] = exo.values[:n]
+    if zero_first_exogenous:
+        data[0, schema.exogenous] = 0.0
+    data[:, schema.inputs] = [applied for applied, _, _, _ in decided]
+    data[:, schema.barriers] = [d.barrier_values for _, d, _, _ in decided]
+    data[:, schema.mu] = [d.mu for _, d, _, _ in decided]
+    data[:, schema.sigma] = [d.sigma for _, d, _, _ in decided]
+    for column, values in (
+        (schema.clf, [d.clf_value for _, d, _, _ in decided]),
+        (schema.slack_safety, [d.slack_safety for _, d, _, _ in decided]),
+        (schema.slack_stability, [d.slack_stability for _, d, _, _ in decided]),
+        (schema.safety_residual, [d.safety_residual for _, d, _, _ in decided]),
+        (schema.qp_status, [d.qp_status for _, d, _, _ in decided]),
+        (schema.step_time, [wall * 1e6 for _, _, wall, _ in decided]),
+        (schema.step_cpu, [cpu * 1e6 for _, _, _, cpu in decided]),
+        (schema.qp_time, [d.qp_time * 1e6 for _, d, _, _ in decided]),
+    ):
+        data[:, column] = values
+
+
+def _record_model_errors(
+    control: Any, traj: Trajectory, schema: Any, u_start: NDArray[np.float64]
+) -> None:
+    """The record's true model error per channel, in one vectorized pass after the run: row
+    k's against the input the plant ran with up to t_k (row k-1's; row 0's the input's start
+    value), as the controller's model (and its QP) take u; saturation the controller does
+    not know of (a heavier car's smaller force bound) is part of the error."""
+    n = traj.n
+    if n == 0:
+        return
+    data = traj.data
+    U = np.empty((n, len(u_start)))
+    U[0] = u_start
+    U[1:] = data[: n - 1, schema.inputs]
+    data[:n, schema.error] = model_errors(control, data[:n, schema.outputs], U)
 
 
 def _step_sizes(n: int, h: float, clock: str) -> list[float]:

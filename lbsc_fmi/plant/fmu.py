@@ -5,7 +5,8 @@ Named variables are resolved once into value-reference arrays (:class:`RealPort`
 live in a ctypes buffer seen as a NumPy array: the per-step hot path sets and gets values with
 one FMI call per port and builds no lists. Every FMI call that can fail goes through
 :meth:`FmuSlave._check`, which turns fmpy's ``FMICallException`` into :class:`FmuStepError`
-with the FMU's own last log messages.
+with the FMU's own last log messages. :meth:`FmuSlave.step_io` makes a master step's calls from
+C, one foreign call per phase, raising the same errors (:mod:`lbsc_fmi.plant.fast_io`).
 """
 
 from __future__ import annotations
@@ -34,10 +35,11 @@ from lbsc_fmi.errors import (
     FmuVariableError,
     NonFiniteOutputError,
 )
+from lbsc_fmi.plant.fast_io import StepIO, make_step_io
 from lbsc_fmi.plant.fmu_file import FmuFile, open_fmu
 from lbsc_fmi.plant.fmu_logging import LogBuffer, fmi2_callbacks, status_label
 
-__all__ = ["FmuFile", "FmuSlave", "RealPort", "open_fmu"]
+__all__ = ["FmuFile", "FmuSlave", "RealPort", "StepIO", "open_fmu"]
 
 
 class RealPort:
@@ -63,23 +65,34 @@ class RealPort:
         try:
             self._slave._get_real(self._refs, self._n, self._buffer)
         except FMICallException as exc:
-            raise self._slave._call_error(exc, f"reading {', '.join(self.names)}") from None
+            raise self._read_error(exc) from None
         if not np.isfinite(self.values).all():
-            bad = [n for n, v in zip(self.names, self.values, strict=True) if not math.isfinite(v)]
-            raise NonFiniteOutputError(
-                f"{self._slave.file.path.name}: non-finite output at t={self._slave.time:g} s: "
-                + ", ".join(f"{n}={self.values[self.names.index(n)]}" for n in bad)
-            )
+            raise self._non_finite_error()
         return self.values
 
     def write(self) -> None:
         try:
             self._slave._set_real(self._refs, self._n, self._buffer)
         except FMICallException as exc:
-            values = ", ".join(
-                f"{n}={float(v)!r}" for n, v in zip(self.names, self.values, strict=True)
-            )
-            raise self._slave._call_error(exc, f"setting {values}") from None
+            raise self._write_error(exc) from None
+
+    # the error messages, shared with the compiled path (lbsc_fmi.plant.fast_io)
+
+    def _read_error(self, exc: FMICallException) -> FmuStepError:
+        return self._slave._call_error(exc, f"reading {', '.join(self.names)}")
+
+    def _non_finite_error(self) -> NonFiniteOutputError:
+        bad = [n for n, v in zip(self.names, self.values, strict=True) if not math.isfinite(v)]
+        return NonFiniteOutputError(
+            f"{self._slave.file.path.name}: non-finite output at t={self._slave.time:g} s: "
+            + ", ".join(f"{n}={self.values[self.names.index(n)]}" for n in bad)
+        )
+
+    def _write_error(self, exc: FMICallException) -> FmuStepError:
+        values = ", ".join(
+            f"{n}={float(v)!r}" for n, v in zip(self.names, self.values, strict=True)
+        )
+        return self._slave._call_error(exc, f"setting {values}")
 
 
 class FmuSlave:
@@ -184,9 +197,27 @@ class FmuSlave:
         try:
             self._do_step(self.time, h)
         except FMICallException as exc:
-            raise self._call_error(exc, f"doStep at t={self.time!r} s, h={h!r} s") from None
+            raise self._step_error(exc, h) from None
         self._n_steps += 1
         self.time = self._start_time + self._n_steps * h
+
+    def step_io(
+        self,
+        exogenous_names: Sequence[str],
+        input_names: Sequence[str],
+        output_names: Sequence[str],
+        *,
+        compiled: bool = True,
+    ) -> StepIO:
+        """The per-step calls of a master loop, one foreign call each when ``compiled`` (and
+        the extension is built): see :mod:`lbsc_fmi.plant.fast_io`."""
+        return make_step_io(
+            self,
+            self.inputs(exogenous_names),
+            self.inputs(input_names),
+            self.outputs(output_names),
+            compiled=compiled,
+        )
 
     @property
     def initialized(self) -> bool:
@@ -341,6 +372,9 @@ class FmuSlave:
             f"{self.file.path.name}: {exc.function} returned {status_label(exc.status)} "
             f"({what}){self._log_tail()}"
         )
+
+    def _step_error(self, exc: FMICallException, h: float) -> FmuStepError:
+        return self._call_error(exc, f"doStep at t={self.time!r} s, h={h!r} s")
 
     def _log_tail(self) -> str:
         return ("; FMU log: " + " | ".join(self._log)) if self._log else ""

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from lbsc_fmi.verification.comparison import controller_comparison
+from lbsc_fmi.verification.kept import prune_kept
 from lbsc_fmi.verification.plan import CampaignPlan
 from lbsc_fmi.verification.provenance import provenance
 from lbsc_fmi.verification.replay import with_replay
@@ -42,7 +43,10 @@ def build_report(
         plan.binding,
         plan.fmi_version,
         plan.engine,
+        kept=plan.kept_dir,
+        core=plan.core,
     )
+    prune_kept(plan.kept_dir, (t.outcome.key for t in traced))  # keep only what is drawn
     notes = list(notes)
     if plan.mode == "statistical":
         notes.append(
@@ -87,6 +91,7 @@ def campaign_provenance(plan: CampaignPlan) -> dict[str, Any]:
             "campaign": plan.name,
             "coupling": plan.coupling,
             "engine": plan.engine,
+            "core": plan.core,
             "examples": plan.examples,
             "mode": plan.mode,
             "workers": plan.workers,

@@ -4,7 +4,8 @@
 (:mod:`.dispatch`) storing every finished scenario durably as it completes (:mod:`.store`; a
 restarted campaign skips what is stored), and assembles the :class:`CampaignReport`
 (:mod:`.assemble`): a verdict per requirement, counterexamples with replay files, worst
-cases traced for plots, a comparison of the controllers on the same scenarios, provenance.
+cases drawn from the trajectories kept from the evaluation (:mod:`.kept`: no episode is run
+twice), a comparison of the controllers on the same scenarios, provenance.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 from lbsc_fmi.verification.assemble import build_report
 from lbsc_fmi.verification.dispatch import comparison_tasks, evaluate_all, search, statistical_tasks
 from lbsc_fmi.verification.executors import make_executor
+from lbsc_fmi.verification.kept import Keeper
 from lbsc_fmi.verification.options import (
     CampaignDefinition,
     CampaignOptions,
@@ -63,7 +65,9 @@ def _run(plan: CampaignPlan, store: ResultStore) -> tuple[list[ScenarioOutcome],
     try:
         if plan.mode == "statistical":
             tasks = statistical_tasks(plan, store.keys())
-            evaluate_all(executor, tasks, store, f"verify {plan.controller}", plan.progress)
+            keeper = Keeper(plan.kept_dir, plan.catalogue)
+            label = f"verify {plan.controller}"
+            evaluate_all(executor, tasks, store, label, plan.progress, keeper)
         else:
             counterexamples, notes = search(plan, executor, store)
             if plan.compare:

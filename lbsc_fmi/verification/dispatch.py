@@ -1,17 +1,20 @@
 """Running a plan's work on an executor: the scenarios still to evaluate, each outcome
-committed to the store as it arrives, and the K hypothesis searches of search mode."""
+committed to the store as it arrives (and its trajectory kept while the report may draw it,
+:mod:`.kept`), and the K hypothesis searches of search mode."""
 
 from __future__ import annotations
 
-from lbsc_fmi.verification.evaluate import evaluate_task
+from lbsc_fmi.scenario.files import scenario_to_dict
+from lbsc_fmi.verification.evaluate import evaluate_task_traced
 from lbsc_fmi.verification.executors import Executor
+from lbsc_fmi.verification.kept import Keeper
 from lbsc_fmi.verification.plan import CampaignPlan
 from lbsc_fmi.verification.progress import Progress
 from lbsc_fmi.verification.results import ScenarioOutcome
 from lbsc_fmi.verification.search import search_task
 from lbsc_fmi.verification.store import ResultStore
 from lbsc_fmi.verification.strategies import sample_scenario
-from lbsc_fmi.verification.tasks import EvaluationTask, scenario_key
+from lbsc_fmi.verification.tasks import Evaluated, EvaluationTask, data_key, scenario_key
 
 __all__ = [
     "as_outcome",
@@ -30,11 +33,12 @@ def statistical_tasks(plan: CampaignPlan, done: set[str]) -> list[EvaluationTask
     tasks: list[EvaluationTask] = []
     for i in range(plan.examples):
         scenario = sample_scenario(plan.binding.generator, plan.space, plan.base, plan.seed, i)
+        data = scenario_to_dict(scenario)  # once per scenario: every key and task reuses it
         controllers = [plan.controller, *(others if i < plan.compare_examples else [])]
         tasks.extend(
-            plan.evaluation_task(scenario, c, i)
+            plan.evaluation_task(scenario, c, i, data)
             for c in controllers
-            if scenario_key(scenario, c) not in done
+            if data_key(data, c) not in done
         )
     return tasks
 
@@ -54,8 +58,12 @@ def comparison_tasks(plan: CampaignPlan, store: ResultStore) -> list[EvaluationT
     return tasks
 
 
-def as_outcome(task: EvaluationTask, result: ScenarioOutcome | Exception) -> ScenarioOutcome:
+def as_outcome(
+    task: EvaluationTask, result: Evaluated | ScenarioOutcome | Exception
+) -> ScenarioOutcome:
     """The outcome of a task, also when its worker raised or died (an error outcome)."""
+    if isinstance(result, Evaluated):
+        return result.outcome
     if isinstance(result, ScenarioOutcome):
         return result
     return task.error(f"{type(result).__name__}: {result}")
@@ -78,15 +86,18 @@ def evaluate_all(
     store: ResultStore,
     label: str,
     progress: bool | None,
+    keeper: Keeper | None = None,
 ) -> None:
-    """Evaluate ``tasks``, committing each outcome to ``store`` as it arrives; one phase (and
-    one progress bar, with that phase's counts) per controller."""
+    """Evaluate ``tasks``, committing each outcome to ``store`` as it arrives, and offering
+    its trajectory to ``keeper`` (the controller under verification's); one phase (and one
+    progress bar, with that phase's counts) per controller."""
     for name, group in phases(tasks, label):
         bar = Progress(len(group), name, enabled=progress)
         try:
-            for task, result in executor.imap(evaluate_task, group):
+            for task, result in executor.imap(evaluate_task_traced, group):
                 outcome = as_outcome(task, result)
-                store.put(outcome)
+                if store.put(outcome) and keeper is not None and isinstance(result, Evaluated):
+                    keeper.offer(outcome, result.trace)
                 bar.update(outcome.status)
         finally:
             bar.close()

@@ -26,11 +26,12 @@ from lbsc_fmi.plant.fmu import FmuSlave
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.verification.catalogue import Catalogue, catalogue_from_dict
 from lbsc_fmi.verification.envelope import EnvelopeContext, check_kinds
+from lbsc_fmi.verification.kept import trace_arrays
 from lbsc_fmi.verification.monitors import margin
 from lbsc_fmi.verification.results import ScenarioOutcome
-from lbsc_fmi.verification.tasks import EvaluationTask, scenario_key
+from lbsc_fmi.verification.tasks import Evaluated, EvaluationTask, scenario_key
 
-__all__ = ["EMULATION", "evaluate", "evaluate_task", "scenario_key"]
+__all__ = ["EMULATION", "evaluate", "evaluate_task", "evaluate_task_traced", "scenario_key"]
 
 _local = threading.local()  # one FMU instance per worker thread, problem and FMI version
 
@@ -64,12 +65,13 @@ class _Runner:
     fmi_version: int
     engine: str
     emulated: bool
+    core: str | None = None  # the controller's per-step core (None: compiled when built)
 
     def run(self, scenario: Any, controller: str) -> RunResult:
         if self.engine == "native" or self.emulated:
             return run_episode(
                 scenario,
-                make_controller(controller, scenario),
+                make_controller(controller, scenario, core=self.core),
                 problem=self.binding,
                 slave=_slave(self.binding, self.fmi_version),
                 **EMULATION[self.engine],
@@ -107,10 +109,14 @@ def evaluate(
     index: int | None = None,
     engine: str = "native",
     emulated: bool = False,
+    core: str | None = None,
+    known: tuple[str, dict[str, Any]] | None = None,
 ) -> tuple[ScenarioOutcome, RunResult | None]:
     """The outcome of one scenario (and the run, when there was one). ``engine``: what runs
     the episode (``"native"``, ``"libcosim"``, ``"fmpy-ssp"``; an engine needs a Jacobi
-    scenario); ``emulated``: the native master emulating that engine (:data:`EMULATION`)."""
+    scenario); ``emulated``: the native master emulating that engine (:data:`EMULATION`);
+    ``core``: the controller's per-step core (:mod:`lbsc_fmi.control.core`); ``known``:
+    the scenario's key and data when the caller has them already (a task), not recomputed."""
     binding = load_problem(problem)
     if engine not in EMULATION:
         raise ConfigError(f"engine: {engine!r} is not one of {', '.join(EMULATION)}")
@@ -119,11 +125,10 @@ def evaluate(
             f"coupling: engine {engine!r} steps all FMUs in parallel (Jacobi), but the "
             f"scenario's coupling is {scenario.coupling!r}"
         )
-    runner = _Runner(binding, fmi_version, engine, emulated)
+    runner = _Runner(binding, fmi_version, engine, emulated, core)
     start = time.perf_counter()
-    key = scenario_key(scenario, controller)
+    key, data = known or (scenario_key(scenario, controller), scenario_to_dict(scenario))
     base = {"key": key, "name": scenario.name, "controller": controller, "index": index}
-    data = scenario_to_dict(scenario)
     envelope: tuple[str, ...] = ()
     try:
         slave = _slave(binding, fmi_version)
@@ -262,16 +267,30 @@ def single_threaded_blas() -> None:
         _local.blas_limited = True
 
 
-def evaluate_task(task: EvaluationTask) -> ScenarioOutcome:
-    """Picklable entry point for worker processes and Dask: a task in, its outcome out."""
+def _catalogue(task: EvaluationTask, binding: ProblemBinding) -> Catalogue:
+    """The task's catalogue, built (and checked) once per worker and catalogue id."""
+    if not task.catalogue_id:
+        return catalogue_from_dict(task.catalogue, binding)
+    cache: dict[tuple[str, str], Catalogue] = _local.__dict__.setdefault("catalogues", {})
+    key = (task.problem, task.catalogue_id)
+    if key not in cache:
+        cache[key] = catalogue_from_dict(task.catalogue, binding)
+    return cache[key]
+
+
+def evaluate_task_traced(task: EvaluationTask) -> Evaluated:
+    """Picklable entry point for worker processes and Dask: a task in, its outcome out, with
+    the columns a report may draw of its run when ``task.trace`` (:mod:`.kept`)."""
     single_threaded_blas()
     try:
         binding = load_problem(task.problem)
-        scenario = binding.scenario_from_dict(task.scenario)
-        catalogue = catalogue_from_dict(task.catalogue, binding)
+        scenario = (
+            task.built if task.built is not None else binding.scenario_from_dict(task.scenario)
+        )
+        catalogue = _catalogue(task, binding)
     except Exception as exc:
-        return task.error(f"{type(exc).__name__}: {exc}")
-    outcome, _ = evaluate(
+        return Evaluated(task.error(f"{type(exc).__name__}: {exc}"))
+    outcome, result = evaluate(
         scenario,
         task.controller,
         catalogue,
@@ -279,5 +298,18 @@ def evaluate_task(task: EvaluationTask) -> ScenarioOutcome:
         fmi_version=task.fmi_version,
         index=task.index,
         engine=task.engine,
+        core=task.core,
+        known=(task.key, task.scenario),
     )
-    return outcome
+    arrays = None
+    if task.trace and result is not None:
+        try:
+            arrays = trace_arrays(result, scenario, binding)
+        except Exception:  # the report re-runs it then, as before
+            arrays = None
+    return Evaluated(outcome, arrays)
+
+
+def evaluate_task(task: EvaluationTask) -> ScenarioOutcome:
+    """Picklable entry point for worker processes and Dask: a task in, its outcome out."""
+    return evaluate_task_traced(task).outcome

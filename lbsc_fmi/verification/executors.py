@@ -15,7 +15,14 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol, TypeVar
 
-__all__ = ["DaskExecutor", "Executor", "LocalExecutor", "WorkerDied", "make_executor"]
+__all__ = [
+    "DaskExecutor",
+    "Executor",
+    "InlineExecutor",
+    "LocalExecutor",
+    "WorkerDied",
+    "make_executor",
+]
 
 T = TypeVar("T")  # a task: picklable, since it is sent to another process
 R = TypeVar("R")
@@ -93,6 +100,24 @@ class LocalExecutor:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+
+class InlineExecutor:
+    """Tasks run one after the other in the calling process: for tests (a monkeypatched
+    function is seen) and debugging (a breakpoint in a monitor is hit); no isolation, so a
+    task that kills its process kills the campaign."""
+
+    workers = 1
+
+    def imap(self, fn: Callable[[T], R], tasks: Sequence[T]) -> Iterator[tuple[T, R | Exception]]:
+        for task in tasks:
+            try:
+                yield task, fn(task)
+            except Exception as exc:  # the task itself raised: its outcome is an error
+                yield task, exc
+
+    def close(self) -> None:
+        pass
 
 
 class DaskExecutor:

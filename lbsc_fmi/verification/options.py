@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from lbsc_fmi.control.base import CONTROLLERS
+from lbsc_fmi.control.core import CORES
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.base import COUPLINGS, coupling_problem
 from lbsc_fmi.schema import load, read_toml, spec
@@ -107,6 +108,8 @@ class CampaignOptions:
     problem: str | None = None  # a problem name or file (default: the paper's)
     coupling: str | None = None  # override the base scenario's (and so every drawn one's)
     engine: str = "native"  # one of CAMPAIGN_ENGINES; an engine's campaign is Jacobi
+    core: str | None = None  # the controllers' per-step core (control.core.CORES; None:
+    # compiled when built, else reference)
 
     def problems(self) -> list[str]:
         out = []
@@ -115,6 +118,8 @@ class CampaignOptions:
         out.extend(self._engine_problems())
         if self.controller not in CONTROLLERS:
             out.append(f"controller: {self.controller!r} is not one of {', '.join(CONTROLLERS)}")
+        if self.core is not None and self.core not in CORES:
+            out.append(f"core: {self.core!r} is not one of {', '.join(CORES)}")
         if self.mode not in ("search", "statistical"):
             out.append(f"mode: {self.mode!r} is not 'search' or 'statistical'")
         if self.examples is not None and self.examples < 1:

@@ -10,6 +10,7 @@ the workers need it too, a field of the task (:mod:`.tasks`) set in
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import importlib
 import json
@@ -19,12 +20,14 @@ from typing import Any
 
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
+from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.schema import dump
 from lbsc_fmi.verification.catalogue import Catalogue, load_catalogue
+from lbsc_fmi.verification.kept import KEPT_DIR
 from lbsc_fmi.verification.options import CampaignOptions, Mode, load_campaign
-from lbsc_fmi.verification.tasks import EvaluationTask, SearchTask, scenario_key
+from lbsc_fmi.verification.tasks import EvaluationTask, SearchTask, catalogue_id, data_key
 
 __all__ = ["DEFAULT_DATABASE", "CampaignPlan", "engine_available", "resolve_plan"]
 
@@ -55,6 +58,7 @@ class CampaignPlan:
     progress: bool | None = None  # None: only on a terminal
     fmi_version: int = 2
     engine: str = "native"  # what runs the episodes (options.CAMPAIGN_ENGINES)
+    core: str = "reference"  # the controllers' per-step core, resolved (control.core.CORES)
 
     @property
     def problem(self) -> str:
@@ -69,6 +73,22 @@ class CampaignPlan:
     @property
     def store_path(self) -> Path:
         return self.out / "results.sqlite"
+
+    @property
+    def kept_dir(self) -> Path:
+        """Where the trajectories the report may draw are kept (:mod:`.kept`)."""
+        return self.out / KEPT_DIR
+
+    @functools.cached_property
+    def _catalogue_data(self) -> tuple[dict[str, Any], str]:
+        """The catalogue as data and its id, made once for all the plan's tasks."""
+        data = self.catalogue.to_dict()
+        return data, catalogue_id(data)
+
+    def _core_key(self) -> dict[str, str]:
+        """The core, in the identity only when not the reference: every campaign before the
+        compiled core ran the reference, so their ids (and resumable stores) stay valid."""
+        return {"core": self.core} if self.core != "reference" else {}
 
     def identity(self) -> dict[str, Any]:
         """What stored results depend on: a store written under another identity is refused.
@@ -86,6 +106,7 @@ class CampaignPlan:
             "fmi_version": self.fmi_version,
             # only when not native, so the ids of native campaigns stay what they were
             **({"engine": self.engine} if self.engine != "native" else {}),
+            **self._core_key(),
         }
 
     def campaign_id(self) -> str:
@@ -101,6 +122,7 @@ class CampaignPlan:
             "seed": self.seed,
             "examples": self.examples,
             **({"engine": self.engine} if self.engine != "native" else {}),
+            **self._core_key(),
         }
 
     def others(self) -> list[str]:
@@ -109,16 +131,32 @@ class CampaignPlan:
             return []
         return [c for c in self.compare_controllers if c != self.controller]
 
-    def evaluation_task(self, scenario: Any, controller: str, index: int | None) -> EvaluationTask:
+    def evaluation_task(
+        self,
+        scenario: Any,
+        controller: str,
+        index: int | None,
+        data: dict[str, Any] | None = None,
+    ) -> EvaluationTask:
+        """The task of ``scenario`` (validated: it travels as the object too, so the worker
+        does not validate it again) with ``controller``; the controller under verification's
+        tasks return the columns the report may draw (:mod:`.kept`). ``data``: the
+        scenario's ``scenario_to_dict`` when the caller has it (dumped once per scenario)."""
+        catalogue, catalogue_key = self._catalogue_data
+        data = scenario_to_dict(scenario) if data is None else data
         return EvaluationTask(
-            key=scenario_key(scenario, controller),
+            key=data_key(data, controller),
             index=index,
             controller=controller,
-            scenario=scenario_to_dict(scenario),
-            catalogue=self.catalogue.to_dict(),
+            scenario=data,
+            catalogue=catalogue,
             fmi_version=self.fmi_version,
             problem=self.problem,
             engine=self.engine,
+            core=self.core,
+            trace=controller == self.controller,
+            catalogue_id=catalogue_key,
+            built=scenario,
         )
 
     def search_task(self, index: int, examples: int, store: Path) -> SearchTask:
@@ -136,6 +174,7 @@ class CampaignPlan:
             fmi_version=self.fmi_version,
             problem=self.problem,
             engine=self.engine,
+            core=self.core,
         )
 
 
@@ -177,6 +216,7 @@ def resolve_plan(options: CampaignOptions) -> CampaignPlan:
         progress=options.progress,
         fmi_version=options.fmi_version,
         engine=options.engine,
+        core=resolve_core(options.core),
     )
 
 

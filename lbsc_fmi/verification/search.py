@@ -5,12 +5,14 @@ margins are passed to ``hypothesis.target`` so the search pushes toward the boun
 first in-envelope violation of a deterministic requirement fails the property, hypothesis
 shrinks it to a minimal counterexample, and the example database (a project directory)
 replays known counterexamples first on the next run. Every evaluated scenario is stored
-as it completes; a scenario already stored (a restart with the same seed) is not re-run.
+as it completes (its trajectory kept while the report may draw it, :mod:`.kept`); a scenario
+already stored (a restart with the same seed) is not re-run.
 """
 
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Any
 
 from hypothesis import HealthCheck, Phase, given, seed, settings, target
@@ -21,6 +23,7 @@ from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.schema import load
 from lbsc_fmi.verification.catalogue import catalogue_from_dict
 from lbsc_fmi.verification.evaluate import evaluate
+from lbsc_fmi.verification.kept import KEPT_DIR, Keeper, trace_arrays
 from lbsc_fmi.verification.results import ScenarioOutcome
 from lbsc_fmi.verification.store import ResultStore
 from lbsc_fmi.verification.strategies import scenarios
@@ -51,6 +54,7 @@ def search_task(task: SearchTask) -> SearchResult:
     base = binding.scenario_from_dict(task.base)
     controller = task.controller
     store = _open_store(task.store)
+    keeper = Keeper(Path(task.store).parent / KEPT_DIR, catalogue, every_failure=True)
     deterministic = [r.id for r in catalogue.requirement if r.deterministic]
     cached = {o.key: o for o in store.outcomes(controller)}
     last_failure: dict[str, ScenarioOutcome] = {}
@@ -61,15 +65,17 @@ def search_task(task: SearchTask) -> SearchResult:
         key = scenario_key(scenario, controller)
         if key in cached:
             return cached[key]
-        outcome, _ = evaluate(
+        outcome, result = evaluate(
             scenario,
             controller,
             catalogue,
             problem=binding,
             fmi_version=task.fmi_version,
             engine=task.engine,
+            core=task.core,
         )
-        store.put(outcome)
+        if store.put(outcome) and result is not None:
+            keeper.offer(outcome, trace_arrays(result, scenario, binding))
         cached[key] = outcome
         return outcome
 
@@ -121,6 +127,7 @@ def search_task(task: SearchTask) -> SearchResult:
     counterexamples = tuple(
         last_failure[rid] for rid in dict.fromkeys(found) if rid in last_failure
     )
+    keeper.settle(o.key for o in counterexamples)
     return SearchResult(counterexamples=counterexamples, notes=tuple(notes))
 
 

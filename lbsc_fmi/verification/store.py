@@ -44,7 +44,7 @@ def describe_difference(stored: dict[str, Any] | None, requested: dict[str, Any]
 
 _MISSING = object()
 # what a description without the key means (CampaignPlan.description states it only then)
-_UNSTATED = {"engine": "native"}
+_UNSTATED = {"engine": "native", "core": "reference"}
 
 
 def _value(description: dict[str, Any], key: str) -> str:

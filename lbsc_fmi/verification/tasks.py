@@ -1,32 +1,53 @@
 """What crosses the process boundary between a campaign and its workers.
 
-Tasks and search results are frozen, picklable values holding plain data only (the scenario
-and the catalogue as dicts, not objects): a spawned worker process or a Dask worker rebuilds
-what it needs from them and shares no object with the campaign. A task's ``key`` is the
-identity of its result in the store (:func:`scenario_key`).
+Tasks and search results are frozen, picklable values holding plain data (the scenario and
+the catalogue as dicts): a spawned worker process or a Dask worker rebuilds what it needs from
+them and shares no object with the campaign. Two shortcuts keep that rebuilding to once: an
+evaluation task also carries the scenario object the campaign already validated (``built``,
+a small frozen value: validated once per scenario, not again in the worker), and the id of
+its catalogue (``catalogue_id``), so a worker builds each catalogue once, not once per task.
+A task's ``key`` is the identity of its result in the store (:func:`scenario_key`).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.verification.results import ScenarioOutcome
 
-__all__ = ["DEFAULT_PROBLEM", "EvaluationTask", "SearchResult", "SearchTask", "scenario_key"]
+__all__ = [
+    "DEFAULT_PROBLEM",
+    "Evaluated",
+    "EvaluationTask",
+    "SearchResult",
+    "SearchTask",
+    "catalogue_id",
+    "data_key",
+    "scenario_key",
+]
 
 DEFAULT_PROBLEM = "ccc"
 
 
 def scenario_key(scenario: Any, controller: str) -> str:
     """Content hash of the scenario data and the controller: the identity of a result."""
-    canonical = json.dumps(
-        {"controller": controller, "scenario": scenario_to_dict(scenario)}, sort_keys=True
-    )
+    return data_key(scenario_to_dict(scenario), controller)
+
+
+def data_key(data: dict[str, Any], controller: str) -> str:
+    """:func:`scenario_key` of a scenario already turned into data (``scenario_to_dict``):
+    a campaign dumps each scenario once, whatever the number of controllers and keys."""
+    canonical = json.dumps({"controller": controller, "scenario": data}, sort_keys=True)
     return hashlib.sha256(canonical.encode()).hexdigest()[:20]
+
+
+def catalogue_id(catalogue: dict[str, Any]) -> str:
+    """Content hash of a catalogue's data: what a worker caches the built catalogue under."""
+    return hashlib.sha256(json.dumps(catalogue, sort_keys=True).encode()).hexdigest()[:20]
 
 
 @dataclass(frozen=True)
@@ -41,6 +62,10 @@ class EvaluationTask:
     fmi_version: int = 2
     problem: str = DEFAULT_PROBLEM  # problem-binding reference the worker resolves
     engine: str = "native"  # what runs the episode (options.CAMPAIGN_ENGINES)
+    core: str | None = None  # the controller's per-step core (control.core.CORES; None: default)
+    trace: bool = False  # return the columns the report may draw (evaluate_task_traced)
+    catalogue_id: str = ""  # catalogue_id(catalogue), "" when not known: built every time
+    built: Any = field(default=None, compare=False)  # the validated scenario object, or None
 
     def error(self, reason: str) -> ScenarioOutcome:
         """The outcome of this task when it could not be evaluated at all."""
@@ -55,6 +80,15 @@ class EvaluationTask:
             error=reason,
             index=self.index,
         )
+
+
+@dataclass(frozen=True)
+class Evaluated:
+    """What :func:`.evaluate.evaluate_task_traced` returns: the outcome, and the columns a
+    report may draw of its run (:func:`.kept.trace_arrays`; None when there was no run)."""
+
+    outcome: ScenarioOutcome
+    trace: dict[str, Any] | None = None  # column name -> float64 array
 
 
 @dataclass(frozen=True)
@@ -73,6 +107,7 @@ class SearchTask:
     fmi_version: int = 2
     problem: str = DEFAULT_PROBLEM
     engine: str = "native"
+    core: str | None = None
 
 
 @dataclass(frozen=True)

@@ -1,18 +1,20 @@
-"""Scenarios re-run for the report's plots: the counterexamples first (the worst first, see
+"""The scenarios the report plots: the counterexamples first (the worst first, see
 :func:`worst_first`: the command line suggests the same one), then the worst case of each
-safety and stability requirement, :data:`MAX_TRACED` at most."""
+safety and stability requirement, :data:`MAX_TRACED` at most. Their columns come from the
+trajectory kept from the evaluation (:mod:`.kept`) when there is one; a scenario without a
+kept trajectory is re-run (deterministic) to record them."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.master.cosim import RunResult
-from lbsc_fmi.master.truth import true_barrier_columns
 from lbsc_fmi.verification.catalogue import Catalogue
-from lbsc_fmi.verification.comparison import SAFETY_MONITORS
 from lbsc_fmi.verification.evaluate import evaluate
+from lbsc_fmi.verification.kept import TRACED_MONITORS, read_kept, trace_arrays, trace_columns
 from lbsc_fmi.verification.results import ScenarioOutcome, TracedCase
 
 __all__ = [
@@ -26,22 +28,6 @@ __all__ = [
 ]
 
 MAX_TRACED = 6
-TRACED_MONITORS = (*SAFETY_MONITORS, "clf_decay")
-
-
-def trace_columns(binding: ProblemBinding, problem: Any) -> tuple[str, ...]:
-    """The record columns a traced case keeps: what the report plots."""
-    learned = (f"{k}_{ch}" for ch in problem.channel_names for k in ("mu", "sigma", "error"))
-    return (
-        "time",
-        *(t.column for t in binding.safety_traces),
-        binding.tracked.column,
-        *problem.input_names,
-        problem.clf.name,
-        "slack_safety",
-        "slack_stability",
-        *learned,
-    )
 
 
 def trace(
@@ -51,10 +37,17 @@ def trace(
     binding: ProblemBinding,
     fmi_version: int = 2,
     engine: str = "native",
+    *,
+    kept: Path | None = None,
+    core: str | None = None,
 ) -> TracedCase:
-    """Re-run a scenario (deterministic) to record the columns its plots need, in the
-    ``engine`` that judged it (so the drawn trajectory is the judged one)."""
+    """The traced case of a scenario: its columns kept from the evaluation (``kept``: the
+    directory of :mod:`.kept`), or else re-run (deterministic) in the ``engine`` and ``core``
+    that judged it, so the drawn trajectory is the judged one."""
     scenario = binding.scenario_from_dict(outcome.scenario)
+    columns = read_kept(kept, outcome.key)
+    if columns is not None:
+        return _case(outcome, columns, scenario, reason, binding)
     _, result = evaluate(
         scenario,
         outcome.controller,
@@ -62,6 +55,7 @@ def trace(
         problem=binding,
         fmi_version=fmi_version,
         engine=engine,
+        core=core,
     )
     return traced_case(outcome, result, scenario, reason, binding)
 
@@ -76,13 +70,17 @@ def traced_case(
     """The traced case of a run already made (``result``: None when there was none)."""
     columns: dict[str, list[float]] = {}
     if result is not None:
-        problem = binding.control_problem(scenario)
-        derived = true_barrier_columns(binding, problem, result.trajectory)
-        for name in trace_columns(binding, problem):
-            if name in result.trajectory.index:
-                columns[name] = result.trajectory[name].tolist()
-            elif name in derived:
-                columns[name] = derived[name].tolist()
+        columns = {k: v.tolist() for k, v in trace_arrays(result, scenario, binding).items()}
+    return _case(outcome, columns, scenario, reason, binding)
+
+
+def _case(
+    outcome: ScenarioOutcome,
+    columns: dict[str, list[float]],
+    scenario: Any,
+    reason: str,
+    binding: ProblemBinding,
+) -> TracedCase:
     layout = binding.report_layout(scenario)
     return TracedCase(
         outcome=outcome,
@@ -129,11 +127,18 @@ def traced_cases(
     binding: ProblemBinding,
     fmi_version: int = 2,
     engine: str = "native",
+    *,
+    kept: Path | None = None,
+    core: str | None = None,
 ) -> tuple[TracedCase, ...]:
     """The search's (shrunk) ``counterexamples`` (none: the worst failing one of
     ``outcomes``), the worst first, then the worst of ``outcomes`` for each traced
-    requirement; each scenario once."""
+    requirement; each scenario once (``kept``, ``core``: see :func:`trace`)."""
     traced: list[TracedCase] = []
+
+    def draw(o: ScenarioOutcome, reason: str) -> TracedCase:
+        return trace(o, catalogue, reason, binding, fmi_version, engine, kept=kept, core=core)
+
     seen: set[str] = set()
     ids = [r.id for r in catalogue.requirement]
     if not counterexamples:
@@ -142,13 +147,13 @@ def traced_cases(
             o = failing[0]
             rid = next(r for r in ids if o.verdicts.get(r) == "fail")
             reason = f"counterexample: smallest margin of {rid}"
-            traced.append(trace(o, catalogue, reason, binding, fmi_version, engine))
+            traced.append(draw(o, reason))
             seen.add(o.key)
     for o in worst_first(counterexamples, ids):
         if o.key not in seen and len(traced) < MAX_TRACED:
             violated = ", ".join(rid for rid, v in o.verdicts.items() if v == "fail")
             reason = f"counterexample (shrunk by hypothesis) of {violated}"
-            traced.append(trace(o, catalogue, reason, binding, fmi_version, engine))
+            traced.append(draw(o, reason))
             seen.add(o.key)
     for req in catalogue.requirement:
         if req.monitor not in TRACED_MONITORS:
@@ -157,6 +162,6 @@ def traced_cases(
         if case is not None and case.key not in seen and len(traced) < MAX_TRACED:
             kind = "counterexample" if case.verdicts.get(req.id) == "fail" else "worst case"
             reason = f"{kind}: smallest margin of {req.id}"
-            traced.append(trace(case, catalogue, reason, binding, fmi_version, engine))
+            traced.append(draw(case, reason))
             seen.add(case.key)
     return tuple(traced)

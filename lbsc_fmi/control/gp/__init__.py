@@ -42,10 +42,27 @@ inside :meth:`SlidingWindowGP.update` (0: only on request), ``refit_time_limit``
 Modules: :mod:`.window` (:class:`SlidingWindowGP`: the window, the Gram matrix update, the
 Cholesky factorization and prediction), :mod:`.kernel` (the kernel, the jittered Cholesky
 factorization and the log marginal likelihood with its gradient), :mod:`.fit` (the
-L-BFGS-B refit of the hyper-parameters), :mod:`.params` (the constructor's argument checks). Its timing:
+L-BFGS-B refit of the hyper-parameters), :mod:`.params` (the constructor's argument checks),
+:mod:`.compiled` (:class:`CompiledWindowGP`: the same API with the per-step work in the C
+extension ``_cwindow``, the refit still :mod:`.fit`'s; ``core="compiled"``). Its timing:
 :mod:`lbsc_fmi.bench.gp`.
 """
 
+from typing import TYPE_CHECKING, Any
+
 from lbsc_fmi.control.gp.window import SlidingWindowGP
 
-__all__ = ["SlidingWindowGP"]
+if TYPE_CHECKING:
+    from lbsc_fmi.control.gp.compiled import CompiledWindowGP
+
+__all__ = ["CompiledWindowGP", "SlidingWindowGP"]
+
+
+def __getattr__(name: str) -> Any:
+    # CompiledWindowGP needs the C extension; importing it lazily keeps this package (and the
+    # reference core) importable where the extension is not built.
+    if name == "CompiledWindowGP":
+        from lbsc_fmi.control.gp.compiled import CompiledWindowGP
+
+        return CompiledWindowGP
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

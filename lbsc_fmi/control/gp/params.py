@@ -1,18 +1,19 @@
-"""The argument checks of :class:`~lbsc_fmi.control.gp.SlidingWindowGP`'s parameters
-(ConfigError naming the parameter)."""
+"""The sliding-window GPs' constructor parameters, shared by the reference
+(:class:`~lbsc_fmi.control.gp.SlidingWindowGP`) and the compiled
+(:class:`~lbsc_fmi.control.gp.CompiledWindowGP`) implementation: stored as given (the
+constructor does nothing else, scikit-learn style), checked with ConfigError naming the
+parameter."""
 
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from lbsc_fmi.control.gp.kernel import FloatArray
 from lbsc_fmi.errors import ConfigError
-
-if TYPE_CHECKING:
-    from lbsc_fmi.control.gp.window import SlidingWindowGP
 
 
 def _positive(name: str, value: Any) -> float:
@@ -41,7 +42,7 @@ def _bounds(name: str, value: Any) -> tuple[float, float]:
     return lo, hi
 
 
-def checked_params(gp: SlidingWindowGP) -> tuple[int, int, float, FloatArray, float]:
+def checked_params(gp: WindowParams) -> tuple[int, int, float, FloatArray, float]:
     """Check ``gp``'s constructor parameters in the constructor's order and return
     (n_features, window, s2, length scales (one per feature), noise)."""
     d = _int_at_least("n_features", gp.n_features, 1)
@@ -76,3 +77,72 @@ def checked_params(gp: SlidingWindowGP) -> tuple[int, int, float, FloatArray, fl
         _positive("refit_time_limit", gp.refit_time_limit)
     _int_at_least("refit_min_points", gp.refit_min_points, 2)
     return d, w, s2, ls, noise
+
+
+class WindowParams:
+    """The constructor parameters (see :class:`~lbsc_fmi.control.gp.SlidingWindowGP`), their
+    check and the current hyper-parameters in log-space; the learned state is the
+    subclass's."""
+
+    signal_variance_: float
+    length_scales_: FloatArray
+    noise_variance_: float
+
+    def __init__(
+        self,
+        n_features: int,
+        *,
+        window: int = 30,
+        signal_variance: float = 1.0,
+        length_scales: float | Sequence[float] = 1.0,
+        noise_variance: float = 1e-2,
+        signal_variance_bounds: tuple[float, float] = (1e-6, 1e6),
+        length_scale_bounds: tuple[float, float] = (1e-3, 1e3),
+        noise_variance_bounds: tuple[float, float] = (1e-8, 1e3),
+        refit_every: int = 0,
+        refit_max_iter: int = 30,
+        refit_time_limit: float | None = None,
+        refit_min_points: int = 10,
+    ) -> None:
+        self.n_features = n_features
+        self.window = window
+        self.signal_variance = signal_variance
+        self.length_scales = length_scales
+        self.noise_variance = noise_variance
+        self.signal_variance_bounds = signal_variance_bounds
+        self.length_scale_bounds = length_scale_bounds
+        self.noise_variance_bounds = noise_variance_bounds
+        self.refit_every = refit_every
+        self.refit_max_iter = refit_max_iter
+        self.refit_time_limit = refit_time_limit
+        self.refit_min_points = refit_min_points
+        self._validated()
+
+    _PARAMS = (
+        "n_features",
+        "window",
+        "signal_variance",
+        "length_scales",
+        "noise_variance",
+        "signal_variance_bounds",
+        "length_scale_bounds",
+        "noise_variance_bounds",
+        "refit_every",
+        "refit_max_iter",
+        "refit_time_limit",
+        "refit_min_points",
+    )
+
+    def get_params(self) -> dict[str, Any]:
+        """The constructor parameters (for provenance and cloning)."""
+        return {name: getattr(self, name) for name in self._PARAMS}
+
+    def _validated(self) -> tuple[int, int, float, FloatArray, float]:
+        return checked_params(self)
+
+    @property
+    def theta_(self) -> FloatArray:
+        """Current hyper-parameters as ``log([s2, l_1..l_d, noise])``."""
+        return np.log(
+            np.concatenate(([self.signal_variance_], self.length_scales_, [self.noise_variance_]))
+        )

@@ -6,8 +6,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -21,13 +19,13 @@ from lbsc_fmi.control.gp.kernel import (
     lml,
     sq_differences,
 )
-from lbsc_fmi.control.gp.params import checked_params
+from lbsc_fmi.control.gp.params import WindowParams
 from lbsc_fmi.errors import ConfigError
 
 _sub, _mul, _exp = np.subtract, np.multiply, np.exp
 
 
-class SlidingWindowGP:
+class SlidingWindowGP(WindowParams):
     """GP regression on the last ``window`` observations, one cheap factorization per update.
 
     Parameters
@@ -70,58 +68,6 @@ class SlidingWindowGP:
     """
 
     _ready: bool = False
-
-    def __init__(
-        self,
-        n_features: int,
-        *,
-        window: int = 30,
-        signal_variance: float = 1.0,
-        length_scales: float | Sequence[float] = 1.0,
-        noise_variance: float = 1e-2,
-        signal_variance_bounds: tuple[float, float] = (1e-6, 1e6),
-        length_scale_bounds: tuple[float, float] = (1e-3, 1e3),
-        noise_variance_bounds: tuple[float, float] = (1e-8, 1e3),
-        refit_every: int = 0,
-        refit_max_iter: int = 30,
-        refit_time_limit: float | None = None,
-        refit_min_points: int = 10,
-    ) -> None:
-        self.n_features = n_features
-        self.window = window
-        self.signal_variance = signal_variance
-        self.length_scales = length_scales
-        self.noise_variance = noise_variance
-        self.signal_variance_bounds = signal_variance_bounds
-        self.length_scale_bounds = length_scale_bounds
-        self.noise_variance_bounds = noise_variance_bounds
-        self.refit_every = refit_every
-        self.refit_max_iter = refit_max_iter
-        self.refit_time_limit = refit_time_limit
-        self.refit_min_points = refit_min_points
-        self._validated()
-
-    _PARAMS = (
-        "n_features",
-        "window",
-        "signal_variance",
-        "length_scales",
-        "noise_variance",
-        "signal_variance_bounds",
-        "length_scale_bounds",
-        "noise_variance_bounds",
-        "refit_every",
-        "refit_max_iter",
-        "refit_time_limit",
-        "refit_min_points",
-    )
-
-    def get_params(self) -> dict[str, Any]:
-        """The constructor parameters (for provenance and cloning)."""
-        return {name: getattr(self, name) for name in self._PARAMS}
-
-    def _validated(self) -> tuple[int, int, float, FloatArray, float]:
-        return checked_params(self)
 
     # ------------------------------------------------------------------ state
 
@@ -171,13 +117,6 @@ class SlidingWindowGP:
         flush_tiny(Kn)
         Kn.flat[:: n + 1] = self._c
         self._K[:n, :n] = Kn
-
-    @property
-    def theta_(self) -> FloatArray:
-        """Current hyper-parameters as ``log([s2, l_1..l_d, noise])``."""
-        return np.log(
-            np.concatenate(([self.signal_variance_], self.length_scales_, [self.noise_variance_]))
-        )
 
     # ------------------------------------------------------------------ data
 

@@ -35,6 +35,8 @@ result builder (:class:`~.outcome.Outcomes`). The modules, one concern each:
 - :mod:`.stage`: every quadprog call (fast path, one stage), and the proximal term's measures;
 - :mod:`.polish`: the active-set polish of a slack stage;
 - :mod:`.scalar`: the closed-form solve for scalar input;
+- :mod:`.compiled`: the same m = 1 solve as one C call (extension ``_cscalar``, from
+  ``_cscalar.c``; ``PriorityQP(..., core="compiled")``, bit-identical to :mod:`.scalar`);
 - :mod:`.outcome`: the slacks and objective of the result, failure handling and fallbacks;
 - :mod:`.result`: :class:`QPResult` and the statuses.
 

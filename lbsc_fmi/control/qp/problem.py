@@ -10,8 +10,15 @@ largest curvature. None of this changes the solution.
 from __future__ import annotations
 
 import math
+from array import array as _doubles
+from collections.abc import Sequence
+from operator import index as _index
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
+
+from lbsc_fmi.errors import ConfigError
 
 # Row norms (in v) below this are treated as rows that do not depend on u (1/norm must be
 # finite).
@@ -30,6 +37,91 @@ def _log_curvature(norms: list[float], log_2k: float) -> tuple[float, float]:
         lo = min([x for x in norms if x > _FLAT])
     log_hi = log_2k + 2.0 * math.log(hi)
     return log_hi, log_hi if lo == hi else log_2k + 2.0 * math.log(lo)
+
+
+def _flat_rows(
+    rows: Sequence[tuple[Any, Any]], names: tuple[str, ...]
+) -> tuple[list[float], list[float], tuple[int, ...]]:
+    """For m = 1: the rows ``(A_j, b_j)`` of every group flat as Python floats (slopes,
+    constants) and the groups' row counts (ConfigError naming a bad ``rows[j]``)."""
+    al: list[float] = []
+    bl: list[float] = []
+    key: list[int] = []
+    for j in range(len(names)):
+        Aj, bj = rows[j]
+        a = Aj if type(Aj) is np.ndarray else np.asarray(Aj, np.float64)
+        bb = bj if type(bj) is np.ndarray else np.asarray(bj, np.float64)
+        sh = bb.shape
+        if len(sh) != 1 or (a.shape != (sh[0], 1) and a.shape != sh):
+            raise ConfigError(
+                f"rows[{j}] ({names[j]!r}): A must have shape (k, 1) or (k,) "
+                f"and b shape (k,), got {np.shape(Aj)} and {np.shape(bj)}"
+            )
+        al += a.ravel().tolist()
+        bl += bb.tolist()
+        key.append(sh[0])
+    return al, bl, tuple(key)
+
+
+def _stacked_rows(
+    rows: Sequence[tuple[Any, Any]], names: tuple[str, ...], m: int
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], tuple[int, ...]]:
+    """The rows ``(A_j, b_j)`` stacked (A with m columns, b) and the groups' row counts
+    (ConfigError naming a bad ``rows[j]``)."""
+    As = []
+    bs = []
+    key: list[int] = []
+    for j in range(len(names)):
+        Aj, bj = rows[j]
+        a = np.asarray(Aj, np.float64)
+        bb = np.asarray(bj, np.float64)
+        sh = bb.shape
+        if a.shape != (*sh, m):
+            if not (m == 1 and a.shape == sh and len(sh) == 1):
+                raise ConfigError(
+                    f"rows[{j}] ({names[j]!r}): A must have shape (k, {m}) "
+                    f"and b shape (k,), got {np.shape(Aj)} and {np.shape(bj)}"
+                )
+            a = a.reshape(-1, 1)
+        As.append(a)
+        bs.append(bb)
+        key.append(sh[0])
+    if len(names) == 1:
+        return As[0], bs[0], tuple(key)
+    return np.concatenate(As), np.concatenate(bs), tuple(key)
+
+
+def _checked_flat(
+    al: Sequence[float], bl: Sequence[float], counts: Sequence[int], ng: int
+) -> tuple[list[float], list[float], tuple[int, ...]]:
+    """:meth:`PriorityQP.solve_scalar`'s arguments as lists of floats and a tuple of counts
+    (the checks and messages of the compiled core's: ConfigError naming the argument).
+    ``array("d", ...)`` converts as the C code does (real numbers only, no strings)."""
+    try:
+        key: tuple[int, ...] | None = tuple(map(_index, counts))
+    except TypeError:
+        key = None
+    if key is None or len(key) != ng or min(key, default=0) < 0:
+        raise ConfigError(
+            f"counts: one row count (an integer >= 0) per group ({ng} groups), got {counts!r}"
+        )
+    n = sum(key)
+    if len(al) != n or len(bl) != n:
+        raise ConfigError(
+            f"al, bl: need sum(counts) = {n} values each, got {len(al)} and {len(bl)}"
+        )
+    out: list[list[float]] = []
+    for name, seq in (("al", al), ("bl", bl)):
+        try:
+            out.append(_doubles("d", seq).tolist())
+        except (TypeError, ValueError, OverflowError):
+            for i, x in enumerate(seq):
+                try:
+                    _doubles("d", [x])
+                except (TypeError, ValueError, OverflowError):
+                    raise ConfigError(f"{name}[{i}]: must be a real number, got {x!r}") from None
+            raise  # pragma: no cover (no single item fails)
+    return out[0], out[1], key
 
 
 class _Problem:

@@ -6,7 +6,9 @@ each holding that data. A solve scales the rows (:mod:`.problem`), tries the fas
 otherwise runs the level-by-level solve: for m = 1 on Python floats in closed form
 (:class:`~.scalar.ScalarClosedForm`, unless ``scalar_exact=False``), else on quadprog stages
 (:class:`~.lexicographic.QuadprogLevels`, also the closed form's fallback when its sums
-overflow).
+overflow). ``core="compiled"`` runs that m = 1 closed form as one C call
+(:class:`~.compiled.CompiledScalar`, the same results to the bit), falling back to the
+reference for the calls it does not handle.
 
 Fast path. First the QP with every soft row hard (all slacks 0): when every row's curvature is
 at least 1 / (0.99 rel_accuracy) times the input cost's, the single cut "all groups | input
@@ -23,15 +25,20 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from lbsc_fmi.control.qp.compiled import CompiledScalar, resolve_qp_core
 from lbsc_fmi.control.qp.config import ScaledQP
 from lbsc_fmi.control.qp.lexicographic import QuadprogLevels
 from lbsc_fmi.control.qp.outcome import Outcomes
-from lbsc_fmi.control.qp.problem import _Entry, _Problem
+from lbsc_fmi.control.qp.problem import (
+    _checked_flat,
+    _Entry,
+    _flat_rows,
+    _Problem,
+    _stacked_rows,
+)
 from lbsc_fmi.control.qp.result import STATUS_OPTIMAL, FloatArray, QPResult
 from lbsc_fmi.control.qp.scalar import ScalarClosedForm
 from lbsc_fmi.errors import ConfigError
-
-_asarray, _concat, _f64 = np.asarray, np.concatenate, np.float64
 
 Rows = Sequence[tuple[npt.ArrayLike, npt.ArrayLike]]
 
@@ -64,6 +71,10 @@ class PriorityQP:
         rounding, and an order of magnitude cheaper than a quadprog call from Python).
         ``False`` sends m = 1 through quadprog like m > 1 (both are tested against the exact
         reference).
+    core:
+        ``"reference"`` (the default) or ``"compiled"``: the m = 1 closed form in C (same
+        results; m > 1 and ``scalar_exact=False`` use the reference either way); None:
+        compiled when it is built (:func:`.compiled.resolve_qp_core`).
 
     Invalid arguments raise ConfigError naming the argument (:meth:`.ScaledQP.build`).
     """
@@ -79,7 +90,9 @@ class PriorityQP:
         rel_accuracy: float = 1e-7,
         stage_tol: float = 2.0**-52,
         scalar_exact: bool = True,
+        core: str | None = "reference",
     ) -> None:
+        self._core = resolve_qp_core(core)
         data = ScaledQP.build(
             groups,
             H,
@@ -100,6 +113,8 @@ class PriorityQP:
         self._data = data
         self._quadprog = QuadprogLevels(data)
         self._closed = ScalarClosedForm(data) if data.m == 1 and self._scalar_exact else None
+        compiled = self._closed is not None and self._core == "compiled"
+        self._compiled = CompiledScalar(data) if compiled else None
         self._outcomes = Outcomes(data)
 
     # ------------------------------------------------------------------ arguments, as checked
@@ -143,6 +158,10 @@ class PriorityQP:
     @property
     def scalar_exact(self) -> bool:
         return self._scalar_exact
+
+    @property
+    def core(self) -> str:
+        return self._core
 
     # ------------------------------------------------------------------ constructors
 
@@ -233,31 +252,44 @@ class PriorityQP:
         v, n_levels = out
         return outcomes.finish(A, b, groups, v, n_levels, prob.solves)
 
+    def solve_scalar(
+        self,
+        al: Sequence[float],
+        bl: Sequence[float],
+        counts: tuple[int, ...],
+        fallback: float | None = None,
+    ) -> QPResult:
+        """:meth:`solve` for m = 1 with the rows given flat: ``al`` the slopes, ``bl`` the
+        constants, ``counts`` the rows of each group (in order); the per-step entry point
+        (on the compiled core one C call). ConfigError naming a bad argument."""
+        if self._data.m != 1:
+            raise ConfigError(f"solve_scalar: needs m = 1, this QP has m = {self._data.m}")
+        if self._compiled is not None:
+            res = self._compiled.solve(al, bl, counts)
+            if res is not None:
+                return res
+        al, bl, key = _checked_flat(al, bl, counts, len(self._data.group_names))
+        return self._scalar_rows(al, bl, key, fallback)
+
     def _solve_scalar(self, rows: Rows, fallback: npt.ArrayLike | None) -> QPResult:
         """:meth:`solve` for m = 1 on Python floats: with a handful of rows that is several
         microseconds cheaper than the same steps as small numpy operations."""
-        d = self._data
-        names = d.group_names
-        ng = len(names)
-        if len(rows) != ng:
+        names = self._data.group_names
+        if len(rows) != len(names):
             raise self._row_count_error(rows)
-        al: list[float] = []
-        bl: list[float] = []
-        key: list[int] = []
-        for j in range(ng):
-            Aj, bj = rows[j]
-            a = Aj if type(Aj) is np.ndarray else _asarray(Aj, _f64)
-            bb = bj if type(bj) is np.ndarray else _asarray(bj, _f64)
-            sh = bb.shape
-            if len(sh) != 1 or (a.shape != (sh[0], 1) and a.shape != sh):
-                raise ConfigError(
-                    f"rows[{j}] ({names[j]!r}): A must have shape (k, 1) or (k,) "
-                    f"and b shape (k,), got {np.shape(Aj)} and {np.shape(bj)}"
-                )
-            al += a.ravel().tolist()
-            bl += bb.tolist()
-            key.append(sh[0])
-        entry = self._cache.get(tuple(key)) or self._cache_entry(tuple(key))
+        al, bl, key = _flat_rows(rows, names)
+        if self._compiled is not None:
+            res = self._compiled.solve(al, bl, key)
+            if res is not None:
+                return res
+        return self._scalar_rows(al, bl, key, fallback)
+
+    def _scalar_rows(
+        self, al: list[float], bl: list[float], key: tuple[int, ...], fallback: npt.ArrayLike | None
+    ) -> QPResult:
+        """The reference m = 1 solve of the flat rows (``key``: the groups' row counts)."""
+        d = self._data
+        entry = self._cache.get(key) or self._cache_entry(key)
         groups = entry.groups
         D0 = d.D0
         cl = [x * d.mid0 + y for x, y in zip(al, bl, strict=True)] if d.has_mid else bl
@@ -342,33 +374,10 @@ class PriorityQP:
 
     def _stack(self, rows: Rows) -> tuple[FloatArray, FloatArray, _Entry]:
         """The rows stacked (A with m columns), with the entry of their layout."""
-        names = self._data.group_names
-        ng = len(names)
-        if len(rows) != ng:
+        if len(rows) != len(self._data.group_names):
             raise self._row_count_error(rows)
-        As: list[FloatArray] = []
-        bs: list[FloatArray] = []
-        key: list[int] = []
-        m = self._data.m
-        for j in range(ng):
-            Aj, bj = rows[j]
-            a = _asarray(Aj, _f64)
-            bb = _asarray(bj, _f64)
-            sh = bb.shape
-            if a.shape != (*sh, m):
-                if not (m == 1 and a.shape == sh and len(sh) == 1):
-                    raise ConfigError(
-                        f"rows[{j}] ({names[j]!r}): A must have shape (k, {m}) "
-                        f"and b shape (k,), got {np.shape(Aj)} and {np.shape(bj)}"
-                    )
-                a = a.reshape(-1, 1)
-            As.append(a)
-            bs.append(bb)
-            key.append(sh[0])
-        entry = self._cache.get(tuple(key)) or self._cache_entry(tuple(key))
-        if ng == 1:
-            return As[0], bs[0], entry
-        return _concat(As), _concat(bs), entry
+        A, b, key = _stacked_rows(rows, self._data.group_names, self._data.m)
+        return A, b, self._cache.get(key) or self._cache_entry(key)
 
     def _cache_entry(self, key: tuple[int, ...]) -> _Entry:
         entry = _Entry(key, self._data.m, self._data.weights)

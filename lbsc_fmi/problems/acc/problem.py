@@ -13,11 +13,15 @@ input bounds ``[-c_d m g, c_a m g]`` of the nominal mass.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.control.affine import ControlAffineProblem
 from lbsc_fmi.control.constraints import Barrier, ControlLyapunovFunction
+from lbsc_fmi.control.kernel import StepKernel, checked_kernel_parameters, load_extension
+from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.problems.acc.plant import ACC_OUTPUTS
 from lbsc_fmi.scenario.generic import GenericScenario
 
@@ -27,6 +31,7 @@ FloatArray = NDArray[np.float64]
 P, V, Z, V0 = range(4)
 _I = {name: ACC_OUTPUTS.index(name) for name in ACC_OUTPUTS}
 _Y_STATE = np.array([_I["p"], _I["v"], _I["z"]])
+_KERNEL_IDX = tuple(_I[k] for k in ("p", "v", "z", "a", "z_dot"))
 
 
 class AccProblem(ControlAffineProblem):
@@ -47,6 +52,8 @@ class AccProblem(ControlAffineProblem):
         self.disturbance_bound = np.array([s["lead_accel_max"]])
         t_h, brake, vd = s["time_headway"], c_d * g, s["desired_speed"]
         design = scenario.design
+        # what the barrier and the CLF below hold (for the step kernel)
+        self.time_headway, self.brake, self.desired_speed = t_h, brake, vd
 
         def h(x: FloatArray) -> FloatArray:
             closing = x[..., V0] - x[..., V]
@@ -99,3 +106,42 @@ class AccProblem(ControlAffineProblem):
 
     def measured_derivative(self, y: FloatArray) -> FloatArray:
         return np.array([y[_I["v"]], y[_I["a"]], y[_I["z_dot"]], 0.0])
+
+    def measured_derivative_batch(self, Y: FloatArray) -> FloatArray:
+        out = np.zeros((len(Y), 4))
+        out[:, :3] = Y[:, [_I["v"], _I["a"], _I["z_dot"]]]
+        return out
+
+    def step_kernel(
+        self, c_delta: float, margins: Sequence[float], smoothing: float
+    ) -> StepKernel | None:
+        """The compiled per-step model, learning data and rows (h, V) of this problem
+        (:mod:`lbsc_fmi.problems.acc._ckernel`), or None when it is not built or for a
+        subclass (the C code knows this class's model only)."""
+        c_delta, checked, smoothing = checked_kernel_parameters(
+            [b.name for b in self.barriers], c_delta, margins, smoothing
+        )
+        module = load_extension("lbsc_fmi.problems.acc._ckernel")
+        if module is None or type(self) is not AccProblem:
+            return None  # not built, or a subclass (its f, h or V may differ from the C code)
+        assert self.disturbance_bound is not None
+        try:
+            kernel: StepKernel = module.AccKernel(
+                mass=self.mass,
+                drag=self.drag,
+                time_headway=self.time_headway,
+                brake=self.brake,
+                desired_speed=self.desired_speed,
+                alpha1=self.barriers[0].alpha1,
+                clf_rate=self.clf.rate,
+                lead_accel_max=float(self.disturbance_bound[0]),
+                error_map=self.error_map[0].tolist(),
+                c_delta=c_delta,
+                margins=checked,
+                smoothing=smoothing,
+                indices=_KERNEL_IDX,
+                n_outputs=len(ACC_OUTPUTS),
+            )
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"step_kernel: {exc}") from exc
+        return kernel

@@ -9,6 +9,7 @@ CLF: ``V = 1/2 (v4 - v_d)^2``.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -20,7 +21,9 @@ from lbsc_fmi.control.constraints import (
     ControlLyapunovFunction,
     StateFunction,
 )
+from lbsc_fmi.control.kernel import StepKernel, checked_kernel_parameters, load_extension
 from lbsc_fmi.control.problem import ErrorModel
+from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.problems.ccc.plant import OUTPUTS
 from lbsc_fmi.problems.ccc.scenario import CccScenario
 
@@ -32,6 +35,7 @@ _I = {name: OUTPUTS.index(name) for name in OUTPUTS}
 _STATE_IDX = np.array([_I["p3"], _I["v3"], _I["p4"], _I["v4"]])
 _DERIVATIVE_IDX = np.array([_I["v3"], _I["a3"], _I["v4"], _I["a4"]])  # measured x'
 _MODEL_IDX = tuple(_I[k] for k in ("p2", "v2", "p3", "v3", "v4"))
+_KERNEL_IDX = tuple(_I[k] for k in ("p2", "v2", "p3", "v3", "p4", "v4", "a3", "a4"))
 P3, V3, P4, V4 = range(4)
 
 
@@ -62,6 +66,7 @@ class CccProblem:
         lo, hi = scenario.safety.headway_min, scenario.safety.headway_max
         up, down = np.array([1.0, 0.0, -1.0, 0.0]), np.array([-1.0, 0.0, 1.0, 0.0])
         a1, a2 = design.cbf_alpha1, design.cbf_alpha2
+        self._headway = (lo, hi)  # what the barriers below hold (for the step kernel)
 
         def headway_barrier(name: str, h: StateFunction, gradient: FloatArray) -> Barrier:
             return Barrier(name, h, lambda x: gradient, relative_degree=2, alpha1=a1, alpha2=a2)
@@ -133,6 +138,55 @@ class CccProblem:
 
     def measured_derivative(self, y: FloatArray) -> FloatArray:
         return y[_DERIVATIVE_IDX]
+
+    def model_error_batch(self, Y: FloatArray, U: FloatArray) -> FloatArray:
+        """``model_error`` of every row of Y (n, n_y) against U (n, 1), vectorized: the
+        batch law of :meth:`_human_acceleration` (the same arithmetic as :meth:`model`)."""
+        p2, v2, p3, v3, v4 = (Y[:, k] for k in _MODEL_IDX)
+        f = np.column_stack(
+            [v3, self._human_acceleration(p2, v2, p3, v3), v4, -self._resistance(v4)]
+        )
+        residual = Y[:, _DERIVATIVE_IDX] - f - U @ self._g.T
+        errors: FloatArray = residual @ self.error_map.T
+        return errors
+
+    def step_kernel(
+        self, c_delta: float, margins: Sequence[float], smoothing: float
+    ) -> StepKernel | None:
+        """The compiled per-step model, learning data and rows (h1, h2, V) of this problem
+        (:mod:`lbsc_fmi.problems.ccc._ckernel`), or None when it is not built or for a
+        subclass (the C code knows this class's model only)."""
+        c_delta, checked, smoothing = checked_kernel_parameters(
+            [b.name for b in self.barriers], c_delta, margins, smoothing
+        )
+        module = load_extension("lbsc_fmi.problems.ccc._ckernel")
+        if module is None or type(self) is not CccProblem:
+            return None  # not built, or a subclass (its f, h or V may differ from the C code)
+        b_st, b_go, v_max, slope, length = self._ov
+        try:
+            kernel: StepKernel = module.CccKernel(
+                mass=self.mass,
+                rolling=self._rolling,
+                drag=self._drag,
+                k_b=self._kb,
+                k_p=self._kp,
+                acc_bounds=self._acc_bounds,
+                optimal_velocity=(b_st, b_go, v_max, slope, length),
+                headway_min=self._headway[0],
+                headway_max=self._headway[1],
+                alpha1=self.barriers[0].alpha1,
+                alpha2=self.barriers[0].alpha2,
+                desired_velocity=self.desired_velocity,
+                clf_rate=self.clf.rate,
+                c_delta=c_delta,
+                margins=checked,
+                smoothing=smoothing,
+                indices=_KERNEL_IDX,
+                n_outputs=len(OUTPUTS),
+            )
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"step_kernel: {exc}") from exc
+        return kernel
 
     def features(self, t: float, y: FloatArray) -> list[FloatArray]:
         v2, v3, v4 = y[_I["v2"]], y[_I["v3"]], y[_I["v4"]]

@@ -1,0 +1,220 @@
+""":class:`CompiledWindowGP`: :class:`~lbsc_fmi.control.gp.SlidingWindowGP`'s API with the
+per-step work (window update, Gram row, Cholesky factorization, prediction) in the C type
+:class:`lbsc_fmi.control.gp._cwindow.Window`.
+
+Why: the controller's per-step GP call is dominated by NumPy dispatch overhead in the
+reference; the C type does the same arithmetic in the same order (agreement to rounding,
+tests/test_gp_compiled.py). The hyper-parameter refit stays here, in Python: it reads the
+window out of the C state and runs the reference's :func:`.fit.maximize_lml` on exactly the
+same numbers, so both implementations refit to the same hyper-parameters, then pushes them
+back into C (which recomputes the Gram matrix and refactorizes).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from lbsc_fmi.control.gp._cwindow import Window
+from lbsc_fmi.control.gp.fit import log_bounds, maximize_lml
+from lbsc_fmi.control.gp.kernel import FloatArray, lml, sq_differences
+from lbsc_fmi.control.gp.params import WindowParams
+from lbsc_fmi.errors import ConfigError
+
+__all__ = ["CompiledWindowGP"]
+
+_REFIT_DUE = 2  # Window.update's code for "accepted, the refit schedule is due"
+
+
+class CompiledWindowGP(WindowParams):
+    """Sliding-window GP regression with the per-step core in C; parameters, attributes and
+    methods as :class:`~lbsc_fmi.control.gp.SlidingWindowGP` (see there).
+
+    Beyond that API: ``core_`` is the C :class:`~lbsc_fmi.control.gp._cwindow.Window`
+    (ChannelLearners calls it directly). :meth:`reset` keeps the same ``core_`` object as long
+    as ``n_features``, ``window``, ``refit_every`` and ``refit_min_points`` are unchanged;
+    the latter two are read into C at :meth:`reset`.
+    """
+
+    _ready: bool = False
+    # ------------------------------------------------------------------ state
+
+    def reset(self) -> CompiledWindowGP:
+        """Forget all observations and return to the initial hyper-parameters."""
+        d, w, s2, ls, noise = self._validated()
+        core: Window | None = getattr(self, "core_", None)
+        key = (d, w, int(self.refit_every), int(self.refit_min_points))
+        if core is None or (core.d, core.w, core.refit_every, core.refit_min_points) != key:
+            self.core_ = Window(*key)
+        else:
+            core.reset()
+        self.n_refits_ = 0
+        self.last_refit_seconds_ = 0.0
+        self._set_hyperparameters(s2, ls, noise)
+        self._ready = True
+        return self
+
+    def _set_hyperparameters(self, s2: float, ls: FloatArray, noise: float) -> None:
+        """Store the values and push them into C (Gram matrix recomputed, refactorized)."""
+        self.signal_variance_ = float(s2)
+        self.length_scales_ = np.array(ls, dtype=float)
+        self.noise_variance_ = float(noise)
+        self.core_.set_hyperparameters(
+            self.signal_variance_, self.length_scales_.tolist(), self.noise_variance_
+        )
+
+    @property
+    def X_(self) -> FloatArray:
+        """The window inputs in slot order (a copy; the first ``n_obs_`` rows are filled)."""
+        return np.frombuffer(self.core_.export()[0]).reshape(self.core_.w, self.core_.d).copy()
+
+    @property
+    def y_(self) -> FloatArray:
+        """The window targets in slot order (a copy; zero in empty slots)."""
+        return np.frombuffer(self.core_.export()[1]).copy()
+
+    @property
+    def n_obs_(self) -> int:
+        return int(self.core_.n_obs)
+
+    @property
+    def n_seen_(self) -> int:
+        return int(self.core_.n_seen)
+
+    @property
+    def n_rejected_(self) -> int:
+        return int(self.core_.n_rejected)
+
+    @property
+    def n_jittered_(self) -> int:
+        return int(self.core_.n_jittered)
+
+    @property
+    def jitter_(self) -> float:
+        return float(self.core_.jitter)
+
+    # ------------------------------------------------------------------ data
+
+    def fit(self, X: npt.ArrayLike, y: npt.ArrayLike) -> CompiledWindowGP:
+        """Reset and load the last ``window`` finite rows of ``(X, y)`` (non-finite rows
+        skipped and counted); refit if the ``refit_every`` schedule is due."""
+        self.reset()
+        Xa = np.asarray(X, dtype=float)
+        ya = np.asarray(y, dtype=float)
+        if Xa.ndim != 2 or Xa.shape[1] != self.n_features:
+            raise ConfigError(f"X must have shape (n, {self.n_features}), got {Xa.shape}")
+        if ya.shape != (Xa.shape[0],):
+            raise ConfigError(f"y must have shape ({Xa.shape[0]},), got {ya.shape}")
+        ok = np.isfinite(Xa).all(axis=1) & np.isfinite(ya)
+        Xw = np.ascontiguousarray(Xa[ok][-self.window :])
+        yw = np.ascontiguousarray(ya[ok][-self.window :])
+        self.core_.load(Xw, yw, int((~ok).sum()))
+        if not self._maybe_refit():
+            self.core_.factorize()
+        return self
+
+    def update(self, x: Sequence[float] | FloatArray, y: float) -> CompiledWindowGP:
+        """Add ``(x, y)``, dropping the oldest observation when the window is full; a
+        non-finite ``x`` or ``y`` is skipped and counted in ``n_rejected_``."""
+        if not self._ready:
+            self.reset()
+        if self.core_.update(x, y) == _REFIT_DUE:
+            self.refit()
+        return self
+
+    def update_predict(self, x: Sequence[float] | FloatArray, y: float) -> tuple[float, float]:
+        """:meth:`update` with ``(x, y)``, then :meth:`predict` at the same ``x`` (the kernel
+        row of ``x`` is the Gram row just written)."""
+        if not self._ready:
+            self.reset()
+        out: tuple[float, float] | None = self.core_.update_predict(x, y)
+        if out is None:  # the refit schedule is due: refit, then predict with the new values
+            self.refit()
+            return self.core_.predict(x)  # type: ignore[no-any-return,unused-ignore]
+        return out
+
+    # ------------------------------------------------------------------ prediction
+
+    def predict(self, x: Sequence[float] | FloatArray) -> tuple[float, float]:
+        """Posterior mean and standard deviation of the latent function at one point
+        (NaN for a non-finite ``x``)."""
+        if not self._ready:
+            self.reset()
+        return self.core_.predict(x)  # type: ignore[no-any-return,unused-ignore]
+
+    def predict_batch(self, X: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+        """Posterior means and standard deviations at the rows of ``X`` (shape (q, d))."""
+        if not self._ready:
+            self.reset()
+        Q = np.asarray(X, dtype=float)
+        if Q.ndim != 2 or Q.shape[1] != self.n_features:
+            raise ConfigError(f"X must have shape (q, {self.n_features}), got {Q.shape}")
+        means, stds = self.core_.predict_batch(np.ascontiguousarray(Q))
+        return np.frombuffer(means).copy(), np.frombuffer(stds).copy()
+
+    # ------------------------------------------------------------------ hyper-parameters
+
+    def log_marginal_likelihood(
+        self, theta: npt.ArrayLike | None = None, eval_gradient: bool = False
+    ) -> float | tuple[float, FloatArray]:
+        """Log marginal likelihood of the centred window targets under ``theta``
+        (default: the current values), optionally with its gradient; as the reference."""
+        if not self._ready:
+            self.reset()
+        th = self.theta_ if theta is None else np.asarray(theta, dtype=float)
+        if th.shape != (self.n_features + 2,):
+            raise ConfigError(f"theta must have shape ({self.n_features + 2},), got {th.shape}")
+        X, yc = self._centred_window()
+        value, grad = lml(th, sq_differences(X), yc, eval_gradient)
+        return (value, grad) if eval_gradient else value
+
+    def _centred_window(self) -> tuple[FloatArray, FloatArray]:
+        # The same arrays (bit for bit) and the same NumPy mean as the reference's, so the
+        # refit sees identical numbers.
+        core = self.core_
+        Xb, yb = core.export()
+        n = core.n_obs
+        X = np.frombuffer(Xb).reshape(core.w, core.d)[:n]
+        y = np.frombuffer(yb)[:n]
+        return X, y - (y.mean() if n else 0.0)
+
+    def refit(self) -> CompiledWindowGP:
+        """Maximize the log marginal likelihood now (the reference's L-BFGS-B refit on the
+        exported window), push the result into C and refactorize; keeps the current values
+        if the optimizer does not improve on them."""
+        if not self._ready:
+            self.reset()
+        t0 = time.perf_counter()
+        core = self.core_
+        core.since_refit = 0
+        improved = False
+        if core.n_obs >= 2:
+            X, yc = self._centred_window()
+            bounds = log_bounds(
+                self.n_features,
+                self.signal_variance_bounds,
+                self.length_scale_bounds,
+                self.noise_variance_bounds,
+            )
+            th = maximize_lml(
+                X, yc, self.theta_, bounds, self.refit_max_iter, t0, self.refit_time_limit
+            )
+            self.n_refits_ += 1
+            if th is not None:
+                self._set_hyperparameters(math.exp(th[0]), np.exp(th[1:-1]), math.exp(th[-1]))
+                improved = True
+        if not improved:
+            core.factorize()  # the schedule may have skipped it (no-op on an empty window)
+        self.last_refit_seconds_ = time.perf_counter() - t0
+        return self
+
+    def _maybe_refit(self) -> bool:
+        core = self.core_
+        if 0 < self.refit_every <= core.since_refit and core.n_obs >= self.refit_min_points:
+            self.refit()
+            return True
+        return False

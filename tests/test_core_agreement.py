@@ -1,0 +1,100 @@
+"""The compiled core against the reference: the same closed-loop episodes, decision by decision.
+
+The reference is the NumPy / pure-Python implementation (GP, QP, constraint assembly, ctypes
+FMI ports); the compiled core is the C extension modules (lbsc_fmi.control.core). The issue's
+tolerances: GP mean and sigma within 1e-10 relative, inputs within 1e-9 relative. A closed
+loop feeds every difference back (the GP refits amplify them), so agreement over whole
+episodes is the strong form of the check; the per-part agreement on random data is in
+tests/test_gp_compiled.py, test_qp_compiled.py, test_step_kernels.py and test_fast_io.py.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lbsc_fmi.binding import TIMING_COLUMNS, load_problem
+from lbsc_fmi.control.core import compiled_available, missing_extensions, resolve_core
+from lbsc_fmi.control.registry import make_controller
+from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.master.cosim import plant_session, run_episode
+
+
+def test_the_compiled_core_is_built():
+    # the install builds it (pyproject.toml ext-modules); a missing module is a broken install
+    assert missing_extensions() == []
+    assert compiled_available()
+    assert resolve_core(None) == "compiled"
+
+
+def test_an_unknown_core_is_a_config_error():
+    with pytest.raises(ConfigError, match="core: 'fast' is not one of compiled, reference"):
+        resolve_core("fast")
+
+
+def _close(a: np.ndarray, b: np.ndarray, rtol: float) -> np.ndarray:
+    """Elementwise |a - b| <= rtol max(|a|, |b|) + rtol * 1e-3 * the column's scale (values
+    that cross 0 have no relative precision of their own)."""
+    scale = max(float(np.nanmax(np.abs(a), initial=0.0)), 1e-300)
+    same_nan = np.isnan(a) & np.isnan(b)
+    ok = np.abs(a - b) <= rtol * np.maximum(np.abs(a), np.abs(b)) + rtol * 1e-3 * scale
+    return ok | same_nan
+
+
+def _runs(problem: str, controller: str):
+    binding = load_problem(problem)
+    scenario = binding.load_scenario()
+    out = {}
+    with plant_session(2, problem=binding) as slave:
+        for core in ("compiled", "reference"):
+            run = run_episode(
+                scenario,
+                make_controller(controller, scenario, core=core),
+                problem=binding,
+                slave=slave,
+                core=core,
+            )
+            assert run.completed, run.reason
+            out[core] = run.trajectory
+    return out
+
+
+@pytest.mark.parametrize(
+    ("problem", "controller"),
+    [
+        ("ccc", "lbsc"),
+        ("ccc", "lbsc-paper"),
+        ("ccc", "cbf-clf-qp"),
+        ("acc", "lbsc"),
+        ("acc", "cbf-clf-qp"),
+    ],
+)
+def test_compiled_and_reference_episodes_agree(problem, controller):
+    runs = _runs(problem, controller)
+    fast, ref = runs["compiled"], runs["reference"]
+    assert fast.n == ref.n > 0
+    assert fast.columns == ref.columns
+    input_names = load_problem(problem).input_names
+    for name in fast.columns:
+        if name in TIMING_COLUMNS:
+            continue
+        a, b = fast[name], ref[name]
+        if name in input_names:
+            rtol = 1e-9
+        elif name.startswith(("mu_", "sigma_")):
+            rtol = 1e-10
+        else:
+            rtol = 1e-9
+        ok = _close(a, b, rtol)
+        if name.startswith("slack_") or name == "safety_residual":
+            # a slack or residual is a difference of row terms: at 0 it has only the rows'
+            # absolute rounding (measured: 1e-15..1e-13 where the cores' GPs differ by ulps)
+            ok |= np.abs(a - b) <= rtol * max(1.0, float(np.nanmax(np.abs(b), initial=0.0)))
+        if not ok.all():
+            k = int(np.argmin(ok))
+            pytest.fail(
+                f"{problem}/{controller}: column {name} differs first at row {k} "
+                f"(t = {ref['time'][k]:.2f} s): compiled {a[k]!r}, reference {b[k]!r}"
+            )
+    # the QP statuses are the same decisions, not merely close ones
+    assert np.array_equal(fast["qp_status"], ref["qp_status"])

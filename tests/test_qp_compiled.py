@@ -1,0 +1,309 @@
+"""The compiled scalar QP (lbsc_fmi/control/qp/_cscalar.c) against the reference closed form.
+
+Both cores solve the same m = 1 problems: u, the slacks, the status, n_levels, n_solves and
+fast_path agree (u and slacks to 1e-9 relative plus a tiny absolute term; on x86-64 they are
+bit for bit the same, which the seeded test checks). The problems cover 1-4 groups of 0-4
+rows, weights from equal to 1e30 apart, explicit priorities, zero slopes, duplicate rows and
+ties, feasible and infeasible all-hard problems (fast path or not), magnitudes from 1e-200 to
+1e200 (sums that overflow fall back to the reference), and bounds not symmetric about 0.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+import pickle
+import platform
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from lbsc_fmi.control.qp import PriorityQP, QPResult
+from lbsc_fmi.control.qp.compiled import CompiledScalar
+from lbsc_fmi.errors import ConfigError
+
+M = 1650.0
+
+
+@st.composite
+def problems(draw: st.DrawFn) -> dict:
+    ng = draw(st.integers(1, 4))
+    mag = 10 ** draw(st.floats(-3.0, 4.0))
+    shape = draw(st.sampled_from(["symmetric", "offset", "positive"]))
+    if shape == "symmetric":
+        lo, hi = -mag, mag
+    elif shape == "offset":
+        lo, hi = -mag * draw(st.floats(0.01, 2.0)), mag * draw(st.floats(0.01, 2.0))
+    else:
+        lo = mag * draw(st.floats(0.0, 1.0))
+        hi = lo + mag * draw(st.floats(0.01, 2.0))
+    H = 10 ** draw(st.floats(-8.0, 3.0))
+    wkind = draw(st.sampled_from(["equal", "spread", "paper", "close"]))
+    base = 10 ** draw(st.floats(-3.0, 30.0))
+    if wkind == "equal":
+        weights = [base] * ng
+    elif wkind == "spread":
+        weights = [10 ** draw(st.floats(-3.0, 30.0)) for _ in range(ng)]
+    elif wkind == "paper":
+        weights = [1e30, 1e20, 1e10, 1.0][:ng]
+    else:
+        weights = [base * (1.0 + draw(st.floats(0.0, 1e-6))) for _ in range(ng)]
+    priorities = None
+    if draw(st.booleans()):
+        priorities = [draw(st.integers(0, 2)) for _ in range(ng)]
+    feasible = draw(st.booleans())  # all rows hold at u_f (the fast path's all-hard QP)
+    u_f = lo + (hi - lo) * draw(st.floats(0.0, 1.0))
+    log_scale = st.floats(-200.0, 200.0) if draw(st.integers(0, 9)) == 0 else st.floats(-6.0, 3.0)
+    counts: list[int] = []
+    al: list[float] = []
+    bl: list[float] = []
+    for _ in range(ng):
+        k = draw(st.integers(0 if draw(st.integers(0, 9)) == 0 else 1, 4))
+        scale = 10 ** draw(log_scale)
+        for i in range(k):
+            if i > 0 and draw(st.integers(0, 5)) == 0:  # a duplicate row (ties)
+                al.append(al[-1])
+                bl.append(bl[-1])
+                continue
+            sign = draw(st.sampled_from([-1.0, 1.0]))
+            a = 0.0 if draw(st.integers(0, 6)) == 0 else sign * scale * draw(st.floats(1e-3, 1.0))
+            if feasible:
+                root = u_f
+                b = -a * root - abs(a) * (hi - lo) * draw(st.floats(0.0, 0.5))
+                if a == 0.0:
+                    b = -scale * draw(st.floats(0.0, 1.0))
+            else:
+                root = lo + (hi - lo) * draw(st.sampled_from([0.0, 1.0, 0.5, -0.3, 1.3, 0.25]))
+                b = -a * root if a else scale * (hi - lo) * draw(st.floats(-1.0, 1.0))
+            al.append(a)
+            bl.append(b)
+        counts.append(k)
+    return {
+        "lo": lo,
+        "hi": hi,
+        "H": H,
+        "weights": weights,
+        "priorities": priorities,
+        "al": al,
+        "bl": bl,
+        "counts": tuple(counts),
+    }
+
+
+def _qp(p: dict, core: str) -> PriorityQP:
+    groups = [(f"g{j}", w) for j, w in enumerate(p["weights"])]
+    return PriorityQP(groups, p["H"], p["lo"], p["hi"], priorities=p["priorities"], core=core)
+
+
+def _rows(p: dict) -> list[tuple[np.ndarray, np.ndarray]]:
+    out, i = [], 0
+    for k in p["counts"]:
+        out.append((np.array(p["al"][i : i + k]).reshape(-1, 1), np.array(p["bl"][i : i + k])))
+        i += k
+    return out
+
+
+def _close(x: float, y: float) -> bool:
+    return x == y or abs(x - y) <= 1e-9 * max(abs(x), abs(y)) + 1e-300
+
+
+def assert_agree(got: QPResult, want: QPResult) -> None:
+    assert got.status == want.status, (got, want)
+    assert (got.n_levels, got.n_solves, got.fast_path) == (
+        want.n_levels,
+        want.n_solves,
+        want.fast_path,
+    ), (got, want)
+    assert got.group_names == want.group_names
+    assert got.u.shape == want.u.shape == (1,)
+    assert _close(float(got.u[0]), float(want.u[0])), (got, want)
+    assert len(got.slacks) == len(want.slacks)
+    for s, t in zip(got.slacks, want.slacks, strict=True):
+        assert _close(s, t) or (math.isnan(s) and math.isnan(t)), (got, want)
+    J, K = got.objective, want.objective
+    assert J == K or (math.isnan(J) and math.isnan(K)) or _close(J, K), (got, want)
+
+
+@settings(
+    max_examples=3000,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(p=problems())
+def test_compiled_agrees_with_reference(p: dict) -> None:
+    ref, comp = _qp(p, "reference"), _qp(p, "compiled")
+    want = ref.solve(_rows(p))
+    assert_agree(comp.solve(_rows(p)), want)
+    assert_agree(comp.solve_scalar(p["al"], p["bl"], p["counts"], None), want)
+    assert_agree(ref.solve_scalar(p["al"], p["bl"], p["counts"], None), want)
+
+
+def _seeded(rng: np.random.Generator) -> dict:
+    ng = int(rng.integers(1, 5))
+    lo, hi = -rng.uniform(0.1, 2.0) * 4000.0, rng.uniform(0.1, 2.0) * 4000.0
+    counts = tuple(int(k) for k in rng.integers(1, 5, size=ng))
+    n = sum(counts)
+    a = rng.normal(size=n) * 10 ** rng.uniform(-1.0, 1.0) / M
+    a[rng.uniform(size=n) < 0.15] = 0.0
+    b = -a * rng.uniform(1.5 * lo, 1.5 * hi, size=n) + 1e-3 * rng.normal(size=n)
+    weights = [1e30, 1e20, 1e10, 1.0][:ng] if rng.uniform() < 0.5 else [1e30] * ng
+    priorities = [int(x) for x in rng.integers(0, 3, size=ng)] if rng.uniform() < 0.3 else None
+    return {
+        "lo": lo,
+        "hi": hi,
+        "H": 1.0 / M**2,
+        "weights": weights,
+        "priorities": priorities,
+        "al": a.tolist(),
+        "bl": b.tolist(),
+        "counts": counts,
+    }
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="bit identity: x86-64")
+def test_bit_identical_on_seeded_problems() -> None:
+    """On x86-64 (no FMA contraction) the port is exact: u, slacks and objective to the bit,
+    over every branch (fast path, strict and weighted levels, priorities)."""
+    rng = np.random.default_rng(7)
+    fast = levels = 0
+    for _ in range(2000):
+        p = _seeded(rng)
+        want = _qp(p, "reference").solve_scalar(p["al"], p["bl"], p["counts"], None)
+        got = _qp(p, "compiled").solve_scalar(p["al"], p["bl"], p["counts"], None)
+        assert got == want or (got.u == want.u and got.slacks == want.slacks), (p, got, want)
+        assert got.objective == want.objective and got.n_levels == want.n_levels
+        fast += got.fast_path
+        levels += got.n_levels > 1
+    assert fast > 100 and levels > 100  # both paths were exercised
+
+
+def test_lbsc_shapes_agree_and_take_both_paths() -> None:
+    """The controller's problems: safety(2)/stability(1) with 1e30/1e20, and strict
+    safety(2)/input_rate(2)/stability(1); fast path and level-by-level data."""
+    H, lo, hi = [[1.0 / M**2]], [-8000.0], [4000.0]
+    weighted = [
+        PriorityQP.from_weights(1e30, 1e20, H, lo, hi, core=c) for c in ("reference", "compiled")
+    ]
+    levels = [[("safety", 1e30)], [("input_rate", 1e25)], [("stability", 1e20)]]
+    strict = [
+        PriorityQP.from_priorities(levels, H, lo, hi, core=c) for c in ("reference", "compiled")
+    ]
+    s = [-1.0 / M, 1.0 / M]
+    cases = [
+        (weighted, [*s, 5.0 / M], [1000.0 / M, -3000.0 / M, -5.0 * 2000.0 / M], (2, 1), True),
+        (weighted, [*s, 5.0 / M], [1000.0 / M, -3000.0 / M, 5.0 * 2000.0 / M], (2, 1), False),
+        (
+            strict,
+            [*s, 1.0, -1.0, 5.0 / M],
+            [1e3 / M, -3e3 / M, -2500.0, 500.0, -1e4 / M],
+            (2, 2, 1),
+            True,
+        ),
+        (
+            strict,
+            [*s, 1.0, -1.0, 5.0 / M],
+            [1e3 / M, -3e3 / M, -1200.0, 500.0, 1e4 / M],
+            (2, 2, 1),
+            False,
+        ),
+    ]
+    for (ref, comp), al, bl, counts, fast in cases:
+        want = ref.solve_scalar(al, bl, counts, 0.0)
+        got = comp.solve_scalar(al, bl, counts, 0.0)
+        assert want.fast_path is fast and want.ok
+        assert_agree(got, want)
+        assert got.u[0] == want.u[0] and got.slacks == want.slacks
+
+
+def test_solve_scalar_is_solve_with_flat_rows() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        p = _seeded(rng)
+        for core in ("reference", "compiled"):
+            qp = _qp(p, core)
+            assert qp.solve_scalar(p["al"], p["bl"], p["counts"], None) == qp.solve(_rows(p))
+
+
+def test_not_handled_falls_back_to_reference() -> None:
+    """Non-finite data (invalid-data with the projected fallback) and sums that overflow
+    (quadprog stages) are not handled in C: the wrapper returns None, the reference runs."""
+    qp = PriorityQP.from_weights(1e30, 1e20, 1.0 / M**2, -8000.0, 4000.0, core="compiled")
+    kernel = CompiledScalar(qp._data)
+    al, bl = [-1.0 / M, 1.0 / M, 5.0 / M], [1e3 / M, -3e3 / M, math.nan]
+    assert kernel.solve(al, bl, (2, 1)) is None
+    res = qp.solve_scalar(al, bl, (2, 1), 5000.0)
+    assert res.status == "invalid-data" and res.u[0] == 4000.0 and "stability" in res.message
+    big = [1e305, -1e305, 1e296]  # norms in v (times D = 6000) overflow
+    assert kernel.solve(big, [3e304, 2e304, 5e304], (3, 0)) is None
+    ref = PriorityQP.from_weights(1e30, 1e20, 1.0 / M**2, -8000.0, 4000.0)
+    want = ref.solve_scalar(big, [3e304, 2e304, 5e304], (3, 0), None)
+    got = qp.solve_scalar(big, [3e304, 2e304, 5e304], (3, 0), None)
+    assert got == want  # whatever the reference makes of it (here: solver-failed)
+
+
+def test_compiled_core_other_paths_and_h_update() -> None:
+    """m > 1 and scalar_exact=False run the reference on the compiled core; a new H per
+    call rebuilds the C data."""
+    rows2 = [(np.array([[1.0, 0.5]]), np.array([0.3])), (np.array([[0.2, -1.0]]), np.array([0.1]))]
+    ref = PriorityQP([("a", 1.0), ("b", 2.0)], np.eye(2), [-1.0, -1.0], [1.0, 1.0])
+    comp = PriorityQP(
+        [("a", 1.0), ("b", 2.0)], np.eye(2), [-1.0, -1.0], [1.0, 1.0], core="compiled"
+    )
+    got, want = comp.solve(rows2), ref.solve(rows2)
+    assert comp.core == "compiled" and np.array_equal(got.u, want.u)
+    assert dataclasses.replace(got, u=want.u) == want
+    rows: list[tuple[Any, Any]] = [
+        (np.array([-1.0 / M, 1.0 / M]), np.array([1e3 / M, -3e3 / M])),
+        ([0.0], [-1.0]),
+    ]
+    q = [
+        PriorityQP.from_weights(1e30, 1e30, 1.0 / M**2, -8000.0, 4000.0, core=c)
+        for c in ("reference", "compiled")
+    ]
+    for H in (2.0 / M**2, 1e-3):
+        assert q[1].solve(rows, H=H) == q[0].solve(rows, H=H)
+    slow = PriorityQP.from_weights(
+        1e30, 1e20, 1.0 / M**2, -8000.0, 4000.0, scalar_exact=False, core="compiled"
+    )
+    assert slow.solve(rows).n_solves > 0
+
+
+@pytest.mark.parametrize("core", ["reference", "compiled"])
+def test_solve_scalar_bad_arguments_name_them(core: str) -> None:
+    qp = PriorityQP.from_weights(1e30, 1e20, 1.0 / M**2, -8000.0, 4000.0, core=core)
+    with pytest.raises(ConfigError, match="counts"):
+        qp.solve_scalar([1.0], [1.0], (1,), None)
+    with pytest.raises(ConfigError, match="counts"):
+        qp.solve_scalar([1.0], [1.0], (2, -1), None)
+    with pytest.raises(ConfigError, match="counts"):
+        qp.solve_scalar([1.0], [1.0], 3, None)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="al, bl"):
+        qp.solve_scalar([1.0, 2.0], [1.0], (1, 1), None)
+    with pytest.raises(ConfigError, match=r"bl\[1\]"):
+        qp.solve_scalar([1.0, 2.0], [1.0, "x"], (1, 1), None)  # type: ignore[list-item]
+    m2 = PriorityQP([("a", 1.0)], np.eye(2), [-1.0, -1.0], [1.0, 1.0], core=core)
+    with pytest.raises(ConfigError, match="m = 1"):
+        m2.solve_scalar([1.0], [1.0], (1,), None)
+
+
+def test_core_argument_is_checked() -> None:
+    with pytest.raises(ConfigError, match="core"):
+        PriorityQP([("a", 1.0)], 1.0, -1.0, 1.0, core="fast")
+    with pytest.raises(ConfigError, match="core"):
+        PriorityQP([("a", 1.0)], 1.0, -1.0, 1.0, core=3)  # type: ignore[arg-type]
+    assert PriorityQP([("a", 1.0)], 1.0, -1.0, 1.0).core == "reference"
+    assert PriorityQP([("a", 1.0)], 1.0, -1.0, 1.0, core=None).core == "compiled"
+
+
+def test_compiled_qp_pickles_and_copies() -> None:
+    """A PriorityQP on the compiled core goes to worker processes like the reference one:
+    pickling rebuilds the C object from the problem data."""
+    qp = PriorityQP.from_weights(1e30, 1e20, 1.0 / M**2, -8000.0, 4000.0, core="compiled")
+    al, bl = [-1.0 / M, 1.0 / M, 5.0 / M], [1e3 / M, -3e3 / M, 1e4 / M]
+    want = qp.solve_scalar(al, bl, (2, 1), None)
+    for other in (pickle.loads(pickle.dumps(qp)), copy.deepcopy(qp)):
+        assert other.core == "compiled" and other.solve_scalar(al, bl, (2, 1), None) == want
