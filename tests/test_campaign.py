@@ -126,14 +126,14 @@ def test_statistical_campaign_resumes_after_kill_9(tmp_path):
         "--controller",
         "lbsc",
         "--examples",
-        "10",
+        "30",  # enough work that the kill lands mid-campaign (the compiled core is fast)
         "--workers",
         "2",
         "--no-compare",
         "--campaign",
         str(QUICK),
         "--duration",
-        "4",
+        "20",
         "--catalogue",
         str(_deterministic_catalogue(tmp_path)),
     ]
@@ -150,7 +150,7 @@ def test_statistical_campaign_resumes_after_kill_9(tmp_path):
     deadline = time.monotonic() + 300
     stored = 0
     while time.monotonic() < deadline and proc.poll() is None:
-        time.sleep(0.2)
+        time.sleep(0.05)
         if store.exists():
             try:
                 with sqlite3.connect(store, timeout=5) as db:
@@ -162,12 +162,12 @@ def test_statistical_campaign_resumes_after_kill_9(tmp_path):
     assert proc.poll() is None, "the campaign finished before it could be killed"
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert 3 <= stored < 10
+    assert 3 <= stored < 30
     assert _cli(*args, "--out", str(interrupted)).returncode in (0, 1, 3)  # 3: INCONCLUSIVE
     assert _counts(interrupted) == _counts(reference)
     with sqlite3.connect(store) as db:
         rows = db.execute("SELECT key, COUNT(*) FROM outcomes GROUP BY key").fetchall()
-    assert len(rows) == 10 and all(n == 1 for _, n in rows)
+    assert len(rows) == 30 and all(n == 1 for _, n in rows)
     ref = {o["key"]: o["status"] for o in _outcomes(reference)}
     assert {o["key"]: o["status"] for o in _outcomes(interrupted)} == ref
 

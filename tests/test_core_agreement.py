@@ -98,3 +98,46 @@ def test_compiled_and_reference_episodes_agree(problem, controller):
             )
     # the QP statuses are the same decisions, not merely close ones
     assert np.array_equal(fast["qp_status"], ref["qp_status"])
+
+
+def test_a_campaign_gives_the_same_verdicts_and_margins_on_both_cores(tmp_path, monkeypatch):
+    """The same statistical campaign (8 scenarios of the default space, 20 s each) with the
+    compiled and the reference core: every scenario's verdicts equal, every margin within
+    1e-9 of its scale, every requirement's verdict and counts equal. Timing margins
+    (RT-BUDGET) are measurements and differ by nature."""
+    import lbsc_fmi.verification.campaign as campaign_module
+    from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
+    from lbsc_fmi.verification.executors import InlineExecutor
+
+    monkeypatch.setattr(campaign_module, "make_executor", lambda *_: InlineExecutor())
+    reports = {}
+    for core in ("compiled", "reference"):
+        options = CampaignOptions(
+            controller="lbsc",
+            out=tmp_path / core,
+            examples=8,
+            duration=20.0,
+            compare=False,
+            progress=False,
+            workers=1,
+            core=core,
+        )
+        reports[core] = run_campaign(options)
+    fast, ref = reports["compiled"], reports["reference"]
+    timing = {"RT-BUDGET"}
+    assert [s.key for s in fast.scenarios] == [s.key for s in ref.scenarios]
+    for a, b in zip(fast.scenarios, ref.scenarios, strict=True):
+        assert a.status == b.status
+        assert {k: v for k, v in a.verdicts.items() if k not in timing} == {
+            k: v for k, v in b.verdicts.items() if k not in timing
+        }
+        for rid, margin in a.margins.items():
+            other = b.margins[rid]
+            if rid in timing or margin is None or other is None:
+                assert (margin is None) == (other is None)
+                continue
+            assert abs(margin - other) <= 1e-9 * max(1.0, abs(other)), (a.name, rid)
+    for ra, rb in zip(fast.requirements, ref.requirements, strict=True):
+        assert ra.id == rb.id
+        if ra.id not in timing:
+            assert (ra.verdict, ra.violations) == (rb.verdict, rb.violations), ra.id

@@ -6,10 +6,13 @@ from __future__ import annotations
 from lbsc_fmi.control.affine import ControlAffineProblem
 from lbsc_fmi.control.base import CONTROLLERS, Controller, Decision
 from lbsc_fmi.control.constraints import AffineModel, Barrier, ControlLyapunovFunction, ErrorBound
+from lbsc_fmi.control.core import CORES
+from lbsc_fmi.control.kernel import StepKernel
 from lbsc_fmi.control.problem import ControlProblem
 
 __all__ = [
     "CONTROLLERS",
+    "CORES",
     "AffineModel",
     "Barrier",
     "ControlAffineProblem",
@@ -18,4 +21,5 @@ __all__ = [
     "Controller",
     "Decision",
     "ErrorBound",
+    "StepKernel",
 ]
