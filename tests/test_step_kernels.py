@@ -316,8 +316,7 @@ def test_no_kernel_when_the_extension_is_not_built(
     ccc: tuple[Any, Any], acc: tuple[Any, Any], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     assert load_extension("lbsc_fmi.problems.ccc._no_such_module") is None
-    for module in ("lbsc_fmi.problems.ccc.problem", "lbsc_fmi.problems.acc.problem"):
-        monkeypatch.setattr(f"{module}.load_extension", lambda name: None)
+    monkeypatch.setattr("lbsc_fmi.control.kernel.load_extension", lambda name: None)
     assert ccc[0].step_kernel(3.0, [0.0, 6.4], 0.2) is None
     assert acc[0].step_kernel(3.0, [0.0], 0.0) is None
     with pytest.raises(ConfigError, match="c_delta"):  # checked all the same

@@ -28,7 +28,13 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.errors import ConfigError
 
-__all__ = ["StepKernel", "checked_kernel_parameters", "load_extension", "step_kernel_of"]
+__all__ = [
+    "StepKernel",
+    "checked_kernel_parameters",
+    "compiled_kernel",
+    "load_extension",
+    "step_kernel_of",
+]
 
 FloatArray = NDArray[np.float64]
 
@@ -98,6 +104,36 @@ def checked_kernel_parameters(
         _finite(f"margins[{name}]", m) for name, m in zip(barrier_names, margins, strict=True)
     ]
     return c, checked, _finite("smoothing", smoothing)
+
+
+def compiled_kernel(
+    problem: Any,
+    exact_class: type,
+    module_name: str,
+    type_name: str,
+    c_delta: float,
+    margins: Sequence[float],
+    smoothing: float,
+    **constants: Any,
+) -> StepKernel | None:
+    """A built-in problem's ``step_kernel``: the arguments checked, then the C type
+    ``module_name.type_name`` built from the problem's ``constants``; None when the extension
+    is not built, or for a subclass of ``exact_class`` (its f, h or V may differ from the C
+    code, which knows that class's model only). The C type's own checks come back as
+    ConfigError."""
+    c, checked, s = checked_kernel_parameters(
+        [b.name for b in problem.barriers], c_delta, margins, smoothing
+    )
+    module = load_extension(module_name)
+    if module is None or type(problem) is not exact_class:
+        return None
+    try:
+        kernel: StepKernel = getattr(module, type_name)(
+            **constants, c_delta=c, margins=checked, smoothing=s
+        )
+    except (TypeError, ValueError) as exc:
+        raise ConfigError(f"step_kernel: {exc}") from exc
+    return kernel
 
 
 def step_kernel_of(

@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from lbsc_fmi.control.base import QP_STATUS, Decision
 from lbsc_fmi.control.constraints import ErrorBound
 from lbsc_fmi.control.core import resolve_core
-from lbsc_fmi.control.kernel import StepKernel
+from lbsc_fmi.control.kernel import StepKernel, step_kernel_of
 from lbsc_fmi.control.learning import ChannelLearners, warm_up
 from lbsc_fmi.control.problem import ControlProblem
 from lbsc_fmi.control.qp import PriorityQP
@@ -131,11 +131,11 @@ class LbscController:
         # the compiled core's lean step: the problem's compiled constraint assembly (the
         # built-in problems have one; a user's problem assembles its rows in Python, with
         # the compiled GP and QP all the same)
-        make_kernel = getattr(problem, "step_kernel", None)
-        kernel = None
-        if self.core_ == "compiled" and make_kernel is not None and len(problem.u_min) == 1:
-            kernel = make_kernel(self.c_delta_, self.margins_, self.smoothing_)
-        self.kernel_: StepKernel | None = kernel
+        self.kernel_: StepKernel | None = (
+            step_kernel_of(problem, self.c_delta_, self.margins_, self.smoothing_)
+            if self.core_ == "compiled" and len(problem.u_min) == 1
+            else None
+        )
         return self
 
     def step(self, t: float, y: FloatArray) -> Decision:

@@ -20,8 +20,7 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.control.affine import ControlAffineProblem
 from lbsc_fmi.control.constraints import Barrier, ControlLyapunovFunction
-from lbsc_fmi.control.kernel import StepKernel, checked_kernel_parameters, load_extension
-from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.control.kernel import StepKernel, compiled_kernel
 from lbsc_fmi.problems.acc.plant import ACC_OUTPUTS
 from lbsc_fmi.scenario.generic import GenericScenario
 
@@ -118,30 +117,24 @@ class AccProblem(ControlAffineProblem):
         """The compiled per-step model, learning data and rows (h, V) of this problem
         (:mod:`lbsc_fmi.problems.acc._ckernel`), or None when it is not built or for a
         subclass (the C code knows this class's model only)."""
-        c_delta, checked, smoothing = checked_kernel_parameters(
-            [b.name for b in self.barriers], c_delta, margins, smoothing
-        )
-        module = load_extension("lbsc_fmi.problems.acc._ckernel")
-        if module is None or type(self) is not AccProblem:
-            return None  # not built, or a subclass (its f, h or V may differ from the C code)
         assert self.disturbance_bound is not None
-        try:
-            kernel: StepKernel = module.AccKernel(
-                mass=self.mass,
-                drag=self.drag,
-                time_headway=self.time_headway,
-                brake=self.brake,
-                desired_speed=self.desired_speed,
-                alpha1=self.barriers[0].alpha1,
-                clf_rate=self.clf.rate,
-                lead_accel_max=float(self.disturbance_bound[0]),
-                error_map=self.error_map[0].tolist(),
-                c_delta=c_delta,
-                margins=checked,
-                smoothing=smoothing,
-                indices=_KERNEL_IDX,
-                n_outputs=len(ACC_OUTPUTS),
-            )
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"step_kernel: {exc}") from exc
-        return kernel
+        return compiled_kernel(
+            self,
+            AccProblem,
+            "lbsc_fmi.problems.acc._ckernel",
+            "AccKernel",
+            c_delta,
+            margins,
+            smoothing,
+            mass=self.mass,
+            drag=self.drag,
+            time_headway=self.time_headway,
+            brake=self.brake,
+            desired_speed=self.desired_speed,
+            alpha1=self.barriers[0].alpha1,
+            clf_rate=self.clf.rate,
+            lead_accel_max=float(self.disturbance_bound[0]),
+            error_map=self.error_map[0].tolist(),
+            indices=_KERNEL_IDX,
+            n_outputs=len(ACC_OUTPUTS),
+        )

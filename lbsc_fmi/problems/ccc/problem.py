@@ -21,9 +21,8 @@ from lbsc_fmi.control.constraints import (
     ControlLyapunovFunction,
     StateFunction,
 )
-from lbsc_fmi.control.kernel import StepKernel, checked_kernel_parameters, load_extension
+from lbsc_fmi.control.kernel import StepKernel, compiled_kernel
 from lbsc_fmi.control.problem import ErrorModel
-from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.problems.ccc.plant import OUTPUTS
 from lbsc_fmi.problems.ccc.scenario import CccScenario
 
@@ -156,37 +155,31 @@ class CccProblem:
         """The compiled per-step model, learning data and rows (h1, h2, V) of this problem
         (:mod:`lbsc_fmi.problems.ccc._ckernel`), or None when it is not built or for a
         subclass (the C code knows this class's model only)."""
-        c_delta, checked, smoothing = checked_kernel_parameters(
-            [b.name for b in self.barriers], c_delta, margins, smoothing
-        )
-        module = load_extension("lbsc_fmi.problems.ccc._ckernel")
-        if module is None or type(self) is not CccProblem:
-            return None  # not built, or a subclass (its f, h or V may differ from the C code)
         b_st, b_go, v_max, slope, length = self._ov
-        try:
-            kernel: StepKernel = module.CccKernel(
-                mass=self.mass,
-                rolling=self._rolling,
-                drag=self._drag,
-                k_b=self._kb,
-                k_p=self._kp,
-                acc_bounds=self._acc_bounds,
-                optimal_velocity=(b_st, b_go, v_max, slope, length),
-                headway_min=self._headway[0],
-                headway_max=self._headway[1],
-                alpha1=self.barriers[0].alpha1,
-                alpha2=self.barriers[0].alpha2,
-                desired_velocity=self.desired_velocity,
-                clf_rate=self.clf.rate,
-                c_delta=c_delta,
-                margins=checked,
-                smoothing=smoothing,
-                indices=_KERNEL_IDX,
-                n_outputs=len(OUTPUTS),
-            )
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"step_kernel: {exc}") from exc
-        return kernel
+        return compiled_kernel(
+            self,
+            CccProblem,
+            "lbsc_fmi.problems.ccc._ckernel",
+            "CccKernel",
+            c_delta,
+            margins,
+            smoothing,
+            mass=self.mass,
+            rolling=self._rolling,
+            drag=self._drag,
+            k_b=self._kb,
+            k_p=self._kp,
+            acc_bounds=self._acc_bounds,
+            optimal_velocity=(b_st, b_go, v_max, slope, length),
+            headway_min=self._headway[0],
+            headway_max=self._headway[1],
+            alpha1=self.barriers[0].alpha1,
+            alpha2=self.barriers[0].alpha2,
+            desired_velocity=self.desired_velocity,
+            clf_rate=self.clf.rate,
+            indices=_KERNEL_IDX,
+            n_outputs=len(OUTPUTS),
+        )
 
     def features(self, t: float, y: FloatArray) -> list[FloatArray]:
         v2, v3, v4 = y[_I["v2"]], y[_I["v3"]], y[_I["v4"]]
