@@ -20,7 +20,6 @@ import numpy as np
 import numpy.typing as npt
 
 from lbsc_fmi.control.gp._cwindow import Window
-from lbsc_fmi.control.gp.fit import log_bounds, maximize_lml
 from lbsc_fmi.control.gp.kernel import FloatArray, lml, sq_differences
 from lbsc_fmi.control.gp.params import WindowParams
 from lbsc_fmi.errors import ConfigError
@@ -194,16 +193,7 @@ class CompiledWindowGP(WindowParams):
         improved = False
         if core.n_obs >= 2:
             X, yc = self._centred_window()
-            bounds = log_bounds(
-                self.n_features,
-                self.signal_variance_bounds,
-                self.length_scale_bounds,
-                self.noise_variance_bounds,
-            )
-            th = maximize_lml(
-                X, yc, self.theta_, bounds, self.refit_max_iter, t0, self.refit_time_limit
-            )
-            self.n_refits_ += 1
+            th = self._optimized_theta(X, yc, t0)
             if th is not None:
                 self._set_hyperparameters(math.exp(th[0]), np.exp(th[1:-1]), math.exp(th[-1]))
                 improved = True

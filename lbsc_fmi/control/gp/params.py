@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from lbsc_fmi.control.gp.fit import log_bounds, maximize_lml
 from lbsc_fmi.control.gp.kernel import FloatArray
 from lbsc_fmi.errors import ConfigError
 
@@ -87,6 +88,7 @@ class WindowParams:
     signal_variance_: float
     length_scales_: FloatArray
     noise_variance_: float
+    n_refits_: int
 
     def __init__(
         self,
@@ -145,4 +147,20 @@ class WindowParams:
         """Current hyper-parameters as ``log([s2, l_1..l_d, noise])``."""
         return np.log(
             np.concatenate(([self.signal_variance_], self.length_scales_, [self.noise_variance_]))
+        )
+
+    def _optimized_theta(self, X: FloatArray, yc: FloatArray, t0: float) -> FloatArray | None:
+        """One refit's optimizer run on the window ``(X, yc)`` (centred targets): L-BFGS-B
+        in log-space from the current values within the bounds, stopped at
+        ``refit_time_limit`` after ``t0``; None if it does not improve on them. Counts the
+        refit."""
+        bounds = log_bounds(
+            self.n_features,
+            self.signal_variance_bounds,
+            self.length_scale_bounds,
+            self.noise_variance_bounds,
+        )
+        self.n_refits_ += 1
+        return maximize_lml(
+            X, yc, self.theta_, bounds, self.refit_max_iter, t0, self.refit_time_limit
         )

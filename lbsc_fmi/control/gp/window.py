@@ -11,7 +11,6 @@ import numpy as np
 import numpy.typing as npt
 from scipy.linalg.lapack import dpotrf, dtrtrs
 
-from lbsc_fmi.control.gp.fit import log_bounds, maximize_lml
 from lbsc_fmi.control.gp.kernel import (
     FloatArray,
     cholesky,
@@ -306,16 +305,7 @@ class SlidingWindowGP(WindowParams):
         self._since_refit = 0
         if self.n_obs_ >= 2:
             X, yc = self._centred_window()
-            bounds = log_bounds(
-                self.n_features,
-                self.signal_variance_bounds,
-                self.length_scale_bounds,
-                self.noise_variance_bounds,
-            )
-            th = maximize_lml(
-                X, yc, self.theta_, bounds, self.refit_max_iter, t0, self.refit_time_limit
-            )
-            self.n_refits_ += 1
+            th = self._optimized_theta(X, yc, t0)
             if th is not None:
                 self._set_hyperparameters(math.exp(th[0]), np.exp(th[1:-1]), math.exp(th[-1]))
         if self.n_obs_:
