@@ -292,3 +292,34 @@ def test_the_readme_excerpts_are_the_walkthroughs_files(language, file):
         for line in block:
             if line.strip() not in ("", "..."):
                 assert line in lines, f"README line not in tests/data/byo/{file}: {line!r}"
+
+
+def test_a_users_problem_runs_the_compiled_gp_and_qp_as_the_reference(problem):
+    """A user's problem has no compiled constraint assembly (its f, g, h, V are Python): the
+    compiled core's controller assembles the rows in Python and runs the compiled GP, QP and
+    FMI calls, with the reference's decisions (inputs within 1e-9 relative, GP within 1e-10)."""
+    import numpy as np
+
+    from lbsc_fmi.control.registry import make_controller
+    from lbsc_fmi.master.cosim import run_episode
+
+    binding = load_problem(problem)
+    scenario = binding.load_scenario()
+    runs = {}
+    for core in ("compiled", "reference"):
+        controller = make_controller("lbsc", scenario, core=core)
+        runs[core] = run_episode(scenario, controller, problem=binding, core=core)
+        assert runs[core].completed, runs[core].reason
+        assert controller.kernel_ is None  # the rows were assembled in Python on both
+    fast, ref = runs["compiled"].trajectory, runs["reference"].trajectory
+    assert fast.n == ref.n > 100
+    control = binding.control_problem(scenario)
+    for name, rtol in [
+        *((u, 1e-9) for u in control.input_names),
+        *((f"{k}_{ch}", 1e-10) for ch in control.channel_names for k in ("mu", "sigma")),
+    ]:
+        a, b = fast[name], ref[name]
+        scale = float(np.max(np.abs(b)))
+        assert np.all(
+            np.abs(a - b) <= rtol * np.maximum(np.abs(a), np.abs(b)) + 1e-3 * rtol * scale
+        ), name
