@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,7 +28,7 @@ from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.kernel import StepKernel, step_kernel_of
 from lbsc_fmi.control.learning import ChannelLearners, warm_up
 from lbsc_fmi.control.problem import ControlProblem
-from lbsc_fmi.control.qp import PriorityQP
+from lbsc_fmi.control.qp import PriorityQP, QPResult
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.design import GpDesign
 
@@ -87,7 +88,9 @@ class LbscController:
             if not (math.isfinite(rate) and rate > 0):
                 raise ConfigError(f"input_rate_max: must be finite and > 0, got {rate!r}")
             if period is None or not (math.isfinite(period) and period > 0):
-                raise ConfigError(f"period: the rate level needs the control period, got {period!r}")
+                raise ConfigError(
+                    f"period: the rate level needs the control period, got {period!r}"
+                )
             self.step_change_ = rate * period
             eye = np.eye(len(problem.u_min))
             self.rate_A_ = np.vstack([eye, -eye])  # the rows' matrix: the same every step
@@ -97,7 +100,11 @@ class LbscController:
             # for the steps where every row can hold
             rate_weight = math.sqrt(self.K_eps * self.K_eta)
             self.qp_ = PriorityQP.from_priorities(
-                [[("safety", self.K_eps)], [("input_rate", rate_weight)], [("stability", self.K_eta)]],
+                [
+                    [("safety", self.K_eps)],
+                    [("input_rate", rate_weight)],
+                    [("stability", self.K_eta)],
+                ],
                 problem.H,
                 problem.u_min,
                 problem.u_max,
@@ -178,32 +185,16 @@ class LbscController:
             bl = (*b[:nb], -u_prev - step, u_prev - step, b[nb])
         solution = self.qp_.solve_scalar(al, bl, counts, u_prev)
         qp_time = time.perf_counter() - t0
-        u = solution.u
-        self.u_applied_ = self.u_prev_ if self.input_delay else u
-        self.u_prev_ = u
-        ui = float(u[0])
+        ui = float(solution.u[0])
         residual = max([A[i] * ui + b[i] for i in range(nb)])
-        return Decision(
-            u=u,
-            barrier_values=values[:nb],
-            clf_value=values[nb],
-            slack_safety=solution.slacks[0],
-            slack_stability=solution.slacks[-1],
-            safety_residual=residual,
-            mu=mu,
-            sigma=sigma,
-            qp_status=QP_STATUS.get(solution.status, QP_STATUS["fallback"]),
-            qp_time=qp_time,
-        )
+        return self._decision(solution, values[:nb], values[nb], residual, mu, sigma, qp_time)
 
     def _step(self, t: float, y: FloatArray) -> Decision:
         problem = self.problem_
         model = problem.model(y)
         if self.learn:
             if self.learners_ is None:
-                self.learners_ = ChannelLearners(
-                    problem, self.gp or GpDesign(), y, core=self.core_
-                )
+                self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y, core=self.core_)
             learners = self.learners_
             learners.observe_and_predict(t, y, self.u_applied_, model)
             mu, sigma = learners.mu.tolist(), learners.sigma.tolist()
@@ -226,17 +217,33 @@ class LbscController:
                 [(A_s, b_s), self._rate_rows(), (A_c, b_c)], fallback=self.u_prev_
             )
         qp_time = time.perf_counter() - t0
+        u_list = solution.u.tolist()
+        residual = max(sum(a * ui for a, ui in zip(r.A, u_list, strict=True)) + r.b for r in safety)
+        barrier_values = [r.value for r in safety]
+        return self._decision(
+            solution, barrier_values, stability.value, residual, mu, sigma, qp_time
+        )
+
+    def _decision(
+        self,
+        solution: QPResult,
+        barrier_values: Sequence[float],
+        clf_value: float,
+        residual: float,
+        mu: Sequence[float],
+        sigma: Sequence[float],
+        qp_time: float,
+    ) -> Decision:
+        """The step's Decision from its QP solution; the input is remembered: the plant runs
+        the coming step with this decision, or (input_delay 1: a Jacobi engine) with the
+        previous one, and the learner's next target is against that."""
         u = solution.u
-        # the plant runs the coming step with this decision, or (input_delay 1: a Jacobi
-        # engine) with the previous one: the learner's next target is against that
         self.u_applied_ = self.u_prev_ if self.input_delay else u
         self.u_prev_ = u
-        u_list = u.tolist()
-        residual = max(sum(a * ui for a, ui in zip(r.A, u_list, strict=True)) + r.b for r in safety)
         return Decision(
             u=u,
-            barrier_values=[r.value for r in safety],
-            clf_value=stability.value,
+            barrier_values=barrier_values,
+            clf_value=clf_value,
             slack_safety=solution.slacks[0],
             slack_stability=solution.slacks[-1],
             safety_residual=residual,

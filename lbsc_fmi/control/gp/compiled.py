@@ -20,7 +20,7 @@ import numpy as np
 import numpy.typing as npt
 
 from lbsc_fmi.control.gp._cwindow import Window
-from lbsc_fmi.control.gp.kernel import FloatArray, lml, sq_differences
+from lbsc_fmi.control.gp.kernel import FloatArray
 from lbsc_fmi.control.gp.params import WindowParams
 from lbsc_fmi.errors import ConfigError
 
@@ -39,7 +39,6 @@ class CompiledWindowGP(WindowParams):
     the latter two are read into C at :meth:`reset`.
     """
 
-    _ready: bool = False
     # ------------------------------------------------------------------ state
 
     def reset(self) -> CompiledWindowGP:
@@ -156,20 +155,6 @@ class CompiledWindowGP(WindowParams):
         return np.frombuffer(means).copy(), np.frombuffer(stds).copy()
 
     # ------------------------------------------------------------------ hyper-parameters
-
-    def log_marginal_likelihood(
-        self, theta: npt.ArrayLike | None = None, eval_gradient: bool = False
-    ) -> float | tuple[float, FloatArray]:
-        """Log marginal likelihood of the centred window targets under ``theta``
-        (default: the current values), optionally with its gradient; as the reference."""
-        if not self._ready:
-            self.reset()
-        th = self.theta_ if theta is None else np.asarray(theta, dtype=float)
-        if th.shape != (self.n_features + 2,):
-            raise ConfigError(f"theta must have shape ({self.n_features + 2},), got {th.shape}")
-        X, yc = self._centred_window()
-        value, grad = lml(th, sq_differences(X), yc, eval_gradient)
-        return (value, grad) if eval_gradient else value
 
     def _centred_window(self) -> tuple[FloatArray, FloatArray]:
         # The same arrays (bit for bit) and the same NumPy mean as the reference's, so the

@@ -11,9 +11,10 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from lbsc_fmi.control.gp.fit import log_bounds, maximize_lml
-from lbsc_fmi.control.gp.kernel import FloatArray
+from lbsc_fmi.control.gp.kernel import FloatArray, lml, sq_differences
 from lbsc_fmi.errors import ConfigError
 
 
@@ -89,6 +90,7 @@ class WindowParams:
     length_scales_: FloatArray
     noise_variance_: float
     n_refits_: int
+    _ready: bool = False
 
     def __init__(
         self,
@@ -148,6 +150,30 @@ class WindowParams:
         return np.log(
             np.concatenate(([self.signal_variance_], self.length_scales_, [self.noise_variance_]))
         )
+
+    def log_marginal_likelihood(
+        self, theta: npt.ArrayLike | None = None, eval_gradient: bool = False
+    ) -> float | tuple[float, FloatArray]:
+        """Log marginal likelihood of the centred window targets under ``theta``.
+
+        ``theta = log([s2, l_1..l_d, noise])`` (default: the current values), the ordering
+        and log-space of scikit-learn's ``ConstantKernel * RBF + WhiteKernel``. With
+        ``eval_gradient`` the gradient with respect to ``theta`` is returned too.
+        """
+        if not self._ready:
+            self.reset()
+        th = self.theta_ if theta is None else np.asarray(theta, dtype=float)
+        if th.shape != (self.n_features + 2,):
+            raise ConfigError(f"theta must have shape ({self.n_features + 2},), got {th.shape}")
+        X, yc = self._centred_window()
+        value, grad = lml(th, sq_differences(X), yc, eval_gradient)
+        return (value, grad) if eval_gradient else value
+
+    def reset(self) -> WindowParams:
+        raise NotImplementedError  # the subclass's: forget the window, initial values
+
+    def _centred_window(self) -> tuple[FloatArray, FloatArray]:
+        raise NotImplementedError  # the subclass's: the window's X and centred targets
 
     def _optimized_theta(self, X: FloatArray, yc: FloatArray, t0: float) -> FloatArray | None:
         """One refit's optimizer run on the window ``(X, yc)`` (centred targets): L-BFGS-B

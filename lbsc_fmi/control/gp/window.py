@@ -15,8 +15,6 @@ from lbsc_fmi.control.gp.kernel import (
     FloatArray,
     cholesky,
     flush_tiny,
-    lml,
-    sq_differences,
 )
 from lbsc_fmi.control.gp.params import WindowParams
 from lbsc_fmi.errors import ConfigError
@@ -65,8 +63,6 @@ class SlidingWindowGP(WindowParams):
     last_refit_seconds_:
         Wall-clock duration of the latest refit.
     """
-
-    _ready: bool = False
 
     # ------------------------------------------------------------------ state
 
@@ -271,24 +267,6 @@ class SlidingWindowGP(WindowParams):
         return means, self._prior_std * np.sqrt(np.maximum(var, 0.0))
 
     # ------------------------------------------------------------------ hyper-parameters
-
-    def log_marginal_likelihood(
-        self, theta: npt.ArrayLike | None = None, eval_gradient: bool = False
-    ) -> float | tuple[float, FloatArray]:
-        """Log marginal likelihood of the centred window targets under ``theta``.
-
-        ``theta = log([s2, l_1..l_d, noise])`` (default: the current values), the ordering
-        and log-space of scikit-learn's ``ConstantKernel * RBF + WhiteKernel``. With
-        ``eval_gradient`` the gradient with respect to ``theta`` is returned too.
-        """
-        if not self._ready:
-            self.reset()
-        th = self.theta_ if theta is None else np.asarray(theta, dtype=float)
-        if th.shape != (self.n_features + 2,):
-            raise ConfigError(f"theta must have shape ({self.n_features + 2},), got {th.shape}")
-        X, yc = self._centred_window()
-        value, grad = lml(th, sq_differences(X), yc, eval_gradient)
-        return (value, grad) if eval_gradient else value
 
     def _centred_window(self) -> tuple[FloatArray, FloatArray]:
         n = self.n_obs_
