@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -42,8 +43,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         problem=binding,
         fmi_version=args.fmi_version,
         core=args.core,
+        engine=args.engine,
+        emulate=args.engine_emulation,
     )
-    shown = ("problem", "controller", "coupling", "status", "mae", "safety_violation_steps")
+    shown = ["problem", "controller", "coupling", "engine", "clock", "status", "mae"]
+    shown.append("safety_violation_steps")
     ranges = [k for k in summary if k.startswith(("min_", "max_"))]
     print(json.dumps({k: summary[k] for k in (*shown, *ranges)}))
     print(f"wrote {Path(args.out) / 'trajectory.csv'} and {Path(args.out) / 'summary.json'}")
@@ -63,6 +67,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         problem=binding,
         fmi_version=args.fmi_version,
         core=args.core,
+        emulate=args.engine_emulation,
     )
     print(format_phase_table({name: summary for name, (_, summary) in results.items()}))
     print(f"\nwrote {Path(args.out) / 'summary.json'}")
@@ -71,9 +76,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 def _cmd_verify(args: argparse.Namespace) -> int:
     from lbsc_fmi.report import write_campaign_report
-    from lbsc_fmi.report.junit import junit_xml
-    from lbsc_fmi.report.summary import exit_code, overall_verdict
+    from lbsc_fmi.report.summary import exit_code, overall_verdict, violations_text
     from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
+    from lbsc_fmi.verification.results import Gate
 
     options = CampaignOptions(
         controller=args.controller,
@@ -95,15 +100,18 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         coupling=args.coupling,
         engine=args.engine,
         core=args.core,
+        max_episodes=args.max_episodes,
+        engine_emulation=args.engine_emulation,
     )
-    report = run_campaign(options)
+    gate = Gate(args.accept_inconclusive, args.fail_on_violation)
+    report = dataclasses.replace(run_campaign(options), gate=gate)
     files = write_campaign_report(report, args.out)
-    if args.accept_inconclusive:  # INCONCLUSIVE: <skipped> with its message, not <failure>
-        Path(files["junit"]).write_text(junit_xml(report, accept_inconclusive=True), "utf-8")
     counts = report.counts()
     print(f"{report.title}")
     if report.engine != "native":
         print(f"episodes run in {report.engine}: the exported FMUs as an SSP loop, Jacobi coupling")
+    if report.emulation:
+        print(f"episodes run by the native master emulating {report.emulation} (Jacobi)")
     print(", ".join(f"{k} {v}" for k, v in counts.items()))
     print(
         f"{'requirement':<12} {'verdict':<17} {'violations':>10} {'n':>5} {'upper bound':>12} {'worst margin':>14}"
@@ -128,9 +136,9 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         )
     for note in report.notes:
         print(f"note: {note}")
-    for rid, k, n in report.in_envelope_violations:
-        print(f"in-envelope violation: {rid} {k} of {n}")
-    code = exit_code(report, accept_inconclusive=args.accept_inconclusive)
+    if report.in_envelope_violations:
+        print(f"in-envelope violations: {violations_text(report)}")
+    code = exit_code(report)
     print(f"\nwrote {files['html']}, {files['summary']}, {files['junit']}")
     print(f"overall verdict: {overall_verdict(report.requirements)}; exit {code}")
     return code
@@ -151,6 +159,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _parser() -> argparse.ArgumentParser:
     from lbsc_fmi.control.base import CONTROLLERS
     from lbsc_fmi.control.core import CORES
+    from lbsc_fmi.master.emulation import EMULATIONS
     from lbsc_fmi.scenario.base import COUPLINGS
     from lbsc_fmi.verification.options import CAMPAIGN_ENGINES
 
@@ -200,9 +209,19 @@ def _parser() -> argparse.ArgumentParser:
             "(NumPy, what the compiled one is tested against); default: compiled when built",
         )
 
+    def emulation_arg(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--engine-emulation",
+            choices=tuple(EMULATIONS),
+            help="run the native master as that engine runs the exported loop (Jacobi; "
+            "libcosim: its integer-nanosecond clock; fmpy-ssp: every input 0 over the first "
+            "step), to reproduce its results within 1e-9; default: none",
+        )
+
     def scenario_args(p: argparse.ArgumentParser) -> None:
         problem_arg(p)
         core_arg(p)
+        emulation_arg(p)
         p.add_argument(
             "--scenario",
             help="scenario TOML file, or a replay file (default: the problem's own)",
@@ -218,6 +237,13 @@ def _parser() -> argparse.ArgumentParser:
         help="the controller to run (required; default with a replay file: the file's)",
     )
     scenario_args(p)
+    p.add_argument(
+        "--engine",
+        choices=CAMPAIGN_ENGINES,
+        default="native",
+        help="native: lbsc-fmi's master (default); libcosim / fmpy-ssp: the exported FMUs "
+        "(controller, plant, scenario source) as an SSP loop in that engine, Jacobi coupling",
+    )
     p.set_defaults(func=_cmd_simulate)
     p = sub.add_parser("compare", help="all four controllers on the same scenario")
     scenario_args(p)
@@ -226,18 +252,27 @@ def _parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "verify",
         help="a verification campaign with an HTML compliance report",
-        epilog="exit codes: 0 every applicable requirement PASSed; 1 a requirement FAILed or "
-        "an in-envelope violation was found (whatever the statistical verdict); 2 usage or "
-        "configuration error; 3 none failed but some verdict is INCONCLUSIVE (statistical) or "
-        "NO COUNTEREXAMPLE (search): 0 instead with --accept-inconclusive. N/A requirements "
-        "(applying to no run of the controller) do not count.",
+        epilog="exit codes follow the verdicts: 0 every applicable requirement PASSed; 1 a "
+        "requirement FAILed (a zero-tolerance requirement fails on any in-envelope violation; "
+        "with --fail-on-violation so does any requirement); 2 usage or configuration error; 3 "
+        "none failed but some verdict is INCONCLUSIVE (statistical) or NO COUNTEREXAMPLE "
+        "(search): 0 instead with --accept-inconclusive. N/A requirements (applying to no run "
+        "of the controller) do not count. Violations within a target are listed either way.",
     )
     p.add_argument("--controller", choices=CONTROLLERS, required=True)
     p.add_argument("--mode", choices=("search", "statistical"), default="statistical")
     p.add_argument(
         "--examples",
         type=int,
-        help="scenarios (statistical) or examples (search); default: campaign file",
+        help="statistical: the i.i.d. scenarios; search: the scenarios hypothesis generates "
+        "(its max_examples; replays, targeting and shrinking run more, see --max-episodes); "
+        "default: the campaign file's",
+    )
+    p.add_argument(
+        "--max-episodes",
+        type=int,
+        help="search: at most this many episodes in all (generation, replays, targeting, "
+        "shrinking); default: 20 per example",
     )
     p.add_argument(
         "--workers",
@@ -272,12 +307,19 @@ def _parser() -> argparse.ArgumentParser:
         help="native: lbsc-fmi's master (default); libcosim / fmpy-ssp: the exported FMUs "
         "(controller, plant, scenario source) as an SSP loop in that engine, Jacobi coupling",
     )
+    emulation_arg(p)
     core_arg(p)
     p.add_argument(
         "--accept-inconclusive",
         action="store_true",
         help="exit 0 (not 3) when nothing fails but some verdict is INCONCLUSIVE or "
         "NO COUNTEREXAMPLE; junit.xml then skips them with their message",
+    )
+    p.add_argument(
+        "--fail-on-violation",
+        action="store_true",
+        help="exit 1 on any in-envelope violation, even one within its requirement's target "
+        "(a stricter gate than the verdicts; junit.xml fails those requirements)",
     )
     p.add_argument("--out", required=True, help="output directory (created)")
     p.set_defaults(func=_cmd_verify)
@@ -299,6 +341,11 @@ def _parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--catalogue", help="requirement catalogue (default: the problem's)")
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
+    p.add_argument(
+        "--core",
+        choices=CORES,
+        help="the controller's per-step core (default: the campaign's, as the file records it)",
+    )
     p.set_defaults(func=_cmd_replay)
 
     add_report_parser(sub, problem_arg, coupling_arg)

@@ -85,6 +85,7 @@ def _positive_seconds(value: float) -> str | None:
 # dest -> (flag, check); applied to every command that has the option (None: not given)
 _CHECKS: dict[str, tuple[str, Callable[[Any], str | None]]] = {
     "examples": ("--examples", _at_least(1)),
+    "max_episodes": ("--max-episodes", _at_least(1)),
     "workers": ("--workers", _at_least(1)),
     "seed": ("--seed", _at_least(0)),
     "duration": ("--duration", _positive_seconds),
@@ -97,6 +98,30 @@ _FILES = {
     "catalogue": "--catalogue",
     "file": "FILE",
 }
+
+
+def _engine_problems(args: argparse.Namespace) -> list[str]:
+    """--engine and --engine-emulation against each other and --coupling / --fmi-version
+    (verify's are checked with the campaign's options, CampaignOptions.problems)."""
+    if getattr(args, "command", None) == "verify":
+        return []
+    engine = getattr(args, "engine", "native")
+    emulated = getattr(args, "engine_emulation", None)
+    coupling = getattr(args, "coupling", None)
+    out = []
+    if emulated and engine not in (None, "native"):
+        out.append(
+            f"--engine-emulation: cannot be used with --engine {engine} (the emulation is the "
+            "native master reproducing that engine; choose one)"
+        )
+    named = emulated or (engine if engine not in (None, "native") else None)
+    if named and coupling == "gauss-seidel":
+        out.append(
+            f"--coupling: {named} is Jacobi (it steps every FMU in parallel), not gauss-seidel"
+        )
+    if engine not in (None, "native") and getattr(args, "fmi_version", 2) != 2:
+        out.append(f"--fmi-version: the exported loop {engine} runs is FMI 2.0")
+    return out
 
 
 def argument_problems(args: argparse.Namespace) -> list[str]:
@@ -113,6 +138,7 @@ def argument_problems(args: argparse.Namespace) -> list[str]:
         if isinstance(value, str) and not Path(value).is_file():
             what = "is a directory" if Path(value).is_dir() else "no such file"
             found.append(f"{flag}: {what}: {value}")
+    found += _engine_problems(args)
     fmu = getattr(args, "path", None) if getattr(args, "command", None) == "fmu" else None
     if fmu and not Path(fmu).is_file():
         found.append(f"PATH: no such FMU file: {fmu}")
@@ -251,14 +277,14 @@ def _scenario_file(args: argparse.Namespace, binding: ProblemBinding) -> Any:
         return binding.load_scenario(args.scenario)
     from lbsc_fmi.verification.replay import load_replay
 
-    _, scenario, controller, failing = load_replay(args.scenario, binding)
+    replay = load_replay(args.scenario, binding)
     print(
-        f"note: {args.scenario} is a replay file (controller {controller}, failed "
-        f"{', '.join(failing) or 'nothing'}); running its scenario. "
+        f"note: {args.scenario} is a replay file (controller {replay.controller}, failed "
+        f"{', '.join(replay.failing) or 'nothing'}); running its scenario. "
         f"'lbsc-fmi replay {args.scenario}' also re-checks the requirements.",
         file=sys.stderr,
     )
-    return scenario
+    return replay.scenario
 
 
 def controller_of(args: argparse.Namespace) -> str:

@@ -12,7 +12,7 @@ if TYPE_CHECKING:
 
 __all__ = ["cmd_replay"]
 
-# what replays an engine campaign's counterexample (evaluate.EMULATION)
+# what replays an engine campaign's counterexample (lbsc_fmi.master.emulation)
 _EMULATED = {
     "libcosim": "native master (Jacobi) emulating libcosim's integer-nanosecond clock",
     "fmpy-ssp": "native master (Jacobi) emulating FMPy's inputs at 0 over the first step",
@@ -24,20 +24,25 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from lbsc_fmi.verification.catalogue import load_catalogue
     from lbsc_fmi.verification.evaluate import evaluate
     from lbsc_fmi.verification.monitors import worst_time
-    from lbsc_fmi.verification.replay import replay_engine
 
-    binding, scenario, controller, failing = load_replay(args.file, args.problem)
-    engine = replay_engine(args.file)
+    replay = load_replay(args.file, args.problem)
+    binding, scenario, engine, failing = (
+        replay.binding,
+        replay.scenario,
+        replay.engine,
+        replay.failing,
+    )
     catalogue = load_catalogue(args.catalogue, binding)
-    controller = args.controller or controller
+    controller = args.controller or replay.controller
+    core = args.core or replay.core
     outcome, result = evaluate(
         scenario,
         controller,
         catalogue,
         problem=binding,
         fmi_version=args.fmi_version,
-        engine=engine,
-        emulated=True,
+        emulation=None if engine == "native" else engine,
+        core=core,
     )
     print(f"{scenario.name}: controller {controller}, status {outcome.status}")
     if engine != "native":
@@ -56,18 +61,67 @@ def cmd_replay(args: argparse.Namespace) -> int:
         t = times.get(rid)
         at = f" at t = {t:.6g} s" if m is not None and t is not None else ""
         mark = " (failed in the campaign)" if rid in failing else ""
-        print(f"  {rid:<12} {outcome.verdicts[rid]:<8} margin {value}{at}{mark}")
-    reproduced = all(outcome.verdicts.get(rid) == "fail" for rid in failing)
-    if failing:
-        print(
-            "reproduced"
-            if reproduced
-            else "NOT reproduced: "
-            + ", ".join(r for r in failing if outcome.verdicts.get(r) != "fail")
+        found = replay.margins.get(rid)
+        moved = (
+            f"; the campaign found {found:.6g}, moved by {m - found:+.3g}"
+            if m is not None and found is not None
+            else ""
         )
+        print(f"  {rid:<12} {outcome.verdicts[rid]:<8} margin {value}{at}{mark}{moved}")
+    if failing:
+        timing = {r.id for r in catalogue.requirement if r.monitor == "step_budget"}
+        print(_reproduction(replay, outcome.verdicts, outcome.margins, timing))
+    if replay.platform:
+        print(_platforms(replay.platform))
     if args.out:
-        _write_replay(args, binding, scenario, catalogue, outcome, result, times, failing, engine)
+        _write_replay(
+            args, binding, scenario, catalogue, outcome, result, times, list(failing), engine
+        )
     return 1 if outcome.status in ("failed", "error") else 0
+
+
+def _reproduction(
+    replay: Any, verdicts: dict[str, str], margins: dict[str, float | None], timing: set[str]
+) -> str:
+    """Whether each violation the campaign found is violated again (its margin's sign), and
+    how far the margins moved; ``timing``: the requirements whose margins are measured compute
+    times (they move with the machine, whatever the numerics)."""
+    lost = [r for r in replay.failing if verdicts.get(r) != "fail"]
+    shifts = {
+        rid: abs(m - replay.margins[rid])
+        for rid, m in margins.items()
+        if m is not None and rid in replay.margins
+    }
+    numeric = [d for rid, d in shifts.items() if rid not in timing]
+    if not numeric:
+        moved = "no margins recorded"
+    elif max(numeric) == 0.0:
+        moved = "no margin moved (bit for bit)"
+    else:
+        moved = f"margins moved by at most {max(numeric):.3g}"
+    measured = [f"{rid} {shifts[rid]:.3g}" for rid in sorted(timing & set(shifts))]
+    if measured:
+        moved += f" (timing margins are measurements: {', '.join(measured)} ms)"
+    if lost:
+        return f"NOT reproduced: {', '.join(lost)} no longer violated; {moved}"
+    return f"reproduced: {', '.join(replay.failing)} violated again; {moved}"
+
+
+def _platforms(found: dict[str, Any]) -> str:
+    """Where the campaign ran, beside here, when the numerics platforms differ."""
+    from lbsc_fmi.verification.provenance import numerics_platform
+
+    here = numerics_platform()
+
+    def brief(p: dict[str, Any]) -> str:
+        blas = ", ".join(sorted({str(b.get("architecture")) for b in p.get("blas", [])}))
+        simd = ", ".join(p.get("numpy_simd", [])) or "baseline"
+        env = " ".join(f"{k}={v}" for k, v in sorted(p.get("env", {}).items()))
+        return f"{p.get('cpu')} (OpenBLAS {blas}; NumPy SIMD {simd}{'; ' + env if env else ''})"
+
+    if brief(found) == brief(here):
+        return f"platform: as in the campaign, {brief(here)}"
+    return f"platform: the campaign ran on {brief(found)}; this replay on {brief(here)}"
 
 
 def _write_replay(

@@ -13,7 +13,10 @@ from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.registry import make_controller
+from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, plant_session, run_episode
+from lbsc_fmi.master.emulation import emulation_of
+from lbsc_fmi.master.engines import run_in_engine
 from lbsc_fmi.master.summary import summarize
 from lbsc_fmi.master.truth import true_barrier_columns
 
@@ -32,23 +35,57 @@ def simulate(
     problem: ProblemBinding | str | None = None,
     fmi_version: int = 2,
     core: str | None = None,
+    engine: str = "native",
+    emulate: str | None = None,
 ) -> tuple[RunResult, dict[str, Any]]:
     """Run one episode; with ``out``, write ``trajectory.csv`` and ``summary.json`` there.
-    ``core``: ``compiled`` or ``reference`` (None: compiled when built)."""
+    ``core``: ``compiled`` or ``reference`` (None: compiled when built). ``engine``
+    (``libcosim``, ``fmpy-ssp``): the exported loop run in that engine instead of the native
+    master (Jacobi, FMI 2.0); ``emulate`` (the same names): the native master reproducing that
+    engine's run (:mod:`lbsc_fmi.master.emulation`)."""
     binding = load_problem(problem)
-    result = run_episode(
-        scenario,
-        make_controller(controller, scenario, core=core),
-        problem=binding,
-        fmi_version=fmi_version,
-        core=core,
-    )
+    if engine != "native":
+        if emulate is not None:
+            raise ConfigError(
+                "engine and engine emulation: choose one (the emulation is the "
+                "native master reproducing the engine)"
+            )
+        if fmi_version != 2:
+            raise ConfigError(f"fmi_version: the exported loop is FMI 2.0, got {fmi_version}")
+        result = run_in_engine(
+            scenario.replace(coupling="jacobi"), controller, engine=engine, problem=binding
+        )
+    else:
+        scenario = _emulated_scenario(scenario, emulate)
+        result = run_episode(
+            scenario,
+            make_controller(controller, scenario, core=core),
+            problem=binding,
+            fmi_version=fmi_version,
+            core=core,
+            **_emulation(emulate),
+        )
     summary = summarize(result, binding)
     if out is not None:
         out = Path(out)
         result.trajectory.to_csv(out / "trajectory.csv")
         _write_json(out / "summary.json", summary)
     return result, summary
+
+
+def _emulation(emulate: str | None) -> dict[str, Any]:
+    emulation = emulation_of(emulate)
+    return emulation.master_keywords() if emulation else {}
+
+
+def _emulated_scenario(scenario: Any, emulate: str | None) -> Any:
+    """An emulated engine is Jacobi: the scenario says so, so the controller learns against
+    the input the plant really ran with (as the exported controller does)."""
+    if emulation_of(emulate) is None:
+        return scenario
+    if scenario.coupling != "jacobi":
+        scenario = scenario.replace(coupling="jacobi")
+    return scenario
 
 
 def compare(
@@ -59,10 +96,12 @@ def compare(
     controllers: Sequence[str] = CONTROLLERS,
     fmi_version: int = 2,
     core: str | None = None,
+    emulate: str | None = None,
 ) -> dict[str, tuple[RunResult, dict[str, Any]]]:
     """Run every controller on the same scenario and plant FMU (one instance, reset between);
-    ``core`` as for :func:`simulate`."""
+    ``core`` and ``emulate`` as for :func:`simulate`."""
     binding = load_problem(problem)
+    scenario = _emulated_scenario(scenario, emulate)
     results: dict[str, tuple[RunResult, dict[str, Any]]] = {}
     with plant_session(fmi_version, problem=binding) as slave:
         for name in controllers:
@@ -72,6 +111,7 @@ def compare(
                 problem=binding,
                 slave=slave,
                 core=core,
+                **_emulation(emulate),
             )
             results[name] = (result, summarize(result, binding))
             if out is not None:

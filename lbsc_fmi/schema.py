@@ -7,7 +7,13 @@ the full key path (``lead.segments[2].acceleration: ...``). ``load(cls, dump(obj
 holds exactly (floats survive TOML and JSON by their shortest repr).
 
 Field metadata (set with :func:`spec`): ``unit`` (SI unit of the stored value; a string value
-``"72 km/h"`` is converted), ``ge``/``gt``/``le``/``lt`` bounds, ``doc``.
+``"72 km/h"`` is converted), ``ge``/``gt``/``le``/``lt`` bounds, ``doc``, ``finite``.
+
+One rule for every number a file states: it is finite (a field whose ``spec`` says
+``finite=False`` may be infinite, e.g. a segment without an end), its magnitude is at most
+:data:`MAX_MAGNITUDE` (integers: :data:`MAX_INTEGER`), and it lies within the bounds its field
+gives. So products of two stated numbers stay finite, and no stated number is one no physical
+quantity or count here can be.
 """
 
 from __future__ import annotations
@@ -25,9 +31,14 @@ from typing import Any, Literal, TypeVar, get_args, get_origin
 
 from lbsc_fmi.errors import ConfigError
 
-__all__ = ["dump", "load", "read_toml", "spec"]
+__all__ = ["MAX_INTEGER", "MAX_MAGNITUDE", "dump", "load", "read_toml", "spec"]
 
 T = TypeVar("T")
+
+#: The largest magnitude of a number a data file may state (see the module docstring).
+MAX_MAGNITUDE = 1e100
+#: The largest integer a data file may state (exact in a float64, as JSON readers keep it).
+MAX_INTEGER = 2**53
 
 # Accepted alternative units, as factors to the SI unit the field stores.
 _UNIT_FACTORS: dict[str, dict[str, float]] = {
@@ -52,6 +63,10 @@ def read_toml(path: Path, what: str) -> dict[str, Any]:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from exc
+    except UnicodeDecodeError as exc:
+        raise ConfigError(
+            f"{path}: not a {what}: not UTF-8 text (byte {exc.start} is {exc.object[exc.start]:#04x})"
+        ) from None
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -68,9 +83,13 @@ def spec(
     lt: float | None = None,
     doc: str = "",
     default_factory: Any = dataclasses.MISSING,
+    finite: bool = True,
 ) -> Any:
-    """A dataclass field with a unit, bounds and a description for the loader."""
+    """A dataclass field with a unit, bounds and a description for the loader; ``finite``
+    False lets a file state an infinite value (never NaN)."""
     metadata = {"unit": unit, "ge": ge, "gt": gt, "le": le, "lt": lt, "doc": doc}
+    if not finite:
+        metadata["finite"] = False
     if default_factory is not dataclasses.MISSING:
         return dataclasses.field(default_factory=default_factory, metadata=metadata)
     return dataclasses.field(default=default, metadata=metadata)
@@ -100,7 +119,7 @@ def dump(obj: Any) -> Any:
 
 
 def _fail(path: str, message: str) -> ConfigError:
-    return ConfigError(f"{path or '<root>'}: {message}")
+    return ConfigError(f"{path}: {message}" if path else message)
 
 
 def _load_dataclass(cls: type, data: Any, path: str) -> Any:
@@ -190,6 +209,8 @@ def _load_value(tp: Any, data: Any, path: str, meta: Mapping[str, Any]) -> Any:
     if tp is int:
         if isinstance(data, bool) or not isinstance(data, int):
             raise _fail(path, f"expected an integer, got {data!r}")
+        if abs(data) > MAX_INTEGER:
+            raise _fail(path, f"{data} is larger than any count here can be (at most 2**53)")
         _check_bounds(data, path, meta)
         return data
     if tp is bool:
@@ -215,6 +236,14 @@ def _load_float(data: Any, path: str, meta: Mapping[str, Any]) -> float:
         raise _fail(path, f"expected a number, got {type(data).__name__} {data!r}")
     if math.isnan(value):
         raise _fail(path, "NaN is not a value")
+    if math.isinf(value):
+        if meta.get("finite", True):
+            raise _fail(path, f"must be a finite number, got {value}")
+    elif abs(value) > MAX_MAGNITUDE:
+        shown = f"{value!r} {unit or ''}".strip()
+        raise _fail(
+            path, f"{shown} is larger than any quantity here can be (|value| <= {MAX_MAGNITUDE:g})"
+        )
     _check_bounds(value, path, meta)
     return value
 

@@ -150,7 +150,7 @@ def test_verify_and_replay(tmp_path, problem, capsys):
     assert replays
     code, printed, _ = _run(capsys, "replay", str(replays[0]))
     assert code == 1  # a failing scenario
-    assert "SAF-PIER" in printed and printed.rstrip().endswith("reproduced")
+    assert "SAF-PIER" in printed and "\nreproduced: SAF-PIER violated again; no margin moved" in printed
     assert "NOT reproduced" not in printed
 
 

@@ -80,16 +80,33 @@ def test_weakened_controller_fails_search_with_shrunk_replayable_counterexample(
     command = run.stdout.splitlines()[run.stdout.splitlines().index(line) + 1].strip()
     assert command.startswith("lbsc-fmi replay ")
     replay_file = command.split(" ", 2)[2]
-    _, scenario, controller, failing = load_replay(replay_file)
+    replay = load_replay(replay_file)
+    scenario, controller, failing = replay.scenario, replay.controller, replay.failing
     assert controller == "cbf-clf-qp" and "SAF-H1" in failing
+    assert replay.margins["SAF-H1"] < 0 and replay.platform["blas"]
     # shrunk: one lead segment at most, no faults, no noise
     assert len(scenario.lead) <= 1 and not scenario.sensors.faults
     again = _cli("replay", replay_file)
     assert (
         again.returncode == 1
-        and "reproduced" in again.stdout
+        and "reproduced: " in again.stdout
         and "SAF-H1       fail" in again.stdout
+        and "no margin moved (bit for bit)" in again.stdout
     )
+    # and as on other CPUs (OpenBLAS's oldest kernels, glibc without FMA): the same margins
+    for variable, value in (
+        ("OPENBLAS_CORETYPE", "Prescott"),
+        ("GLIBC_TUNABLES", "glibc.cpu.hwcaps=-AVX2,-FMA"),
+    ):
+        elsewhere = subprocess.run(
+            [*CLI, "replay", replay_file],
+            capture_output=True,
+            text=True,
+            timeout=600,
+            env={**os.environ, variable: value},
+        )
+        assert "reproduced: " in elsewhere.stdout, elsewhere.stdout + elsewhere.stderr
+        assert "no margin moved (bit for bit)" in elsewhere.stdout, elsewhere.stdout
     # the example database now holds the counterexample: a new search replays it first
     assert any((tmp_path / "db").rglob("*"))
     summary = json.loads((out / "summary.json").read_text())
@@ -285,9 +302,11 @@ def test_replay_file_of_a_statistical_failure(tmp_path):
     )
     failed = [o for o in report.scenarios if o.status == "failed"]
     assert failed, "the nominal-model controller should fail some of these scenarios"
-    _, scenario, controller, failing = load_replay(tmp_path / failed[0].replay_file)
-    assert scenario_to_dict(scenario) == failed[0].scenario and controller == "cbf-clf-qp"
-    assert failing == [rid for rid, v in failed[0].verdicts.items() if v == "fail"]
+    replay = load_replay(tmp_path / failed[0].replay_file)
+    assert scenario_to_dict(replay.scenario) == failed[0].scenario
+    assert replay.controller == "cbf-clf-qp"
+    assert list(replay.failing) == [rid for rid, v in failed[0].verdicts.items() if v == "fail"]
+    assert replay.margins == {k: m for k, m in failed[0].margins.items() if m is not None}
 
 
 def _spiking_runs(monkeypatch, spikes: list[float], perturb_call: int | None = None) -> list[int]:
@@ -351,3 +370,26 @@ def test_a_remeasure_that_does_other_work_keeps_the_first_measurement(monkeypatc
     assert outcome.verdicts["RT-BUDGET"] == "fail"
     assert "did not repeat the same trajectory" in outcome.metrics["remeasured"]["note"]
     assert outcome.metrics["remeasured"]["runs"] == 0
+
+
+def test_a_search_stays_within_its_episode_budget_and_counts_every_episode(tmp_path):
+    """--max-episodes bounds everything a search runs (generation, replays, shrinking): a
+    20-example search of the nominal controller, which fails and would shrink for hundreds of
+    episodes, stops at 25 and says so; its progress lines count the episodes it ran, out of
+    the budget, and the failing ones."""
+    out, log = tmp_path / "search", tmp_path / "progress.log"
+    args = [*CLI, "verify", "--controller", "cbf-clf-qp", "--mode", "search"]
+    args += ["--examples", "20", "--max-episodes", "25", "--workers", "1", "--no-compare"]
+    args += ["--campaign", str(QUICK), "--database", str(tmp_path / "db"), "--out", str(out)]
+    with log.open("w") as stderr:
+        run = subprocess.run(args, stdout=subprocess.PIPE, stderr=stderr, text=True, timeout=600)
+    assert run.returncode == 1, run.stdout + log.read_text()
+    with sqlite3.connect(out / "results.sqlite") as db:
+        (stored,) = db.execute("SELECT COUNT(*) FROM outcomes").fetchone()
+    assert 0 < stored <= 25
+    summary = json.loads((out / "summary.json").read_text())
+    assert any("budget of 25 episodes" in note for note in summary["notes"]), summary["notes"]
+    lines = log.read_text().splitlines()
+    assert lines[0].startswith("search cbf-clf-qp (20 examples, at most 25 episodes, 1 searches)")
+    last = lines[-1]
+    assert f"{stored}/25" in last and "0 failing" not in last, last

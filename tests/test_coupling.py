@@ -248,9 +248,9 @@ def test_coupling_round_trips_through_a_replay_file(tmp_path):
     )
     written = with_replay(outcome, tmp_path, "ccc")
     assert written.replay_file is not None
-    _, loaded, controller, failing = load_replay(tmp_path / written.replay_file)
-    assert loaded == scenario and loaded.coupling == "jacobi"
-    assert (controller, failing) == ("cbf-clf-qp", ["SAF-H1"])
+    replay = load_replay(tmp_path / written.replay_file)
+    assert replay.scenario == scenario and replay.scenario.coupling == "jacobi"
+    assert (replay.controller, replay.failing) == ("cbf-clf-qp", ("SAF-H1",))
 
 
 def test_an_invalid_coupling_on_the_command_line_exits_2_without_a_traceback(tmp_path, capsys):
@@ -353,7 +353,7 @@ def test_a_jacobi_verify_campaign_records_its_coupling_and_replay_reproduces_it(
     assert replays
     for path in replays:
         assert tomllib.loads(path.read_text())["coupling"] == "jacobi"
-        assert load_replay(path)[1].coupling == "jacobi"
+        assert load_replay(path).scenario.coupling == "jacobi"
     capsys.readouterr()
     assert main(["replay", str(replays[0]), "--out", str(tmp_path / "case")]) == 1
     printed = capsys.readouterr().out

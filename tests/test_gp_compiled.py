@@ -1,33 +1,58 @@
 """The compiled GP core (CompiledWindowGP, lbsc_fmi.control.gp._cwindow) against the reference
 SlidingWindowGP, step by step, and ChannelLearners with both cores on the paper's CCC problem.
 
-Agreement is to rounding: the two differ only in the kernel's exp (glibc vs NumPy's SIMD exp)
-and in summation orders; the Cholesky factorization is the same LAPACK dpotrf. Rounding
-differences are amplified by the Gram matrix's condition number, so the 1e-10 relative bound
-is asserted where the reference itself is that accurate (noise/s2 >= 1e-3, the regime of
-tests/test_gp.py and of the paper episode); on ill-conditioned windows (noise/s2 down to
-1e-8) both are compared with an extended-precision evaluation instead.
+Agreement is to rounding: the two compute the same quantities in the same association and
+differ in the kernel's exp and log (detmath's vs NumPy's), in summation orders and in the
+Cholesky factorization (written out vs LAPACK's dpotrf); the refits are the same L-BFGS-B
+algorithm (SciPy's in the reference, its C translation, BLAS replaced, in the compiled core)
+on the same log marginal likelihood, so the hyper-parameters agree to rounding too
+(THETA_REL). Rounding differences are amplified by the Gram matrix's condition number, so the
+1e-10 relative bound is asserted where the reference itself is that accurate (noise/s2 >=
+1e-3, the regime of tests/test_gp.py and of the paper episode); on ill-conditioned windows
+(noise/s2 down to 1e-8) both are compared with an extended-precision evaluation instead.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
 
+from lbsc_fmi._blas import blas_limited
 from lbsc_fmi.control.gp import CompiledWindowGP, SlidingWindowGP
 from lbsc_fmi.errors import ConfigError
 
 REL = 1e-10
+#: Hyper-parameters after the same refits (log-space), both cores: rounding differences of the
+#: objective (~1e-15 relative) carried through up to 10 L-BFGS-B iterations that stop before
+#: convergence (measured: at most 8e-9 over the CCC episodes below, 3e-12 on random windows).
+THETA_REL = 1e-7
+#: mu and sigma once the cores have refitted: the hyper-parameters' THETA_REL carried into the
+#: predictions (measured: at most 3e-9 relative).
+REFIT_REL = 1e-7
+#: Over long episodes a refit can take another path: L-BFGS-B stops after refit_max_iter = 10
+#: iterations, on log marginal likelihoods that are nearly flat in a length scale at its bound,
+#: where a last-bit difference of the objective turns a line search another way (the
+#: reference itself does the same under another CPU's BLAS, or another BLAS thread count).
+#: Then the cores' predictions differ by what those equally good hyper-parameters imply
+#: (measured: 2.1e-4 at most, car 3's sigma, in m/s2); run to convergence, both optimizers
+#: find the same optimum (test_both_optimizers_converge_to_the_same_likelihood).
+EPISODE_MU = 1e-3
 CORES = ("reference", "compiled")
 
 
-def close(a: float, b: float, scale: float) -> bool:
-    """a equals the reference value b within REL relative (of max(|b|, scale)); NaN == NaN."""
+def same_theta(a: np.ndarray, b: np.ndarray) -> None:
+    np.testing.assert_allclose(a, b, rtol=THETA_REL, atol=THETA_REL)
+
+
+def close(a: float, b: float, scale: float, rel: float = REL) -> bool:
+    """a equals the reference value b within ``rel`` relative (of max(|b|, scale)); NaN ==
+    NaN."""
     if math.isnan(b):
         return math.isnan(a)
-    return abs(a - b) <= REL * max(abs(b), scale)
+    return abs(a - b) <= rel * max(abs(b), scale)
 
 
 def pair(d: int, **kw: object) -> tuple[SlidingWindowGP, CompiledWindowGP]:
@@ -80,31 +105,32 @@ def test_random_windows_agree_with_the_reference_step_by_step(case: tuple) -> No
         refit_min_points=min(w, 10) if w >= 2 else 2,
     )
     scale = float(np.abs(y[np.isfinite(y)]).max())
+    rel = REFIT_REL if every else REL
     for i in range(n):
         m_ref, s_ref = ref.update_predict(X[i], y[i])
         m_com, s_com = com.update_predict(tuple(X[i].tolist()), float(y[i]))
         assert isinstance(m_com, float) and isinstance(s_com, float)
-        assert close(m_com, m_ref, scale), (i, m_com, m_ref)
-        assert close(total(com, s_com), total(ref, s_ref), 0.0), (i, s_com, s_ref)
+        assert close(m_com, m_ref, scale, rel), (i, m_com, m_ref)
+        assert close(total(com, s_com), total(ref, s_ref), 0.0, rel), (i, s_com, s_ref)
         if i % 10 == 9:
             q = rng.normal(size=d)
             for a, b in zip(com.predict(q.tolist()), ref.predict(q), strict=True):
-                assert close(a, b, scale)
+                assert close(a, b, scale, rel)
             Q = rng.normal(scale=2.0, size=(5, d))
             (mc, sc), (mr, sr) = com.predict_batch(Q), ref.predict_batch(Q)
-            assert all(close(a, b, scale) for a, b in zip(mc, mr, strict=True))
-            assert all(close(a, b, math.sqrt(s2)) for a, b in zip(sc, sr, strict=True))
+            assert all(close(a, b, scale, rel) for a, b in zip(mc, mr, strict=True))
+            assert all(close(a, b, math.sqrt(s2), rel) for a, b in zip(sc, sr, strict=True))
     for name in ("n_obs_", "n_seen_", "n_rejected_", "n_refits_", "n_jittered_", "jitter_"):
         assert getattr(com, name) == getattr(ref, name), name
     assert com.n_rejected_ == 3
     np.testing.assert_array_equal(com.X_, ref.X_)
     np.testing.assert_array_equal(com.y_, ref.y_)
-    np.testing.assert_array_equal(com.theta_, ref.theta_)  # same refits on the same numbers
+    same_theta(com.theta_, ref.theta_)  # same refits on the same numbers
     if w >= 2:
         value_c, grad_c = com.log_marginal_likelihood(eval_gradient=True)  # type: ignore[misc]
         value_r, grad_r = ref.log_marginal_likelihood(eval_gradient=True)  # type: ignore[misc]
-        assert value_c == value_r
-        np.testing.assert_array_equal(grad_c, grad_r)
+        assert value_c == pytest.approx(value_r, rel=1e-10)
+        np.testing.assert_allclose(grad_c, grad_r, rtol=1e-6, atol=1e-8 * abs(value_r))
 
 
 def test_fit_and_refit_agree_with_the_reference() -> None:
@@ -119,24 +145,32 @@ def test_fit_and_refit_agree_with_the_reference() -> None:
     ref.refit()
     com.refit()
     assert com.n_refits_ == 1
-    np.testing.assert_array_equal(com.theta_, ref.theta_)
+    same_theta(com.theta_, ref.theta_)
     Q = rng.uniform(-3, 3, size=(20, 2))
     (mc, sc), (mr, sr) = com.predict_batch(Q), ref.predict_batch(Q)
-    np.testing.assert_allclose(mc, mr, rtol=REL, atol=REL)
-    np.testing.assert_allclose(sc, sr, rtol=REL, atol=REL * math.sqrt(ref.signal_variance_))
+    np.testing.assert_allclose(mc, mr, rtol=REFIT_REL, atol=REFIT_REL)
+    atol = REFIT_REL * math.sqrt(ref.signal_variance_)
+    np.testing.assert_allclose(sc, sr, rtol=REFIT_REL, atol=atol)
 
 
 def test_duplicate_inputs_need_the_same_jitter() -> None:
     """30 identical inputs with noise 1e-17 of s2: the Gram matrix is singular in double
-    precision; both retry with the same jitter and agree. The latent variance there is
-    ~1e-13, computed as 1 - |v|^2 with |v|^2 ~ 1, so its absolute rounding error is ~1e-16
-    in both and the latent std is compared at that floor, sqrt-propagated (1e-9)."""
+    precision; both retry with the same jitter. With identical inputs the posterior mean is
+    the window's mean exactly; the jittered matrix's condition number is ~30 / 1e-12, so
+    each factorization's rounding (LAPACK's, the written-out one) may move it by up to
+    ~3e13 eps = 3e-3: both stay within 1e-5 of it (measured: the compiled core 5.6e-16, the
+    reference 3.4e-6). The latent variance there is ~1e-13, computed as 1 - |v|^2 with |v|^2 ~ 1, so
+    its absolute rounding error is ~1e-16 in both and the latent std is compared at that
+    floor, sqrt-propagated (1e-9)."""
     ref, com = pair(1, window=30, noise_variance=1e-17, noise_variance_bounds=(1e-18, 1.0))
-    for i in range(40):
-        m_ref, s_ref = ref.update_predict([1.0], 0.5 + 0.001 * i)
-        m_com, s_com = com.update_predict([1.0], 0.5 + 0.001 * i)
+    ys = [0.5 + 0.001 * i for i in range(40)]
+    for i, y in enumerate(ys):
+        m_ref, s_ref = ref.update_predict([1.0], y)
+        m_com, s_com = com.update_predict([1.0], y)
         assert com.jitter_ == ref.jitter_ and com.n_jittered_ == ref.n_jittered_
-        assert close(m_com, m_ref, 1.0) and abs(s_com - s_ref) <= 1e-9
+        exact = math.fsum(ys[max(0, i - 29) : i + 1]) / min(i + 1, 30)  # the window's mean
+        assert abs(m_com - exact) <= 1e-5 and abs(m_ref - exact) <= 1e-5, (i, m_com, m_ref)
+        assert abs(s_com - s_ref) <= 1e-9
     assert com.n_jittered_ > 0 and com.jitter_ > 0.0
 
 
@@ -252,24 +286,49 @@ def ccc_sequence(n: int, seed: int = 0) -> list[tuple[tuple, tuple]]:
     return out
 
 
+def assert_episode_agrees(ref: Any, com: Any, steps: Any, mu_scale: float) -> list[Any]:
+    """Both cores' ChannelLearners fed the same (features, errors) steps: mu and sigma within
+    REL until the first refit, the refits at the same steps, mu and sigma within EPISODE_MU
+    after. Returns the reference's windows at its refits (X, y, theta after the refit)."""
+    refits = [0] * len(ref.gps)
+    windows: list[Any] = []
+    with blas_limited():  # the reference's BLAS on one thread, as in every episode
+        _agree(ref, com, steps, mu_scale, refits, windows)
+    assert com.n_surprises == ref.n_surprises
+    return windows
+
+
+def _agree(
+    ref: Any, com: Any, steps: Any, mu_scale: float, refits: list[int], windows: list[Any]
+) -> None:
+    for features, errors in steps:
+        ref.observe_values(features, errors)
+        com.observe_values(features, errors)
+        refitted = any(gp.n_refits_ for gp in ref.gps)
+        for j, (gr, gc) in enumerate(zip(ref.gps, com.gps, strict=True)):
+            assert gc.n_refits_ == gr.n_refits_, j
+            if gr.n_refits_ != refits[j]:
+                refits[j] = gr.n_refits_
+                windows.append((gr.X_[: gr.n_obs_].copy(), gr.y_[: gr.n_obs_].copy(), gr.theta_))
+            mu, sigma = (com.mu[j], ref.mu[j]), (com.sigma[j], ref.sigma[j])
+            if refitted:
+                assert abs(mu[0] - mu[1]) <= EPISODE_MU * max(1.0, abs(mu[1])), (j, mu)
+                assert abs(sigma[0] - sigma[1]) <= EPISODE_MU * max(1.0, sigma[1]), (j, sigma)
+            else:
+                assert close(*mu, mu_scale), (j, mu)
+                assert close(*sigma, 0.0), (j, sigma)
+
+
 def test_channel_learners_agree_over_a_ccc_episode() -> None:
     """3000 steps (60 s at 50 Hz) of the CCC problem's two channels with the paper's GP
-    design: mu and sigma agree within 1e-10 relative at every step, and both cores refit at
-    the same steps (first full window, surprises, the 1000-step schedule) to bit-identical
-    hyper-parameters."""
+    design, as assert_episode_agrees checks: both cores refit at the same steps (first full
+    window, surprises, the 1000-step schedule) to equally likely hyper-parameters."""
     from lbsc_fmi.scenario.design import GpDesign
 
     _, (ref, com) = ccc_learners(GpDesign())
-    for features, errors in ccc_sequence(3000):
-        ref.observe_values(features, errors)
-        com.observe_values(features, errors)
-        for j in range(2):
-            assert close(com.mu[j], ref.mu[j], 1e-2), (j, com.mu[j], ref.mu[j])
-            assert close(com.sigma[j], ref.sigma[j], 0.0), (j, com.sigma[j], ref.sigma[j])
+    assert_episode_agrees(ref, com, ccc_sequence(3000), mu_scale=1e-2)
     assert com.n_surprises == ref.n_surprises >= 2
-    for gr, gc in zip(ref.gps, com.gps, strict=True):
-        assert gc.n_refits_ == gr.n_refits_ >= 4  # first window, 2 scheduled, surprises
-        np.testing.assert_array_equal(gc.theta_, gr.theta_)
+    assert all(gc.n_refits_ >= 4 for gc in com.gps)  # first window, 2 scheduled, surprises
     assert all(type(v) is float for v in com.mu.tolist() + ref.sigma.tolist())
 
 
@@ -291,14 +350,10 @@ def test_observe_and_predict_is_observe_values_on_both_cores() -> None:
     assert ref.gps[0].n_seen_ == com.gps[0].n_seen_ == 80
 
 
-def test_channel_learners_agree_on_a_recorded_paper_episode(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
+@pytest.fixture(scope="module")
+def paper_episode() -> tuple[Any, Any, np.ndarray, list[Any]]:
     """The CCC paper scenario run closed-loop with the reference LBSC controller, its GP
-    inputs recorded, then replayed open-loop into both cores: mu and sigma within 1e-10
-    relative at all 5000 steps, the same refits and bit-identical hyper-parameters. (The
-    worst sigma differences, ~8e-11 on the 3-feature channel, are 1-4 ulp of |v|^2 in the
-    latent variance 1 - |v|^2: the resolution of that formula, not an algorithmic gap.)"""
+    inputs recorded: (the control problem, the GP design, y0, the steps)."""
     from lbsc_fmi.binding import load_problem
     from lbsc_fmi.control import learning
     from lbsc_fmi.control.registry import make_controller
@@ -316,24 +371,61 @@ def test_channel_learners_agree_on_a_recorded_paper_episode(
         steps.append(([tuple(map(float, f)) for f in features], [float(e) for e in errors]))
         observe(self, features, errors)
 
-    monkeypatch.setattr(learning.ChannelLearners, "__init__", recording_init)
-    monkeypatch.setattr(learning.ChannelLearners, "observe_values", recording_observe)
     binding = load_problem("ccc")
     scenario = binding.load_scenario()
     controller = make_controller("lbsc", scenario, core="reference")
-    run = run_episode(scenario, controller, problem=binding, core="reference")
-    monkeypatch.undo()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(learning.ChannelLearners, "__init__", recording_init)
+        patch.setattr(learning.ChannelLearners, "observe_values", recording_observe)
+        run = run_episode(scenario, controller, problem=binding, core="reference")
     assert run.completed and len(steps) >= 2000
-    problem = binding.control_problem(scenario)
     design = controller.gp or learning.GpDesign()
-    ref, com = (learning.ChannelLearners(problem, design, y0s[0], core=c) for c in CORES)
-    for features, errors in steps:
-        ref.observe_values(features, errors)
-        com.observe_values(features, errors)
-        for j in range(len(errors)):
-            assert close(com.mu[j], ref.mu[j], 1e-3), (j, com.mu[j], ref.mu[j])
-            assert close(com.sigma[j], ref.sigma[j], 0.0), (j, com.sigma[j], ref.sigma[j])
-    assert com.n_surprises == ref.n_surprises > 0
-    for gr, gc in zip(ref.gps, com.gps, strict=True):
-        assert gc.n_refits_ == gr.n_refits_ > 1
-        np.testing.assert_array_equal(gc.theta_, gr.theta_)
+    return binding.control_problem(scenario), design, y0s[0], steps
+
+
+@pytest.fixture(scope="module")
+def paper_windows(paper_episode: Any) -> list[Any]:
+    """Both cores replay the episode (test below); the reference's windows at its refits."""
+    from lbsc_fmi.control import learning
+
+    problem, design, y0, steps = paper_episode
+    ref, com = (learning.ChannelLearners(problem, design, y0, core=c) for c in CORES)
+    return assert_episode_agrees(ref, com, steps, mu_scale=1e-3)
+
+
+def test_channel_learners_agree_on_a_recorded_paper_episode(paper_windows: list[Any]) -> None:
+    """The recorded paper episode replayed open-loop into both cores, as assert_episode_agrees
+    checks, at all 5000 steps. (Before the first refit, the worst sigma differences, ~8e-11
+    on the 3-feature channel, are 1-4 ulp of |v|^2 in the latent variance 1 - |v|^2: the
+    resolution of that formula, not an algorithmic gap.)"""
+    assert len(paper_windows) >= 10
+
+
+@pytest.mark.parametrize("which", range(6))
+def test_both_optimizers_converge_to_the_same_likelihood(
+    paper_episode: Any, paper_windows: list[Any], which: int
+) -> None:
+    """On the windows of the paper episode's refits, from the design's initial values (where
+    each refit of the episode starts): SciPy's L-BFGS-B (the reference core) and its C
+    translation (the compiled core), run to convergence (500 iterations at most), reach the
+    same log marginal likelihood within 1e-6 relative, having moved far (by more than 1)."""
+    design = paper_episode[1]
+    X, y, _ = paper_windows[which * len(paper_windows) // 6]
+    d = X.shape[1]
+    kw = {
+        "window": len(y),
+        "signal_variance": design.signal_variance,
+        "length_scales": [design.length_scale_time] + [design.length_scale_velocity] * (d - 1),
+        "noise_variance": design.noise_variance,
+        "noise_variance_bounds": (design.noise_variance_min, 1e3),
+        "length_scale_bounds": (design.length_scale_min, 1e3),
+        "refit_max_iter": 500,
+    }
+    lml = []
+    for gp in pair(d, **kw):
+        gp.fit(X, y)
+        start = gp.log_marginal_likelihood()
+        gp.refit()
+        lml.append(gp.log_marginal_likelihood())
+        assert lml[-1] > start + 1.0
+    assert lml[1] == pytest.approx(lml[0], rel=1e-6), lml

@@ -21,6 +21,7 @@ import math
 from collections.abc import Callable
 from fractions import Fraction
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -34,6 +35,7 @@ from lbsc_fmi.bench.qp import benchmark_qp
 from lbsc_fmi.control.qp import PriorityQP, QPResult
 from lbsc_fmi.control.qp.result import _new_result
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.numerics import matmul
 
 M = 1650.0
 G_ACC = 9.81
@@ -362,11 +364,27 @@ _FOUND = [
             ([0.006060606060606061], [29.43]),
         ],
     },
+    # The same, where the flat interval ends at a crossing of g1's constant row with its
+    # other row: F there exceeds the constant by the rounding of that row (an ulp of its
+    # terms), so exact equality missed the interval's other end (found locally by
+    # hypothesis; fixed by comparing F to the rounding of F).
+    {
+        "kind": "paper",
+        "lo": -4855.95,
+        "hi": 4855.95,
+        "H": 3.6730945821854913e-07,
+        "weights": [1e30, 1e20, 1e10],
+        "groups": [
+            ([9.46969696969697e-06], [-0.045984375]),
+            ([0.0, 0.00030303030303030303], [0.1839375, 1.4715]),
+            ([-0.006060606060606061], [29.43]),
+        ],
+    },
 ]
 
 
 #: How many of ``_FOUND`` the golden outputs (tests/data/qp_golden.npz) were captured with.
-_FOUND_AT_CAPTURE = len(_FOUND) - 1
+_FOUND_AT_CAPTURE = len(_FOUND) - 2
 
 
 def _with_found(test: Callable[..., None]) -> Callable[..., None]:
@@ -599,6 +617,7 @@ def test_two_inputs_against_cvxopt() -> None:
     cvxopt = pytest.importorskip("cvxopt")
     options = {"show_progress": False, "abstol": 1e-9, "reltol": 1e-9, "feastol": 1e-9}
     rng = np.random.default_rng(11)
+    discarded: list[str] = []  # both oracles failed: not the project's fault, not counted
     for _ in range(200):
         R = rng.normal(size=(2, 2))
         H = R @ R.T + np.eye(2)
@@ -641,12 +660,33 @@ def test_two_inputs_against_cvxopt() -> None:
             cvxopt.matrix(np.array(h)),
             options=options,
         )
-        assert sol["status"] == "optimal"
-        x = np.array(sol["x"]).ravel()
-        ref_obj = 0.5 * x @ P @ x  # at CVXOPT's (interior-point, approximate) optimum
+        if sol["status"] == "optimal":
+            x = np.array(sol["x"]).ravel()
+        else:  # the oracle failed (seen: "unknown" under another CPU's BLAS), not the solver:
+            x = _second_oracle(P, np.array(Gi), np.array(h))  # ask another one
+            if x is None:
+                discarded.append(sol["status"])
+                continue
+        ref_obj = 0.5 * x @ P @ x  # at the oracle's (interior-point, approximate) optimum
         assert res.objective <= ref_obj * (1 + 1e-8) + 1e-9
         assert res.objective >= ref_obj * (1 - 1e-6) - 1e-9
         assert np.allclose(res.u, x[:2], atol=1e-4)
+    assert len(discarded) <= 4, f"both oracles failed on {len(discarded)} of 200: {discarded}"
+
+
+def _second_oracle(P: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
+    """min 1/2 x'Px s.t. Gx <= h by SciPy's SLSQP (tight tolerances), None if it fails."""
+    from scipy.optimize import minimize
+
+    res = minimize(
+        lambda x: 0.5 * x @ P @ x,
+        np.zeros(P.shape[0]),
+        jac=lambda x: P @ x,
+        constraints=[{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G}],
+        method="SLSQP",
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
+    return np.asarray(res.x) if res.success and np.all(G @ res.x <= h + 1e-9) else None
 
 
 def test_two_inputs_strict_priority() -> None:
@@ -902,7 +942,7 @@ def golden_cases() -> list[tuple[dict, list, dict]]:
     for i in range(80):  # m = 2, 3
         m = 2 if i < 60 else 3
         R = rng.normal(size=(m, m))
-        H = R @ R.T + np.eye(m)
+        H = matmul(R, R.T) + np.eye(m)  # not R @ R.T: BLAS rounds per CPU, the inputs would too
         lo, hi = -rng.uniform(1.0, 5.0, size=m), rng.uniform(1.0, 5.0, size=m)
         if i % 4 == 1:
             lo, hi = lo + 3.0, hi + 3.0
@@ -972,19 +1012,63 @@ def golden_results(core: str = "reference") -> dict[str, np.ndarray]:
     return {k: np.array(v, dtype=str if k == "status" else None) for k, v in out.items()}
 
 
+#: quadprog's outputs (m >= 2, scalar_exact False) against the golden file: NumPy builds its
+#: matrices with BLAS, whose kernels round differently per CPU (measured: 4.3e-15 relative
+#: at most between OpenBLAS Haswell and Prescott); the closed form is scalar arithmetic and
+#: deterministic functions (lbsc_fmi.numerics): the same bits on every CPU.
+GOLDEN_QUADPROG_REL = 1e-12
+
+
+def golden_mismatches(got: dict[str, np.ndarray], want: Any) -> list[str]:
+    """What differs between ``got`` and the golden outputs: bit for bit where a case is
+    solved in closed form, u and the slacks within GOLDEN_QUADPROG_REL of max(|value|, 1)
+    where quadprog solves it (not its objective there: slack weights up to 1e30 times
+    rounding-level slacks of 1e-16 move it by 1e-2), the statuses, level and solve counts
+    and the fast-path flag exactly."""
+    found = []
+    exact_case = np.array(
+        [kw.get("scalar_exact", True) and np.size(kw["u_min"]) == 1 for kw, _, _ in golden_cases()]
+    )
+    for key, lengths in (("u", got["u_len"]), ("slacks", got["slacks_len"]), ("objective", None)):
+        per = np.ones(len(exact_case), dtype=int) if lengths is None else lengths.astype(int)
+        exact = np.repeat(exact_case, per)
+        v, w = got[key], want[key]
+        same_bits = v.view(np.uint64) == w.view(np.uint64)
+        both_nan = np.isnan(v) & np.isnan(w)
+        with np.errstate(invalid="ignore"):
+            near = np.abs(v - w) <= GOLDEN_QUADPROG_REL * np.maximum(np.abs(w), 1.0)
+        ok = same_bits | (~exact & (near | both_nan | (key == "objective")))
+        if not ok.all():
+            bad = np.flatnonzero(~ok)[:5]
+            found.append(f"{key}[{bad.tolist()}]: {v[bad].tolist()} != {w[bad].tolist()}")
+    for key in ("u_len", "slacks_len", "status", *_RESULT_FIELDS[1:]):
+        if not np.array_equal(got[key], want[key]):
+            found.append(f"{key} differs")
+    return found
+
+
 @CORES
-def test_bit_identical_to_golden_outputs(core: str) -> None:
-    """u, slacks and the rest of every result are bit for bit those the solver gave before it
-    was restructured (tests/data/capture_qp_golden.py wrote them, at commit 02b757d), on
-    both cores."""
+def test_golden_outputs_are_unchanged(core: str) -> None:
+    """u, slacks and the rest of every result are those the solver gave before it was
+    restructured (tests/data/capture_qp_golden.py wrote them, at commit 02b757d), on both
+    cores: bit for bit in closed form, to rounding where quadprog solves (golden_mismatches)."""
     want = np.load(GOLDEN)
     got = golden_results(core)
     assert set(got) == set(want.files)
     assert len(got["status"]) >= 200
     for k, v in got.items():
         assert v.dtype == want[k].dtype and v.shape == want[k].shape, k
-        if v.dtype.kind == "f":
-            bad = np.flatnonzero(v.view(np.uint64) != want[k].view(np.uint64))
-            assert bad.size == 0, (k, bad[:10], v[bad[:10]], want[k][bad[:10]])
-        else:
-            assert np.array_equal(v, want[k]), k
+    assert golden_mismatches(got, want) == []
+
+
+def test_the_golden_comparison_catches_a_real_change(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A change of one line, the input cost scaled by 1 + 1e-9 in every problem, is caught
+    in closed form and where quadprog solves."""
+    original = PriorityQP.__init__
+
+    def scaled(self, groups, H, *args, **kw):  # type: ignore[no-untyped-def]
+        original(self, groups, np.asarray(H, dtype=float) * (1 + 1e-9), *args, **kw)
+
+    monkeypatch.setattr(PriorityQP, "__init__", scaled)
+    found = golden_mismatches(golden_results("reference"), np.load(GOLDEN))
+    assert any(f.startswith("u[") for f in found) and any(f.startswith("objective[") for f in found)

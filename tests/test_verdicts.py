@@ -3,6 +3,7 @@ JUnit kinds, and `verify`'s progress lines when stderr is a file."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -20,7 +21,7 @@ from lbsc_fmi.report.summary import campaign_summary, exit_code, overall_verdict
 from lbsc_fmi.verification.catalogue import catalogue_from_dict, load_catalogue
 from lbsc_fmi.verification.dispatch import phases
 from lbsc_fmi.verification.progress import Progress
-from lbsc_fmi.verification.results import CampaignReport, ScenarioOutcome
+from lbsc_fmi.verification.results import CampaignReport, Gate, ScenarioOutcome
 from lbsc_fmi.verification.verdicts import requirement_results
 
 CCC = binding()
@@ -67,8 +68,14 @@ def _report(n: int, saf_fail: int = 0, mode: str = "statistical", **targets: flo
     )
 
 
-def _junit(report: CampaignReport, accept: bool = False) -> dict[str, tuple[str, str]]:
-    suite = ET.fromstring(junit_xml(report, accept_inconclusive=accept).encode())
+def _gated(report: CampaignReport, accept: bool = False, strict: bool = False) -> CampaignReport:
+    return dataclasses.replace(report, gate=Gate(accept_inconclusive=accept, fail_on_violation=strict))
+
+
+def _junit(
+    report: CampaignReport, accept: bool = False, strict: bool = False
+) -> dict[str, tuple[str, str]]:
+    suite = ET.fromstring(junit_xml(_gated(report, accept, strict)).encode())
     out = {}
     for case in suite.iter("testcase"):
         rid = case.get("name", "").split(":")[0]
@@ -84,7 +91,7 @@ def test_a_two_scenario_campaign_passes_nothing():
     assert verdicts == {"SAF-H1": "INCONCLUSIVE", "INP-BOUNDS": "INCONCLUSIVE", "GP-COV": "N/A"}
     inp = next(r for r in report.requirements if r.id == "INP-BOUNDS")
     assert inp.zero_tolerance and inp.more_to_pass == 183 - 2 and "181 more" in inp.evidence
-    assert exit_code(report) == 3 and exit_code(report, accept_inconclusive=True) == 0
+    assert exit_code(report) == 3 and exit_code(_gated(report, accept=True)) == 0
 
 
 def test_na_is_shown_skipped_and_left_out_of_the_overall_verdict():
@@ -108,18 +115,42 @@ def test_inconclusive_exits_3_and_is_a_junit_failure_unless_accepted():
     assert kind == "failure" and "133 more violation-free" in message
     kind, message = _junit(report, accept=True)["SAF-H1"]
     assert kind == "skipped" and message.startswith("INCONCLUSIVE (accepted):")
-    assert exit_code(report, accept_inconclusive=True) == 0
+    assert exit_code(_gated(report, accept=True)) == 0
 
 
-def test_any_in_envelope_violation_exits_1_whatever_the_statistical_verdict():
+def test_the_exit_code_follows_the_verdicts_and_violations_within_a_target_are_listed():
+    """3 violations in 285 against a 2 % target: INCONCLUSIVE, so exit 3 (0 accepted), not 1;
+    listed at the top of verdict_line, in summary.json and in the JUnit case's system-out.
+    --fail-on-violation makes them exit 1 and a JUnit failure. A PASS with violations (the
+    certification campaign's STB-CLF: 40 in 3889 against 2 %) exits 0 and still lists them."""
     report = _report(285, saf_fail=3, SAF_H1=0.02)  # [0.2 %, 3.0 %] contains 2 %: INCONCLUSIVE
     saf = next(r for r in report.requirements if r.id == "SAF-H1")
     assert saf.verdict == "INCONCLUSIVE" and saf.more_to_pass and saf.more_to_pass > 0
-    assert exit_code(report) == 1 and exit_code(report, accept_inconclusive=True) == 1
-    assert verdict_line(report).startswith("In-envelope violations found: SAF-H1 3 of 285")
-    assert campaign_summary(report)["in_envelope_violations"] == [
-        {"requirement": "SAF-H1", "violations": 3, "n": 285}
-    ]
+    assert exit_code(report) == 3 and exit_code(_gated(report, accept=True)) == 0
+    assert exit_code(_gated(report, strict=True)) == 1
+    assert exit_code(_gated(report, accept=True, strict=True)) == 1
+    assert verdict_line(report).startswith(
+        "In-envelope violations found: SAF-H1 3 of 285 (INCONCLUSIVE, within its target 0.02)"
+    )
+    summary = campaign_summary(report)
+    assert summary["in_envelope_violations"] == [
+        {"requirement": "SAF-H1", "violations": 3, "n": 285, "verdict": "INCONCLUSIVE",
+         "target": 0.02, "zero_tolerance": False}
+    ]  # fmt: skip
+    assert summary["exit_code"] == 3 and summary["gate"]["fail_on_violation"] is False
+    assert campaign_summary(_gated(report, strict=True))["exit_code"] == 1
+    assert _junit(report)["SAF-H1"][0] == "failure"  # INCONCLUSIVE, not accepted
+    assert _junit(report, accept=True)["SAF-H1"][0] == "skipped"
+    kind, message = _junit(report, accept=True, strict=True)["SAF-H1"]
+    assert kind == "failure" and "--fail-on-violation" in message
+    passing = _report(3889, saf_fail=40, SAF_H1=0.02)
+    assert next(r for r in passing.requirements if r.id == "SAF-H1").verdict == "PASS"
+    assert exit_code(passing) == 0 and exit_code(_gated(passing, strict=True)) == 1
+    suite = ET.fromstring(junit_xml(passing).encode())
+    case = next(c for c in suite.iter("testcase") if c.get("name", "").startswith("SAF-H1"))
+    assert case.find("failure") is None and "40 in-envelope violation(s)" in case.findtext(
+        "system-out", ""
+    )
 
 
 def test_the_catalogues_safety_target_needs_the_certification_campaign():

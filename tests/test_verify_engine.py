@@ -168,6 +168,18 @@ def test_an_fmpy_campaign_equals_the_native_master_emulating_fmpy(tmp_path):
             if r.id not in TIMING:
                 expected = margin(r, run.trajectory, scenario, ACC)
                 assert _same(o["margins"][r.id], expected), (r.id, o["margins"][r.id], expected)
+    # the same campaign on the native master emulating FMPy (verify --engine-emulation)
+    emulated = tmp_path / "emulated"
+    argv[argv.index("--engine") : argv.index("--engine") + 2] = ["--engine-emulation", "fmpy-ssp"]
+    argv[-1] = str(emulated)
+    assert main(argv) in (0, 1, 3)
+    summary = json.loads((emulated / "summary.json").read_text())
+    assert summary["engine"] == "native" and summary["engine_emulation"] == "fmpy-ssp"
+    by_key = {o["key"]: o for o in _outcomes(emulated)}
+    for o in outcomes:
+        for rid, m in o["margins"].items():
+            if rid not in TIMING:
+                assert _same(by_key[o["key"]]["margins"][rid], m), rid
 
 
 def _same(a: float | None, b: float | None) -> bool:
@@ -289,7 +301,7 @@ def test_the_engine_runs_every_episode_of_a_scenario(monkeypatch):
     trace(outcome, CATALOGUE, "worst case", ACC, engine="libcosim")
     assert calls == ["libcosim"]
     calls.clear()
-    evaluate(scenario, "cbf-clf-qp", CATALOGUE, problem=ACC, engine="libcosim", emulated=True)
+    evaluate(scenario, "cbf-clf-qp", CATALOGUE, problem=ACC, emulation="libcosim")
     assert calls == []  # the native master emulating it
     with pytest.raises(ConfigError, match="coupling: engine 'libcosim' steps all FMUs"):
         evaluate(scenario.replace(coupling="gauss-seidel"), "lbsc", CATALOGUE, engine="libcosim")

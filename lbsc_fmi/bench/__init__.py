@@ -25,8 +25,6 @@ def _median_time(fn: Callable[[], Any], repeats: int) -> float:
 def _episode(
     slave: Any, u_port: Any, y_port: Any, params: dict[str, float], inputs: Any, h: float
 ) -> None:
-    if slave.initialized:
-        slave.reset()
     slave.initialize(params)
     values = u_port.values
     for row in inputs:

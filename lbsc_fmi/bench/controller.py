@@ -20,7 +20,8 @@ import warnings
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
+
+from lbsc_fmi._blas import blas_limited
 
 __all__ = ["bench_controller", "paper_recipe_step_times"]
 
@@ -171,7 +172,7 @@ def bench_controller(
             figures[key] = statistics.median(ratios)
             figures[f"{key}_range"] = _range(ratios, "{:.2f}")
     if recipe and result is not None:
-        with threadpool_limits(limits=1, user_api="blas"):
+        with blas_limited():
             recipe_times = paper_recipe_step_times(result.trajectory, scenario, binding)
         recipe_us = statistics.median(recipe_times) * 1e6
         figures["paper_recipe_step_us_median"] = recipe_us

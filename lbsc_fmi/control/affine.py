@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.control.constraints import AffineModel, Barrier, ControlLyapunovFunction
 from lbsc_fmi.control.problem import ErrorModel
+from lbsc_fmi.numerics import matmul, matvec
 
 if TYPE_CHECKING:
     from lbsc_fmi.control.kernel import StepKernel
@@ -118,8 +119,8 @@ class ControlAffineProblem:
         of the batch f and g (array-polymorphic by this class's contract)."""
         X = self.state(Y)
         G = np.broadcast_to(self.g(X), (len(X), X.shape[1], U.shape[1]))
-        residual = self.measured_derivative_batch(Y) - self.f(X) - np.einsum("nij,nj->ni", G, U)
-        errors: FloatArray = residual @ self.error_map.T
+        residual = self.measured_derivative_batch(Y) - self.f(X) - matvec(G, U[:, None, :])
+        errors: FloatArray = matmul(residual, self.error_map.T)
         return errors
 
     def step_kernel(

@@ -29,6 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.numerics import dot, matvec, vecmat
 
 __all__ = [
     "AffineModel",
@@ -87,7 +88,7 @@ class AffineModel:
         """``sum_i |coef . D_i| w_max_i``: how far the disturbances can move ``coef . x'``."""
         if self.D is None or self.w_max is None:
             return 0.0
-        return float(np.abs(coef @ self.D) @ self.w_max)
+        return dot(np.abs(vecmat(coef, self.D)), self.w_max)
 
 
 @dataclass(frozen=True)
@@ -159,9 +160,7 @@ class Barrier:
         self.alpha2 = float(alpha2)
         self.hessian = hessian
 
-    def row(
-        self, x: FloatArray, model: AffineModel, bound: ErrorBound, margin: float = 0.0
-    ) -> Row:
+    def row(self, x: FloatArray, model: AffineModel, bound: ErrorBound, margin: float = 0.0) -> Row:
         """The robust barrier row; ``margin`` (in h's unit) shrinks the safe set to
         ``h >= margin`` (what measurement age can hide); ``value`` is h itself."""
         value = float(self.h(x))
@@ -169,7 +168,7 @@ class Barrier:
         grad = self.gradient(x)
         m = model.m
         if self.relative_degree == 1:
-            terms = (grad @ model.fgB).tolist()
+            terms = vecmat(grad, model.fgB).tolist()
             extra = self.alpha1 * h
             spread = model.disturbance_spread(grad)
         else:
@@ -177,11 +176,11 @@ class Barrier:
                 raise ConfigError(
                     f"barrier {self.name!r}: relative degree 2 needs the model's f_jacobian"
                 )
-            lf_h = float(grad @ model.f)
-            grad_lf_h = grad @ model.f_jacobian  # = J_f^T grad h
+            lf_h = dot(grad, model.f)
+            grad_lf_h = vecmat(grad, model.f_jacobian)  # = J_f^T grad h
             if self.hessian is not None:
-                grad_lf_h = grad_lf_h + self.hessian(x) @ model.f
-            terms = (grad_lf_h @ model.fgB).tolist()
+                grad_lf_h = grad_lf_h + matvec(self.hessian(x), model.f)
+            terms = vecmat(grad_lf_h, model.fgB).tolist()
             extra = self.alpha1 * lf_h + self.alpha2 * (lf_h + self.alpha1 * h)
             spread = model.disturbance_spread(grad_lf_h)
         # -(drift + lg u + worst case of coef . d + extra) <= slack
@@ -193,13 +192,13 @@ class Barrier:
         h = self.h(x)
         if self.relative_degree == 1:
             return float(h)
-        return float(self.gradient(x) @ model.f) + self.alpha1 * float(h)
+        return dot(self.gradient(x), model.f) + self.alpha1 * float(h)
 
     def check_relative_degree(self, x: FloatArray, model: AffineModel, tol: float = 1e-12) -> None:
         if self.relative_degree == 1:
             return
         grad = self.gradient(x)
-        leak = float(np.max(np.abs((grad @ model.fgB)[1:]), initial=0.0))
+        leak = float(np.max(np.abs(vecmat(grad, model.fgB)[1:]), initial=0.0))
         if leak > tol * max(1.0, float(np.max(np.abs(grad)))):
             raise ConfigError(
                 f"barrier {self.name!r}: declared relative degree 2 but grad h . g or grad h . B "
@@ -227,7 +226,7 @@ class ControlLyapunovFunction:
         ``|L_sigma V|`` term within that width of 0 (see :meth:`ErrorBound.worst`)."""
         V = float(self.V(x))
         grad = self.gradient(x)
-        terms = (grad @ model.fgB).tolist()
+        terms = vecmat(grad, model.fgB).tolist()
         m = model.m
         b = terms[0] + bound.worst(terms[1 + m :], 1.0, smoothing) + model.disturbance_spread(grad)
         b += self.rate * V

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.control.constraints import AffineModel, Barrier, ControlLyapunovFunction
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.numerics import matvec
 
 __all__ = ["ControlProblem", "ErrorModel", "model_error", "model_errors"]
 
@@ -80,7 +81,8 @@ def model_error(
     problem: ControlProblem, model: AffineModel, y: FloatArray, u: FloatArray
 ) -> FloatArray:
     """The model error per learned channel: ``B^+ (x'_measured - f - g u)``."""
-    error: FloatArray = problem.error_map @ (problem.measured_derivative(y) - model.f - model.g @ u)
+    residual = problem.measured_derivative(y) - model.f - matvec(model.g, u)
+    error: FloatArray = matvec(problem.error_map, residual)
     return error
 
 

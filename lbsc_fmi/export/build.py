@@ -181,6 +181,7 @@ def _installed_package(package: str) -> Iterator[None]:
     """The installed PythonFMU package in ``sys.modules`` while building. A PythonFMU FMU
     loaded in this process (fmpy, libcosim) puts its own copy of the package first on
     ``sys.path``; that copy has no binaries, so building with it gives an FMU without one."""
+
     def ours(name: str) -> bool:
         return name == package or name.startswith(package + ".")
 

@@ -163,7 +163,8 @@ that Python's environment. The environment it was exported from:</p>
 tool in an environment where <code>pip install lbsc-fmi[export]</code> was done.</li>
 <li><b>From a C/C++ master</b> (libcosim's <code>cosim</code> CLI, a commercial tool): load
 libpython globally before the FMU, e.g. <code>LD_PRELOAD=&lt;LIBDIR&gt;/libpython{
-        needs['python']}.so.1.0</code> on Linux (otherwise the FMU's binary does not load:
+        needs["python"]
+    }.so.1.0</code> on Linux (otherwise the FMU's binary does not load:
 undefined symbols), set <code>PYTHONHOME</code> to that Python's <code>sys.base_prefix</code>
 and <code>PYTHONPATH</code> to the environment's site-packages. When the binary is unloaded at
 the master's exit, the interpreter is finalized, which can crash in SciPy's extension modules

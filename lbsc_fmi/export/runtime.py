@@ -32,8 +32,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from threadpoolctl import threadpool_limits
 
+from lbsc_fmi._blas import one_blas_thread
 from lbsc_fmi.control.base import Decision
 from lbsc_fmi.errors import ConfigError, LbscError
 from lbsc_fmi.export.config import (
@@ -74,14 +74,12 @@ class ControllerRuntime:
         ref = self.config.problem
         if ref.startswith("file:"):
             ref = str(self.resources / ref.removeprefix("file:"))
-        # one BLAS thread, as in the native master: the matrices are tiny, and threaded BLAS
-        # reduces in a different order, so the FMU would not reproduce the native run
-        threadpool_limits(limits=1, user_api="blas")
+        # one BLAS thread, as in the native master (lbsc_fmi._blas: every BLAS library of
+        # the host process, whatever it imported first)
+        one_blas_thread()
         self.binding = load_problem(ref)
         self.base_scenario = self.binding.scenario_from_dict(self.config.scenario, "export")
-        self.parameters: tuple[DesignParameter, ...] = design_parameters(
-            self.base_scenario.design
-        )
+        self.parameters: tuple[DesignParameter, ...] = design_parameters(self.base_scenario.design)
         self.design_values: dict[str, Any] = {p.name: p.value for p in self.parameters}
         self.jacobi = self.base_scenario.coupling == "jacobi"
         self.y = np.array(self.config.initial_outputs, dtype=float)

@@ -313,5 +313,3 @@ def used_units(
                     f"unit {k.unit!r} is defined differently in the FMU of {c.name!r}"
                 )
     return units
-
-

@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from threadpoolctl import threadpool_limits
 
+from lbsc_fmi._blas import blas_limited
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem, plant_fmu
 from lbsc_fmi.control.base import Controller, Decision
@@ -96,9 +96,7 @@ def initial_outputs(
     if slave is None:
         with plant_session(problem=binding) as own:
             return initial_outputs(binding, scenario, own)
-    if slave.initialized:
-        slave.reset()
-    slave.initialize(binding.start_values(scenario))
+    slave.initialize(binding.start_values(scenario))  # from a clean instance, whatever came before
     exo = binding.exogenous_inputs(scenario)
     if exo.names:
         port = slave.inputs(exo.names)
@@ -170,8 +168,6 @@ def run_episode(
 
     status, reason, failed = COMPLETED, None, None
     start_wall = _time.perf_counter()
-    if slave.initialized:
-        slave.reset()
     slave.initialize(binding.start_values(scenario))
     exo_port = slave.inputs(binding.exogenous_names)
     u_port = slave.inputs(binding.input_names)
@@ -185,7 +181,7 @@ def run_episode(
     k = 0
     # Single-threaded BLAS: the controller's matrices are tiny, and BLAS worker threads stall
     # (hundreds of ms) whenever the other cores are busy, e.g. with parallel campaign workers.
-    blas = threadpool_limits(limits=1, user_api="blas")
+    blas = blas_limited()
     # No cyclic garbage collection inside the loop: a full collection in a long-lived worker
     # process can take tens of milliseconds, i.e. a missed real-time deadline. The loop makes
     # no reference cycles; what it frees goes by reference counting. (No forced collection

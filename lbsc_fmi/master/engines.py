@@ -211,9 +211,7 @@ def _run_libcosim(binding: ProblemBinding, scenario: Any, ssp: Path) -> EngineOb
     )
 
 
-def _run_fmpy(
-    binding: ProblemBinding, scenario: Any, ssp: Path, plant: Path
-) -> EngineObservation:
+def _run_fmpy(binding: ProblemBinding, scenario: Any, ssp: Path, plant: Path) -> EngineObservation:
     from fmpy.ssp.simulation import simulate_ssp
 
     from lbsc_fmi.export.controller import controller_interface

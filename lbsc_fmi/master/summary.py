@@ -74,6 +74,8 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> dict[
         "controller": result.controller,
         "coupling": result.coupling,
         "zero_first_inputs": result.zero_first_inputs,
+        "clock": result.clock,
+        "engine": result.engine,
         "status": result.status,
         "reason": result.reason,
         "failed_step": result.failed_step,

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 from lbsc_fmi.errors import (
     ConfigError,
     FmuError,
+    FmuFileError,
     FmuStepError,
     FmuVariableError,
     NonFiniteOutputError,
@@ -102,6 +103,11 @@ class FmuSlave:
     time and leaves initialization mode; :meth:`step` advances one communication step;
     :meth:`reset` returns to the instantiated state; :meth:`close` terminates, frees the
     instance and deletes the unpacked files (also on errors, also when garbage collected).
+
+    One run never changes the next: :meth:`initialize` starts from a clean instance whatever
+    the previous run left (reset after a completed or stopped run; a new instance after any
+    FMI call failed, since an FMU that returned Error may be stuck in initialization mode or
+    worse), and the log that error messages quote holds this run's messages only.
     """
 
     def __init__(
@@ -113,12 +119,18 @@ class FmuSlave:
         self._step_size = 0.0
         self._n_steps = 0
         self._initialized = False
+        self._used = False  # an initialization was begun since the instance was made or reset
+        self._broken = False  # an FMI call failed: the next initialize makes a new instance
+        self._instance_name = instance_name
         self._log = LogBuffer(maxlen=log_capacity)
         self._unzipdir = tempfile.mkdtemp(prefix="lbsc-fmi-")
         self._finalizer = weakref.finalize(self, shutil.rmtree, self._unzipdir, True)
         self._fmu: Any = None
         try:
-            fmpy.extract(str(self.file.path), self._unzipdir)
+            try:
+                fmpy.extract(str(self.file.path), self._unzipdir)
+            except Exception as exc:  # fmpy raises plain Exceptions (and zipfile's errors)
+                raise FmuFileError(f"{self.file.path}: cannot unpack the FMU: {exc}") from None
             self._instantiate(instance_name)
         except BaseException:
             self.close()
@@ -169,7 +181,14 @@ class FmuSlave:
     def initialize(
         self, parameters: Mapping[str, float] | None = None, *, start_time: float = 0.0
     ) -> None:
-        """Set parameters (by name), enter and exit initialization mode at ``start_time``."""
+        """Set parameters (by name), enter and exit initialization mode at ``start_time``,
+        from a clean instance (see the class docstring)."""
+        self._log.clear()
+        if self._broken:
+            self._renew()
+        elif self._used:
+            self.reset()
+        self._used = True
         if parameters:
             port = self.port(list(parameters), causality=("parameter", "input"))
             port.values[:] = list(parameters.values())
@@ -224,10 +243,24 @@ class FmuSlave:
         return self._initialized
 
     def reset(self) -> None:
-        """Back to the instantiated state: start values apply again; call initialize next."""
+        """Back to the instantiated state: start values apply again; call initialize next.
+        An instance whose last FMI call failed is replaced by a new one instead."""
+        if self._broken:
+            self._renew()
+            return
         self._check(self._fmu.reset, "reset")
-        self._initialized = False
+        self._initialized = self._used = False
         self.time = 0.0
+
+    def _renew(self) -> None:
+        """Free the instance (and unload its library) and instantiate the FMU again."""
+        fmu, self._fmu = self._fmu, None
+        if fmu is not None and getattr(fmu, "component", None):
+            with contextlib.suppress(Exception):
+                fmu.freeInstance()
+        self._initialized = self._used = self._broken = False
+        self.time = 0.0
+        self._instantiate(self._instance_name)
 
     def close(self) -> None:
         """Terminate (if initialized), free the instance, delete the unpacked files. Idempotent."""
@@ -363,11 +396,13 @@ class FmuSlave:
         except Exception as exc:  # fmpy raises plain Exception when instantiation returns NULL
             if isinstance(exc, FmuStepError | FmuVariableError | NonFiniteOutputError):
                 raise
+            self._broken = True
             raise FmuStepError(
                 f"{self.file.path.name}: {what} failed: {exc}{self._log_tail()}"
             ) from None
 
     def _call_error(self, exc: FMICallException, what: str) -> FmuStepError:
+        self._broken = True  # every failed FMI call comes through here (fast_io's too)
         return FmuStepError(
             f"{self.file.path.name}: {exc.function} returned {status_label(exc.status)} "
             f"({what}){self._log_tail()}"

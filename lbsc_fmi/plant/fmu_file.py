@@ -40,6 +40,13 @@ class FmuFile:
         return {v.name: v for v in self.model_description.modelVariables}
 
 
+def _unsafe_member(name: str) -> bool:
+    """An absolute path, a drive letter or a ``..`` component: unpacking it would write
+    outside the directory the FMU is unpacked into."""
+    parts = name.replace("\\", "/").split("/")
+    return name.startswith(("/", "\\")) or (len(name) > 1 and name[1] == ":") or ".." in parts
+
+
 def open_fmu(path: str | Path) -> FmuFile:
     """Check that ``path`` is a co-simulation FMU fmpy can run here; FmuFileError says why not."""
     path = Path(path)
@@ -49,6 +56,12 @@ def open_fmu(path: str | Path) -> FmuFile:
         raise FmuFileError(f"{path}: not a zip archive, so not an FMU")
     with zipfile.ZipFile(path) as archive:
         names = set(archive.namelist())
+        unsafe = sorted(n for n in names if _unsafe_member(n))
+        if unsafe:
+            raise FmuFileError(
+                f"{path}: refused: the archive has member(s) that would be unpacked outside its "
+                f"directory: {', '.join(map(repr, unsafe[:5]))}"
+            )
         if "modelDescription.xml" not in names:
             raise FmuFileError(f"{path}: not an FMU: no modelDescription.xml at the archive's root")
         try:
@@ -57,6 +70,8 @@ def open_fmu(path: str | Path) -> FmuFile:
             raise FmuFileError(
                 f"{path}: modelDescription.xml is broken: not well-formed XML ({exc})"
             ) from exc
+        except (zipfile.BadZipFile, zipfile.LargeZipFile, EOFError, OSError) as exc:
+            raise FmuFileError(f"{path}: a broken zip archive: {exc}") from None
         version = root.get("fmiVersion")
         if version not in _SUPPORTED:
             raise FmuFileError(

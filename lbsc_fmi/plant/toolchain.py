@@ -35,7 +35,18 @@ __all__ = [
 
 #: Bumped when the way an FMU is assembled changes (part of the cache key, not of the token).
 _LAYOUT_VERSION = "2"
-CFLAGS = ("-std=c99", "-O2", "-shared", "-fPIC", "-fvisibility=hidden", "-Wall", "-Wextra")
+# -ffp-contract=off: no FMA contraction on any target, so the plant computes the same bits on
+# every CPU (README, "Reproducibility")
+CFLAGS = (
+    "-std=c99",
+    "-O2",
+    "-ffp-contract=off",
+    "-shared",
+    "-fPIC",
+    "-fvisibility=hidden",
+    "-Wall",
+    "-Wextra",
+)
 LDFLAGS = ("-lm",)
 _COMPILE_TIMEOUT_S = 300.0
 

@@ -20,7 +20,7 @@ from lbsc_fmi.report.figures import (
 )
 from lbsc_fmi.report.paper import mae_label
 from lbsc_fmi.report.safety import safety_figures
-from lbsc_fmi.report.summary import overall_verdict, verdict_line
+from lbsc_fmi.report.summary import exit_code, overall_verdict, verdict_line
 from lbsc_fmi.verification.results import (
     CampaignReport,
     RequirementResult,
@@ -192,6 +192,8 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
         "report": report,
         "verdict": overall_verdict(report.requirements),
         "verdict_line": verdict_line(report),
+        "exit_code": exit_code(report),
+        "requirement_by_id": reqs,
         "counts": report.counts(),
         "traced": traced,
         "scenario_rows": rows,

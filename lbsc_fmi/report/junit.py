@@ -1,6 +1,9 @@
-"""JUnit XML for CI: one test case per requirement. FAIL is a <failure>; INCONCLUSIVE and
-NO COUNTEREXAMPLE are a <failure> too (with why), or <skipped> with it when accepted
-(``--accept-inconclusive``); N/A is <skipped> with the reason; PASS passes."""
+"""JUnit XML for CI: one test case per requirement, read as the exit code reads the verdicts
+(the report's :class:`~lbsc_fmi.verification.results.Gate`). FAIL is a <failure>;
+INCONCLUSIVE and NO COUNTEREXAMPLE are a <failure> too (with why), or <skipped> with it when
+accepted (``--accept-inconclusive``); N/A is <skipped> with the reason; PASS passes. In-envelope
+violations within a requirement's target are listed in its case's <system-out> (and are a
+<failure> with ``--fail-on-violation``)."""
 
 from __future__ import annotations
 
@@ -8,7 +11,7 @@ import xml.etree.ElementTree as ET
 
 from lbsc_fmi.report._text import clean_text
 from lbsc_fmi.report.ticks import format_number
-from lbsc_fmi.verification.results import CampaignReport, RequirementResult
+from lbsc_fmi.verification.results import CampaignReport, Gate, RequirementResult
 
 __all__ = ["junit_xml"]
 
@@ -47,19 +50,21 @@ def _details(report: CampaignReport, req: RequirementResult) -> str:
 _OPEN = ("INCONCLUSIVE", "NO COUNTEREXAMPLE")
 
 
-def _kind(req: RequirementResult, accept_inconclusive: bool) -> str:
+def _kind(req: RequirementResult, gate: Gate) -> str:
     """The JUnit kind of one requirement's test case: failure, skipped or passed."""
-    if req.verdict == "FAIL" or (req.verdict in _OPEN and not accept_inconclusive):
+    if req.verdict == "FAIL" or (req.verdict in _OPEN and not gate.accept_inconclusive):
+        return "failure"
+    if gate.fail_on_violation and req.violations:
         return "failure"
     if req.verdict == "N/A" or req.verdict in _OPEN:
         return "skipped"
     return "passed"
 
 
-def junit_xml(report: CampaignReport, accept_inconclusive: bool = False) -> str:
+def junit_xml(report: CampaignReport) -> str:
     """The campaign's requirements as one ``<testsuite>`` (UTF-8 XML text)."""
     reqs = report.requirements
-    kinds = [_kind(r, accept_inconclusive) for r in reqs]
+    kinds = [_kind(r, report.gate) for r in reqs]
     suite = ET.Element(
         "testsuite",
         {
@@ -87,13 +92,22 @@ def junit_xml(report: CampaignReport, accept_inconclusive: bool = False) -> str:
             {"classname": "requirements", "name": clean_text(f"{req.id}: {req.title}")},
         )
         if kind == "failure":
+            why = req.evidence
+            if req.verdict != "FAIL" and req.violations and report.gate.fail_on_violation:
+                why = f"{req.violations} in-envelope violation(s) (--fail-on-violation). {why}"
             failure = ET.SubElement(
-                case, "failure", {"message": clean_text(req.evidence), "type": req.verdict}
+                case, "failure", {"message": clean_text(why), "type": req.verdict}
             )
             failure.text = _details(report, req)
         elif kind == "skipped":
             accepted = " (accepted)" if req.verdict in _OPEN else ""
             message = clean_text(f"{req.verdict}{accepted}: {req.evidence}")
             ET.SubElement(case, "skipped", {"message": message})
+        if kind != "failure" and req.violations:  # within the target: listed, not failed
+            out = ET.SubElement(case, "system-out")
+            out.text = clean_text(
+                f"{req.violations} in-envelope violation(s) of n = {req.n}, within the target "
+                f"({req.verdict}).\n\n" + _details(report, req)
+            )
     ET.indent(suite)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(suite, "unicode") + "\n"

@@ -21,15 +21,17 @@ __all__ = [
     "exit_code",
     "overall_verdict",
     "verdict_line",
+    "violations_text",
 ]
 
 
 #: What ``lbsc-fmi verify`` exits with (also in its --help epilog and README).
 EXIT_CODES = {
-    0: "every applicable requirement PASSed (or, with --accept-inconclusive, none failed)",
-    1: "a requirement FAILed, or an in-envelope violation was found (whatever the verdict)",
+    0: "every applicable requirement PASSed (with --accept-inconclusive: none FAILed)",
+    1: "a requirement FAILed (with --fail-on-violation: also any in-envelope violation, "
+    "even one within its requirement's target)",
     2: "usage or configuration error (nothing verified)",
-    3: "none failed, but some verdict is INCONCLUSIVE or NO COUNTEREXAMPLE",
+    3: "none FAILed, but some verdict is INCONCLUSIVE or NO COUNTEREXAMPLE",
 }
 
 
@@ -49,13 +51,15 @@ def overall_verdict(requirements: Sequence[RequirementResult]) -> Verdict:
     return "PASS"
 
 
-def exit_code(report: CampaignReport, accept_inconclusive: bool = False) -> int:
-    """The CI gate: 1 on any FAIL or any in-envelope violation; 0 when every applicable
-    requirement PASSes; 3 otherwise (INCONCLUSIVE, NO COUNTEREXAMPLE), or 0 when
+def exit_code(report: CampaignReport) -> int:
+    """The CI gate, as the verdicts say (:class:`~lbsc_fmi.verification.results.Gate`): 1 when
+    a requirement FAILed (or, with ``fail_on_violation``, on any in-envelope violation); 0 when
+    every applicable requirement PASSed; 3 otherwise (INCONCLUSIVE, NO COUNTEREXAMPLE), 0 when
     ``accept_inconclusive``."""
-    if report.failed:
+    verdict = overall_verdict(report.requirements)
+    if verdict == "FAIL" or (report.gate.fail_on_violation and report.in_envelope_violations):
         return 1
-    if overall_verdict(report.requirements) == "PASS" or accept_inconclusive:
+    if verdict == "PASS" or report.gate.accept_inconclusive:
         return 0
     return 3
 
@@ -79,17 +83,28 @@ def verdict_line(report: CampaignReport) -> str:
     violated = report.in_envelope_violations
     lead = ""
     if violated:
-        lead = (
-            "In-envelope violations found: "
-            + ", ".join(f"{rid} {k} of {n}" for rid, k, n in violated)
-            + ". "
-        )
+        lead = "In-envelope violations found: " + violations_text(report) + ". "
     return (
         lead
         + ", ".join(parts)
         + f"; {c['total']} scenarios: {c['failed']} failing, {c['errors']} with errors, "
         f"{c['outside_envelope']} outside the operating envelope."
     )
+
+
+def violations_text(report: CampaignReport) -> str:
+    """Each in-envelope violation count with what its requirement's verdict made of it."""
+    verdicts = {r.id: r for r in report.requirements}
+    parts = []
+    for rid, k, n in report.in_envelope_violations:
+        r = verdicts[rid]
+        within = (
+            f", within its target {r.target:g}"
+            if r.verdict != "FAIL" and not r.zero_tolerance
+            else ""
+        )
+        parts.append(f"{rid} {k} of {n} ({r.verdict}{within})")
+    return ", ".join(parts)
 
 
 def counterexamples(report: CampaignReport) -> list[ScenarioOutcome]:
@@ -100,6 +115,7 @@ def counterexamples(report: CampaignReport) -> list[ScenarioOutcome]:
 def campaign_summary(report: CampaignReport) -> dict[str, Any]:
     """summary.json's content (JSON-ready: NaN and infinities are already null)."""
     traced = {case.outcome.key: case.reason for case in report.traced}
+    verdicts = {r.id: r for r in report.requirements}
     return jsonable(
         {
             "title": report.title,
@@ -107,12 +123,21 @@ def campaign_summary(report: CampaignReport) -> dict[str, Any]:
             "controller": report.controller,
             "coupling": report.coupling,
             "engine": report.engine,
+            "engine_emulation": report.emulation,
             "verdict": overall_verdict(report.requirements),
             "verdict_rule": report.verdict_rule,
             "exit_code": exit_code(report),
             "exit_codes": {str(k): v for k, v in EXIT_CODES.items()},
+            "gate": dataclasses.asdict(report.gate),
             "in_envelope_violations": [
-                {"requirement": rid, "violations": k, "n": n}
+                {
+                    "requirement": rid,
+                    "violations": k,
+                    "n": n,
+                    "verdict": verdicts[rid].verdict,
+                    "target": verdicts[rid].target,
+                    "zero_tolerance": verdicts[rid].zero_tolerance,
+                }
                 for rid, k, n in report.in_envelope_violations
             ],
             "requirements": [dataclasses.asdict(r) for r in report.requirements],

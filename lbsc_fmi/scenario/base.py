@@ -18,7 +18,11 @@ from lbsc_fmi.scenario.design import ControllerDesign
 from lbsc_fmi.scenario.sensors import Sensors
 from lbsc_fmi.schema import spec
 
-__all__ = ["COUPLINGS", "Coupling", "Phase", "ScenarioBase", "coupling_problem"]
+__all__ = ["COUPLINGS", "MAX_STEPS", "Coupling", "Phase", "ScenarioBase", "coupling_problem"]
+
+#: The most control steps an episode may have (its record holds a row per step: 10 million
+#: rows of ~40 columns are 3 GB).
+MAX_STEPS = 10_000_000
 
 S = TypeVar("S", bound="ScenarioBase")
 
@@ -74,6 +78,11 @@ class ScenarioBase:
     def problems(self) -> list[str]:
         out = []
         steps = self.duration / self.control_period
+        if not steps <= MAX_STEPS:
+            return [
+                f"duration / control_period = {self.duration:g} s / {self.control_period:g} s "
+                f"= {steps:.4g} steps; an episode has at most {MAX_STEPS:,}"
+            ]
         if abs(steps - round(steps)) > 1e-9 * steps:
             out.append(f"duration ({self.duration}) must be a whole number of control periods")
         for i, phase in enumerate(self.phases):

@@ -21,10 +21,13 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from lbsc_fmi import numerics
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.schema import spec
 
 __all__ = [
+    "MAX_OMEGA",
+    "MAX_PHASE",
     "ExogenousInputs",
     "Segment",
     "Signal",
@@ -34,6 +37,11 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+#: The physical range of a sine's angular frequency and phase: far above any frequency a
+#: sampled signal resolves (pi / control_period), and no phase needs more than a few 2 pi.
+MAX_OMEGA = 1e6  # rad/s
+MAX_PHASE = 1e6  # rad
 
 
 @dataclass(frozen=True)
@@ -67,8 +75,8 @@ class Segment:
     target: float | None = None
     rate: float | None = spec(None, gt=0.0)
     amplitude: float | None = None
-    omega: float | None = spec(None, unit="rad/s", gt=0.0)
-    phase: float | None = spec(None, unit="rad")
+    omega: float | None = spec(None, unit="rad/s", gt=0.0, le=MAX_OMEGA)
+    phase: float | None = spec(None, unit="rad", ge=-MAX_PHASE, le=MAX_PHASE)
 
     def problems(self) -> list[str]:
         needs = {"hold": (), "ramp": ("target", "rate"), "sine": ("amplitude", "omega", "phase")}
@@ -92,7 +100,8 @@ def _segment_values(seg: Segment, start_value: float, t: FloatArray) -> FloatArr
     if seg.kind == "sine":
         assert seg.amplitude is not None and seg.omega is not None and seg.phase is not None
         return start_value + seg.amplitude * (
-            np.sin(seg.omega * t + seg.phase) - math.sin(seg.omega * seg.start + seg.phase)
+            numerics.sin_array(seg.omega * t + seg.phase)
+            - numerics.sin(seg.omega * seg.start + seg.phase)
         )
     return np.full_like(t, start_value)
 
@@ -119,8 +128,8 @@ class Signal:
     value: float | None = spec(None, doc="constant value; initial value of segments; sine offset")
     segments: tuple[Segment, ...] = ()
     amplitude: float | None = None
-    omega: float | None = spec(None, unit="rad/s", ge=0.0)
-    phase: float | None = spec(None, unit="rad")
+    omega: float | None = spec(None, unit="rad/s", ge=0.0, le=MAX_OMEGA)
+    phase: float | None = spec(None, unit="rad", ge=-MAX_PHASE, le=MAX_PHASE)
     times: tuple[float, ...] = ()
     values: tuple[float, ...] = ()
     interpolation: Literal["linear", "hold"] = "linear"
@@ -158,7 +167,9 @@ class Signal:
         if self.kind == "sine":
             assert self.value is not None and self.amplitude is not None
             assert self.omega is not None
-            return self.value + self.amplitude * np.sin(self.omega * t + (self.phase or 0.0))
+            return self.value + self.amplitude * numerics.sin_array(
+                self.omega * t + (self.phase or 0.0)
+            )
         times, values = np.array(self.times), np.array(self.values)
         if self.interpolation == "linear":
             return np.interp(t, times, values)

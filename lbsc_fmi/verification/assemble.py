@@ -11,7 +11,7 @@ from typing import Any
 from lbsc_fmi.verification.comparison import controller_comparison
 from lbsc_fmi.verification.kept import prune_kept
 from lbsc_fmi.verification.plan import CampaignPlan
-from lbsc_fmi.verification.provenance import provenance
+from lbsc_fmi.verification.provenance import numerics_platform, provenance
 from lbsc_fmi.verification.replay import with_replay
 from lbsc_fmi.verification.results import CampaignReport, ScenarioOutcome
 from lbsc_fmi.verification.store import ResultStore
@@ -31,8 +31,11 @@ def build_report(
     ``counterexamples`` (none in statistical mode) and ``notes``."""
     outcomes = store.outcomes(plan.controller)
     failing = [o for o in outcomes if o.status == "failed"]
+    platform = numerics_platform()
     replayed = {
-        o.key: with_replay(o, plan.out, plan.problem, plan.engine)
+        o.key: with_replay(
+            o, plan.out, plan.problem, plan.emulation or plan.engine, plan.core, platform
+        )
         for o in [*failing, *counterexamples]
     }
     outcomes = [replayed.get(o.key, o) for o in outcomes]
@@ -45,6 +48,7 @@ def build_report(
         plan.engine,
         kept=plan.kept_dir,
         core=plan.core,
+        emulation=plan.emulation,
     )
     prune_kept(plan.kept_dir, (t.outcome.key for t in traced))  # keep only what is drawn
     notes = list(notes)
@@ -77,6 +81,7 @@ def build_report(
         layout=plan.binding.report_layout(plan.base),
         coupling=plan.coupling,
         engine=plan.engine,
+        emulation=plan.emulation,
     )
 
 
@@ -91,6 +96,7 @@ def campaign_provenance(plan: CampaignPlan) -> dict[str, Any]:
             "campaign": plan.name,
             "coupling": plan.coupling,
             "engine": plan.engine,
+            "engine_emulation": plan.emulation,
             "core": plan.core,
             "examples": plan.examples,
             "mode": plan.mode,

@@ -4,6 +4,8 @@ committed to the store as it arrives (and its trajectory kept while the report m
 
 from __future__ import annotations
 
+import threading
+
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.verification.evaluate import evaluate_task_traced
 from lbsc_fmi.verification.executors import Executor
@@ -103,32 +105,57 @@ def evaluate_all(
             bar.close()
 
 
+def _share(total: int, k: int, j: int) -> int:
+    return total // k + (1 if j < total % k else 0)
+
+
 def search(
     plan: CampaignPlan, executor: Executor, store: ResultStore
 ) -> tuple[list[ScenarioOutcome], list[str]]:
-    """K independent hypothesis searches (one per worker), sharing the example database:
-    their counterexamples and notes. The searches store what they evaluate themselves."""
+    """K independent hypothesis searches (one per worker), sharing the example database and
+    the episode budget: their counterexamples and notes. The searches store what they
+    evaluate themselves; the progress counts every episode they store (generation, targeting
+    and shrinking alike) and the failing ones, read from the store as they arrive."""
     k = max(1, min(executor.workers, plan.examples))
     tasks = [
-        plan.search_task(j, plan.examples // k + (1 if j < plan.examples % k else 0), store.path)
+        plan.search_task(
+            j, _share(plan.examples, k, j), store.path, _share(plan.max_episodes, k, j)
+        )
         for j in range(k)
     ]
     bar = Progress(
-        k,
-        f"search {plan.controller} ({plan.examples} examples, {k} searches)",
+        plan.max_episodes,
+        f"search {plan.controller} ({plan.examples} examples, at most {plan.max_episodes} "
+        f"episodes, {k} searches)",
         enabled=plan.progress,
     )
+    before = ResultStore.tally(store.path, plan.controller)
+    stop = threading.Event()
+
+    def update() -> None:
+        now = ResultStore.tally(store.path, plan.controller)
+        bar.set_counts({s: n - before.get(s, 0) for s, n in now.items()})
+
+    def watch() -> None:
+        while not stop.wait(1.0):
+            update()
+
+    watcher = threading.Thread(target=watch, daemon=True)
+    watcher.start()
     found: list[ScenarioOutcome] = []
     notes: list[str] = []
-    for task, result in executor.imap(search_task, tasks):
-        if isinstance(result, Exception):
-            notes.append(
-                f"search {task.index} ended with an error: {type(result).__name__}: {result}"
-            )
-            bar.update("error")
-            continue
-        notes.extend(result.notes)
-        found.extend(result.counterexamples)
-        bar.update("done")
-    bar.close()
+    try:
+        for task, result in executor.imap(search_task, tasks):
+            if isinstance(result, Exception):
+                notes.append(
+                    f"search {task.index} ended with an error: {type(result).__name__}: {result}"
+                )
+                continue
+            notes.extend(result.notes)
+            found.extend(result.counterexamples)
+    finally:
+        stop.set()
+        watcher.join()
+        update()  # the last episodes, stored after the watcher's last look
+        bar.close()
     return found, notes

@@ -13,13 +13,14 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
+from lbsc_fmi._blas import one_blas_thread
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem, plant_fmu
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, initial_outputs, run_episode
+from lbsc_fmi.master.emulation import EMULATIONS, emulation_of
 from lbsc_fmi.master.engines import run_in_engine
 from lbsc_fmi.master.summary import summarize
 from lbsc_fmi.plant.fmu import FmuSlave
@@ -31,7 +32,7 @@ from lbsc_fmi.verification.monitors import margin
 from lbsc_fmi.verification.results import ScenarioOutcome
 from lbsc_fmi.verification.tasks import Evaluated, EvaluationTask, scenario_key
 
-__all__ = ["EMULATION", "evaluate", "evaluate_task", "evaluate_task_traced", "scenario_key"]
+__all__ = ["evaluate", "evaluate_task", "evaluate_task_traced", "scenario_key"]
 
 _local = threading.local()  # one FMU instance per worker thread, problem and FMI version
 
@@ -46,35 +47,26 @@ def _slave(binding: ProblemBinding, fmi_version: int) -> FmuSlave:
     return cache[key]
 
 
-#: How the native master reproduces each engine's run (tests/test_engines.py: within 1e-9):
-#: libcosim's integer-nanosecond clock, FMPy's inputs at 0 over the first step; both Jacobi
-#: (the scenario's coupling, which an engine's campaign sets).
-EMULATION: dict[str, dict[str, Any]] = {
-    "native": {},
-    "libcosim": {"clock": "nanoseconds"},
-    "fmpy-ssp": {"zero_first_inputs": True},
-}
-
-
 @dataclass(frozen=True)
 class _Runner:
-    """What runs an episode: the native master, or ``engine`` (``emulated``: the native
-    master emulating it)."""
+    """What runs an episode: the native master (emulating ``emulation``'s engine, if any), or
+    ``engine``, the exported loop in that co-simulation engine."""
 
     binding: ProblemBinding
     fmi_version: int
     engine: str
-    emulated: bool
+    emulation: str | None = None
     core: str | None = None  # the controller's per-step core (None: compiled when built)
 
     def run(self, scenario: Any, controller: str) -> RunResult:
-        if self.engine == "native" or self.emulated:
+        if self.engine == "native":
+            emulation = emulation_of(self.emulation)
             return run_episode(
                 scenario,
                 make_controller(controller, scenario, core=self.core),
                 problem=self.binding,
                 slave=_slave(self.binding, self.fmi_version),
-                **EMULATION[self.engine],
+                **(emulation.master_keywords() if emulation else {}),
             )
         return run_in_engine(scenario, controller, engine=self.engine, problem=self.binding)
 
@@ -108,24 +100,29 @@ def evaluate(
     fmi_version: int = 2,
     index: int | None = None,
     engine: str = "native",
-    emulated: bool = False,
+    emulation: str | None = None,
     core: str | None = None,
     known: tuple[str, dict[str, Any]] | None = None,
 ) -> tuple[ScenarioOutcome, RunResult | None]:
     """The outcome of one scenario (and the run, when there was one). ``engine``: what runs
     the episode (``"native"``, ``"libcosim"``, ``"fmpy-ssp"``; an engine needs a Jacobi
-    scenario); ``emulated``: the native master emulating that engine (:data:`EMULATION`);
+    scenario); ``emulation``: with the native master, the engine it emulates
+    (:mod:`lbsc_fmi.master.emulation`; a Jacobi scenario too);
     ``core``: the controller's per-step core (:mod:`lbsc_fmi.control.core`); ``known``:
     the scenario's key and data when the caller has them already (a task), not recomputed."""
     binding = load_problem(problem)
-    if engine not in EMULATION:
-        raise ConfigError(f"engine: {engine!r} is not one of {', '.join(EMULATION)}")
-    if engine != "native" and scenario.coupling != "jacobi":
+    if engine != "native" and engine not in EMULATIONS:
+        raise ConfigError(f"engine: {engine!r} is not one of native, {', '.join(EMULATIONS)}")
+    if engine != "native" and emulation is not None:
+        raise ConfigError(f"engine {engine!r} runs the exported loop: it emulates nothing")
+    emulation_of(emulation)  # a known name (ConfigError otherwise)
+    jacobi = engine if engine != "native" else emulation
+    if jacobi is not None and scenario.coupling != "jacobi":
         raise ConfigError(
-            f"coupling: engine {engine!r} steps all FMUs in parallel (Jacobi), but the "
+            f"coupling: engine {jacobi!r} steps all FMUs in parallel (Jacobi), but the "
             f"scenario's coupling is {scenario.coupling!r}"
         )
-    runner = _Runner(binding, fmi_version, engine, emulated, core)
+    runner = _Runner(binding, fmi_version, engine, emulation, core)
     start = time.perf_counter()
     key, data = known or (scenario_key(scenario, controller), scenario_to_dict(scenario))
     base = {"key": key, "name": scenario.name, "controller": controller, "index": index}
@@ -263,7 +260,7 @@ def single_threaded_blas() -> None:
     to two workers).
     """
     if not _local.__dict__.get("blas_limited"):
-        threadpool_limits(limits=1, user_api="blas")
+        one_blas_thread()
         _local.blas_limited = True
 
 
@@ -298,6 +295,7 @@ def evaluate_task_traced(task: EvaluationTask) -> Evaluated:
         fmi_version=task.fmi_version,
         index=task.index,
         engine=task.engine,
+        emulation=task.emulation,
         core=task.core,
         known=(task.key, task.scenario),
     )

@@ -12,13 +12,13 @@ and its function; the catalogue validates requirements against this table.
 from __future__ import annotations
 
 import functools
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from lbsc_fmi import numerics
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.control.base import QP_STATUS
 from lbsc_fmi.errors import ConfigError
@@ -121,7 +121,7 @@ def _clf_steps(req: Requirement, ctx: MonitorContext) -> tuple[np.ndarray, np.nd
     h, c = sc.control_period, ctx.problem.clf.rate
     V = clf_values(ctx.binding, ctx.problem, traj)
     # decay over each step, up to what the recorded slack explains
-    decay = h * np.maximum(eta[:-1], 0.0) + req.tolerance - (V[1:] - math.exp(-c * h) * V[:-1])
+    decay = h * np.maximum(eta[:-1], 0.0) + req.tolerance - (V[1:] - numerics.exp(-c * h) * V[:-1])
     u, lo, hi = ctx.inputs()
     span = hi - lo
     saturated = np.any((u <= lo + 1e-9 * span) | (u >= hi - 1e-9 * span), axis=1)
@@ -262,7 +262,9 @@ def _safety_active(req: Requirement, ctx: MonitorContext) -> np.ndarray | None:
     return np.asarray(np.isfinite(residual) & (residual >= -req.active_tolerance))
 
 
-def _excuse_windows(req: Requirement, ctx: MonitorContext, values: np.ndarray, k: int) -> np.ndarray:
+def _excuse_windows(
+    req: Requirement, ctx: MonitorContext, values: np.ndarray, k: int
+) -> np.ndarray:
     """``values`` per window start (k steps each), +inf for windows with an active barrier row."""
     active = _safety_active(req, ctx)
     if active is None or not values.size:

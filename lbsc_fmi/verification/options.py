@@ -110,6 +110,8 @@ class CampaignOptions:
     engine: str = "native"  # one of CAMPAIGN_ENGINES; an engine's campaign is Jacobi
     core: str | None = None  # the controllers' per-step core (control.core.CORES; None:
     # compiled when built, else reference)
+    max_episodes: int | None = None  # search mode: episode budget (None: 20 per example)
+    engine_emulation: str | None = None  # the native master reproducing this engine's runs
 
     def problems(self) -> list[str]:
         out = []
@@ -124,6 +126,8 @@ class CampaignOptions:
             out.append(f"mode: {self.mode!r} is not 'search' or 'statistical'")
         if self.examples is not None and self.examples < 1:
             out.append(f"examples: must be >= 1, got {self.examples}")
+        if self.max_episodes is not None and self.max_episodes < 1:
+            out.append(f"max_episodes: must be >= 1, got {self.max_episodes}")
         if self.workers < 1:
             out.append(f"workers: must be >= 1, got {self.workers}")
         if self.duration is not None and not (self.duration > 0 and math.isfinite(self.duration)):
@@ -133,6 +137,21 @@ class CampaignOptions:
     def _engine_problems(self) -> list[str]:
         if self.engine not in CAMPAIGN_ENGINES:
             return [f"engine: {self.engine!r} is not one of {', '.join(CAMPAIGN_ENGINES)}"]
+        emulated = self.engine_emulation
+        if emulated is not None:
+            if emulated not in CAMPAIGN_ENGINES[1:]:
+                return [
+                    f"engine_emulation: {emulated!r} is not one of "
+                    f"{', '.join(CAMPAIGN_ENGINES[1:])}"
+                ]
+            if self.engine != "native":
+                return [f"engine_emulation: cannot be used with engine {self.engine!r}"]
+            if self.coupling in COUPLINGS and self.coupling != "jacobi":
+                return [
+                    f"coupling: {self.coupling!r} cannot be used with engine emulation "
+                    f"{emulated!r} (Jacobi)"
+                ]
+            return []
         if self.engine == "native":
             return []
         out = []

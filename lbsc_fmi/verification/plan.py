@@ -29,9 +29,19 @@ from lbsc_fmi.verification.kept import KEPT_DIR
 from lbsc_fmi.verification.options import CampaignOptions, Mode, load_campaign
 from lbsc_fmi.verification.tasks import EvaluationTask, SearchTask, catalogue_id, data_key
 
-__all__ = ["DEFAULT_DATABASE", "CampaignPlan", "engine_available", "resolve_plan"]
+__all__ = [
+    "DEFAULT_DATABASE",
+    "EPISODES_PER_EXAMPLE",
+    "CampaignPlan",
+    "engine_available",
+    "resolve_plan",
+]
 
 DEFAULT_DATABASE = Path(".lbsc-fmi") / "hypothesis"  # relative to the working directory
+#: A search's default episode budget per example (``--max-episodes``): generation, the
+#: database's replays, targeting and shrinking together; without a budget a 40-example
+#: search of lbsc ran 1720 episodes (issue 17), most of them shrinking.
+EPISODES_PER_EXAMPLE = 20
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -59,6 +69,8 @@ class CampaignPlan:
     fmi_version: int = 2
     engine: str = "native"  # what runs the episodes (options.CAMPAIGN_ENGINES)
     core: str = "reference"  # the controllers' per-step core, resolved (control.core.CORES)
+    max_episodes: int = 0  # search mode: the episode budget of all searches together
+    emulation: str | None = None  # the native master emulating this engine's runs
 
     @property
     def problem(self) -> str:
@@ -106,6 +118,7 @@ class CampaignPlan:
             "fmi_version": self.fmi_version,
             # only when not native, so the ids of native campaigns stay what they were
             **({"engine": self.engine} if self.engine != "native" else {}),
+            **({"emulation": self.emulation} if self.emulation else {}),
             **self._core_key(),
         }
 
@@ -122,6 +135,7 @@ class CampaignPlan:
             "seed": self.seed,
             "examples": self.examples,
             **({"engine": self.engine} if self.engine != "native" else {}),
+            **({"emulation": self.emulation} if self.emulation else {}),
             **self._core_key(),
         }
 
@@ -153,14 +167,18 @@ class CampaignPlan:
             fmi_version=self.fmi_version,
             problem=self.problem,
             engine=self.engine,
+            emulation=self.emulation,
             core=self.core,
             trace=controller == self.controller,
             catalogue_id=catalogue_key,
             built=scenario,
         )
 
-    def search_task(self, index: int, examples: int, store: Path) -> SearchTask:
-        """Search ``index`` (seed: the campaign's seed + index) over ``examples`` examples."""
+    def search_task(
+        self, index: int, examples: int, store: Path, max_episodes: int = 0
+    ) -> SearchTask:
+        """Search ``index`` (seed: the campaign's seed + index) over ``examples`` examples,
+        running at most ``max_episodes`` episodes (0: no budget)."""
         return SearchTask(
             index=index,
             controller=self.controller,
@@ -174,7 +192,9 @@ class CampaignPlan:
             fmi_version=self.fmi_version,
             problem=self.problem,
             engine=self.engine,
+            emulation=self.emulation,
             core=self.core,
+            max_episodes=max_episodes,
         )
 
 
@@ -193,8 +213,11 @@ def resolve_plan(options: CampaignOptions) -> CampaignPlan:
     if options.engine != "native":
         engine_available(options.engine)
         coupling = "jacobi"  # what the engine does (options.problems refused anything else)
+    if options.engine_emulation is not None:
+        coupling = "jacobi"  # what the emulated engine does
     if coupling is not None:
         base = base.replace(coupling=coupling)
+    examples = options.examples or definition.examples
     return CampaignPlan(
         mode=options.mode,
         controller=options.controller,
@@ -205,7 +228,8 @@ def resolve_plan(options: CampaignOptions) -> CampaignPlan:
         space=space,
         catalogue=catalogue,
         seed=definition.seed if options.seed is None else options.seed,
-        examples=options.examples or definition.examples,
+        examples=examples,
+        max_episodes=options.max_episodes or EPISODES_PER_EXAMPLE * examples,
         compare=options.compare,
         compare_controllers=definition.compare_controllers,
         compare_examples=definition.compare_examples,
@@ -216,6 +240,7 @@ def resolve_plan(options: CampaignOptions) -> CampaignPlan:
         progress=options.progress,
         fmi_version=options.fmi_version,
         engine=options.engine,
+        emulation=options.engine_emulation,
         core=resolve_core(options.core),
     )
 

@@ -71,6 +71,15 @@ class Progress:
         with self._lock:
             self._show(time.monotonic())
 
+    def set_counts(self, counts: dict[str, int]) -> None:
+        """Replace the counts (and done, their sum) by ones read elsewhere: a search's
+        episodes as its workers store them."""
+        with self._lock:
+            self.counts = dict(counts)
+            self.done = sum(counts.values())
+            if self.enabled:
+                self._show(time.monotonic())
+
     def _show(self, now: float) -> None:
         if self.log:
             step = int(20 * min(self.done / self.total, 1.0))  # 5 % steps

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime
+import importlib
 import importlib.metadata
 import os
 import platform
@@ -14,7 +15,7 @@ from typing import Any
 
 import lbsc_fmi
 
-__all__ = ["code_record", "code_version", "provenance"]
+__all__ = ["code_record", "code_version", "numerics_platform", "provenance"]
 
 _PACKAGES = (
     "lbsc-fmi",
@@ -128,6 +129,64 @@ def _fmus(fmi_version: int, problem: Any = None) -> dict[str, Any]:
     }
 
 
+#: Environment variables that change which kernels NumPy, OpenBLAS and glibc's libm run.
+_NUMERICS_ENV = (
+    "OPENBLAS_CORETYPE",
+    "OPENBLAS_NUM_THREADS",
+    "OMP_NUM_THREADS",
+    "NPY_DISABLE_CPU_FEATURES",
+    "NPY_ENABLE_CPU_FEATURES",
+    "GLIBC_TUNABLES",
+)
+
+
+def _cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def numerics_platform() -> dict[str, Any]:
+    """What decides the last bits of a NumPy / SciPy computation on this machine: the CPU,
+    the OpenBLAS kernels each library picked (and its threads), NumPy's SIMD dispatch, the
+    environment variables that change them (README, "Reproducibility")."""
+    import numpy as np
+    from threadpoolctl import threadpool_info
+
+    from lbsc_fmi._blas import load_every_blas
+
+    load_every_blas()
+
+    try:
+        umath = importlib.import_module("numpy._core._multiarray_umath")
+    except ImportError:  # NumPy < 2
+        umath = importlib.import_module("numpy.core._multiarray_umath")
+    features = getattr(umath, "__cpu_features__", {})
+    blas = [
+        {
+            "library": Path(str(info.get("filepath", ""))).name,
+            "version": info.get("version"),
+            "architecture": info.get("architecture"),
+            "threads": info.get("num_threads"),
+        }
+        for info in threadpool_info()
+        if info.get("user_api") == "blas"
+    ]
+    return {
+        "cpu": _cpu_model(),
+        "machine": platform.machine(),
+        "system": platform.platform(),
+        "numpy": np.__version__,
+        "numpy_simd": [f for f in getattr(umath, "__cpu_dispatch__", ()) if features.get(f)],
+        "blas": blas,
+        "env": {k: os.environ[k] for k in _NUMERICS_ENV if k in os.environ},
+    }
+
+
 def provenance(
     *,
     seeds: dict[str, Any],
@@ -153,6 +212,7 @@ def provenance(
             "processor": platform.machine(),
             "cpus": os.cpu_count(),
         },
+        "numerics": numerics_platform(),
         "command": " ".join(["lbsc-fmi", *sys.argv[1:]])
         if sys.argv and sys.argv[0].endswith("lbsc-fmi")
         else " ".join(sys.argv),

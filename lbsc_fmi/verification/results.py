@@ -12,6 +12,7 @@ __all__ = [
     "VERDICT_RULE",
     "CampaignReport",
     "ControllerComparison",
+    "Gate",
     "RequirementResult",
     "ScenarioOutcome",
     "TracedCase",
@@ -113,6 +114,17 @@ class ControllerComparison:
 
 
 @dataclass(frozen=True)
+class Gate:
+    """How the CI gate reads the verdicts (``lbsc-fmi verify``'s exit code, summary.json's
+    ``exit_code`` and junit.xml): FAIL exits 1, INCONCLUSIVE / NO COUNTEREXAMPLE 3, PASS 0.
+    ``accept_inconclusive``: those exit 0 (junit: ``<skipped>``). ``fail_on_violation``: any
+    in-envelope violation exits 1, even one within its requirement's target."""
+
+    accept_inconclusive: bool = False
+    fail_on_violation: bool = False
+
+
+@dataclass(frozen=True)
 class CampaignReport:
     title: str
     mode: Literal["search", "statistical", "paper"]
@@ -126,6 +138,8 @@ class CampaignReport:
     layout: ReportLayout | None = None  # the problem's plots, for the base scenario
     coupling: str = "gauss-seidel"  # the master's coupling of every run in the campaign
     engine: str = "native"  # what ran every episode (options.CAMPAIGN_ENGINES)
+    emulation: str | None = None  # with the native master: the engine it emulated
+    gate: Gate = Gate()  # how the exit code reads the verdicts
 
     def counts(self) -> dict[str, int]:
         statuses = [s.status for s in self.scenarios]
@@ -136,11 +150,6 @@ class CampaignReport:
             "errors": statuses.count("error"),
             "outside_envelope": statuses.count("outside_envelope"),
         }
-
-    @property
-    def failed(self) -> bool:
-        """Any requirement FAILed or any in-envelope violation was found (CI exit 1)."""
-        return any(r.verdict == "FAIL" or r.violations for r in self.requirements)
 
     @property
     def verdict_rule(self) -> str:

@@ -7,6 +7,11 @@ shrinks it to a minimal counterexample, and the example database (a project dire
 replays known counterexamples first on the next run. Every evaluated scenario is stored
 as it completes (its trajectory kept while the report may draw it, :mod:`.kept`); a scenario
 already stored (a restart with the same seed) is not re-run.
+
+``examples`` is hypothesis's ``max_examples``: the scenarios its generate phase evaluates.
+Replaying the database, targeting and shrinking run more episodes; ``max_episodes`` bounds
+them all: once this search has run that many, every new scenario is rejected unrun, so the
+search ends (a counterexample is then as small as the shrinking got within the budget).
 """
 
 from __future__ import annotations
@@ -15,7 +20,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from hypothesis import HealthCheck, Phase, given, seed, settings, target
+from hypothesis import HealthCheck, Phase, given, reject, seed, settings, target
 from hypothesis.database import DirectoryBasedExampleDatabase
 from hypothesis.errors import HypothesisException
 
@@ -59,12 +64,20 @@ def search_task(task: SearchTask) -> SearchResult:
     cached = {o.key: o for o in store.outcomes(controller)}
     last_failure: dict[str, ScenarioOutcome] = {}
     violation_types = {rid: _violation_type(rid) for rid in deterministic}
+    budget = task.max_episodes
+    episodes = 0
+    exhausted = False
 
     def run(scenario: Any) -> ScenarioOutcome:
+        nonlocal episodes, exhausted
         scenario = scenario.replace(name=f"search-{scenario_key(scenario, controller)[:10]}")
         key = scenario_key(scenario, controller)
         if key in cached:
             return cached[key]
+        if budget and episodes >= budget:
+            exhausted = True
+            reject()  # over budget: not run, so hypothesis runs out of examples and stops
+        episodes += 1
         outcome, result = evaluate(
             scenario,
             controller,
@@ -72,6 +85,7 @@ def search_task(task: SearchTask) -> SearchResult:
             problem=binding,
             fmi_version=task.fmi_version,
             engine=task.engine,
+            emulation=task.emulation,
             core=task.core,
         )
         if store.put(outcome) and result is not None:
@@ -122,6 +136,11 @@ def search_task(task: SearchTask) -> SearchResult:
         notes.append(f"search {task.index}: hypothesis stopped: {type(exc).__name__}: {exc}")
     finally:
         store.close()
+    if exhausted:
+        notes.append(
+            f"search {task.index} reached its budget of {budget} episodes and stopped there "
+            "(--max-episodes); a counterexample it found is as small as shrinking got by then"
+        )
     # hypothesis replays each shrunk example last, so the last failure recorded per
     # requirement is that requirement's minimal counterexample
     counterexamples = tuple(

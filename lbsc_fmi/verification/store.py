@@ -130,5 +130,19 @@ class ResultStore:
     def count(self) -> int:
         return int(self._db.execute("SELECT COUNT(*) FROM outcomes").fetchone()[0])
 
+    @staticmethod
+    def tally(path: str | Path, controller: str) -> dict[str, int]:
+        """The stored outcomes of ``controller`` by status, read on a connection of its own
+        (a progress thread watching the workers' writes)."""
+        db = sqlite3.connect(Path(path), timeout=60.0)
+        try:
+            rows = db.execute(
+                "SELECT status, COUNT(*) FROM outcomes WHERE controller = ? GROUP BY status",
+                (controller,),
+            ).fetchall()
+        finally:
+            db.close()
+        return {str(status): int(n) for status, n in rows}
+
     def close(self) -> None:
         self._db.close()

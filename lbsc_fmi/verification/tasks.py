@@ -62,6 +62,7 @@ class EvaluationTask:
     fmi_version: int = 2
     problem: str = DEFAULT_PROBLEM  # problem-binding reference the worker resolves
     engine: str = "native"  # what runs the episode (options.CAMPAIGN_ENGINES)
+    emulation: str | None = None  # with the native master: the engine it emulates
     core: str | None = None  # the controller's per-step core (control.core.CORES; None: default)
     trace: bool = False  # return the columns the report may draw (evaluate_task_traced)
     catalogue_id: str = ""  # catalogue_id(catalogue), "" when not known: built every time
@@ -107,7 +108,9 @@ class SearchTask:
     fmi_version: int = 2
     problem: str = DEFAULT_PROBLEM
     engine: str = "native"
+    emulation: str | None = None
     core: str | None = None
+    max_episodes: int = 0  # this search's share of the episode budget (0: none)
 
 
 @dataclass(frozen=True)

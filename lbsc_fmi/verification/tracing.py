@@ -40,6 +40,7 @@ def trace(
     *,
     kept: Path | None = None,
     core: str | None = None,
+    emulation: str | None = None,
 ) -> TracedCase:
     """The traced case of a scenario: its columns kept from the evaluation (``kept``: the
     directory of :mod:`.kept`), or else re-run (deterministic) in the ``engine`` and ``core``
@@ -55,6 +56,7 @@ def trace(
         problem=binding,
         fmi_version=fmi_version,
         engine=engine,
+        emulation=emulation,
         core=core,
     )
     return traced_case(outcome, result, scenario, reason, binding)
@@ -130,6 +132,7 @@ def traced_cases(
     *,
     kept: Path | None = None,
     core: str | None = None,
+    emulation: str | None = None,
 ) -> tuple[TracedCase, ...]:
     """The search's (shrunk) ``counterexamples`` (none: the worst failing one of
     ``outcomes``), the worst first, then the worst of ``outcomes`` for each traced
@@ -137,7 +140,17 @@ def traced_cases(
     traced: list[TracedCase] = []
 
     def draw(o: ScenarioOutcome, reason: str) -> TracedCase:
-        return trace(o, catalogue, reason, binding, fmi_version, engine, kept=kept, core=core)
+        return trace(
+            o,
+            catalogue,
+            reason,
+            binding,
+            fmi_version,
+            engine,
+            kept=kept,
+            core=core,
+            emulation=emulation,
+        )
 
     seen: set[str] = set()
     ids = [r.id for r in catalogue.requirement]

@@ -5,22 +5,24 @@
  * arithmetic. This type holds the same state as SlidingWindowGP (circular buffer in slot
  * order, the Gram matrix K/s2 + (noise/s2) I kept one row and column per observation, its
  * Cholesky factor recomputed on every update, beta = L^-1 (y - ybar)) and performs the same
- * operations in the same order, so the results agree with the reference to rounding.
- * The refit stays in Python (compiled.py): it reads the window out (export) and pushes the
- * new hyper-parameters in (set_hyperparameters).
+ * operations in the same order, so the results agree with the reference to rounding. The
+ * hyper-parameter refit is C too (refit(): lbsc_fmi/native/gp_refit.c, SciPy's L-BFGS-B
+ * algorithm on the same log marginal likelihood as the reference's).
  *
- * The Cholesky factorization is LAPACK dpotrf, the reference's own routine, called through
- * scipy's cython_lapack capsule (faster than the hand-written variants measured); the
- * triangular solves are written out (faster than dtrtrs for one right-hand side). A failed
- * factorization is retried with the reference's jitter sequence (kernel.py: 1e-12 .. 1e-4
- * times the largest diagonal entry). Only the kernel's exp (glibc vs NumPy's SIMD exp, 1 ulp
- * apart in a few % of entries) and summation orders differ from the reference.
+ * Reproducible on every CPU: no BLAS or LAPACK (whose kernels OpenBLAS picks per CPU), the
+ * Cholesky factorization and the triangular solves written out with fixed summation orders,
+ * exp and log from lbsc_fmi/native/detmath.c (glibc picks FMA or non-FMA variants per CPU),
+ * and everything compiled with -ffp-contract=off. A failed factorization is retried with the
+ * reference's jitter sequence (kernel.py: 1e-12 .. 1e-4 times the largest diagonal entry).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <structmember.h>
 #include <math.h>
 #include <string.h>
+
+#include "detmath.h"
+#include "gp_refit.h"
 
 /* Kernel values below this are flushed to 0 (kernel._TINY: keeps products out of the slow
  * subnormal range). */
@@ -67,32 +69,36 @@ static void kernel_row(const Window *s, const double *zs, int n, double *out) {
             double t = zi[k] - zs[k];
             r += t * t;
         }
-        double e = exp(-r);
+        double e = lbsc_exp(-r);
         out[i] = e < TINY ? 0.0 : e;
     }
 }
 
-/* LAPACK dpotrf, the reference's routine (scipy's f2py wrapper calls the same function), from
- * scipy.linalg.cython_lapack's capsule: measured 1.6 us at n = 30 against 2.0-2.6 us for the
- * best hand-written variants at -O2 (it dispatches to AVX2/FMA kernels at run time). */
-typedef void (*potrf_fn)(char *uplo, int *n, double *a, int *lda, int *info);
-static potrf_fn dpotrf;
-
 /* Cholesky factor of K[:n,:n] + add*I as U = L^T, row-major (U[j][i] = L[i][j], j <= i):
- * K is symmetric, so its row-major buffer is its column-major one and dpotrf's column-major
- * lower factor lands as U. Then the solves run as contiguous axpy loops. 0, or dpotrf's
- * info (the failing pivot). */
+ * right-looking, each step a contiguous update of the rows below (a fixed order: the same bits
+ * on every CPU). 0, or the failing pivot (1-based, as dpotrf's info). Measured at n = 30: about
+ * 2 us, against 1.6 us for OpenBLAS's dpotrf (whose kernels, and so whose bits, vary by CPU). */
 static int cholesky(Window *s, int n, double add) {
     const int w = s->w;
+    double *U = s->U;
     for (int i = 0; i < n; i++) {
-        memcpy(s->U + (size_t)i * w, s->K + (size_t)i * w, (size_t)n * sizeof(double));
-        s->U[(size_t)i * w + i] += add;
+        memcpy(U + (size_t)i * w, s->K + (size_t)i * w, (size_t)n * sizeof(double));
+        U[(size_t)i * w + i] += add;
     }
-    char uplo = 'L';
-    int nn = n, lda = w, info = 0;
-    dpotrf(&uplo, &nn, s->U, &lda, &info);
-    if (info) return info;
-    for (int i = 0; i < n; i++) s->inv_diag[i] = 1.0 / s->U[(size_t)i * w + i];
+    for (int j = 0; j < n; j++) {
+        double *Uj = U + (size_t)j * w;
+        const double p = Uj[j];
+        if (!(p > 0.0)) return j + 1;
+        const double r = sqrt(p), inv = 1.0 / r;
+        Uj[j] = r;
+        for (int m = j + 1; m < n; m++) Uj[m] *= inv;
+        for (int i = j + 1; i < n; i++) {
+            double *Ui = U + (size_t)i * w;
+            const double a = Uj[i];
+            for (int m = i; m < n; m++) Ui[m] -= a * Uj[m];
+        }
+    }
+    for (int i = 0; i < n; i++) s->inv_diag[i] = 1.0 / U[(size_t)i * w + i];
     return 0;
 }
 
@@ -504,6 +510,82 @@ static PyObject *Window_load(Window *s, PyObject *args) {
     return res;
 }
 
+/* refit(bounds, max_iter, time_limit) -> (improved, lml_start, lml_end, nit, nfev, status):
+ * the reference's refit (WindowParams._optimized_theta, then set_hyperparameters) in C. bounds:
+ * (s2 low, s2 high, length-scale low, high, noise low, high); time_limit <= 0: none. The window
+ * in slot order (as SlidingWindowGP._centred_window gives it), theta = log of the current
+ * values, lbsc_gp_refit; when it improves, the new values (exp of theta) are set and the Gram
+ * matrix recomputed; either way the window is factorized. A window of fewer than 2 points is
+ * only factorized (improved False, the counts 0). */
+static PyObject *Window_refit(Window *s, PyObject *args) {
+    double b[6], time_limit;
+    int max_iter;
+    if (!ready(s) ||
+        !PyArg_ParseTuple(args, "(dddddd)id", &b[0], &b[1], &b[2], &b[3], &b[4], &b[5],
+                          &max_iter, &time_limit))
+        return NULL;
+    for (int k = 0; k < 6; k += 2) {
+        if (!(b[k] > 0.0 && b[k] <= b[k + 1] && isfinite(b[k + 1])) || max_iter < 1) {
+            PyErr_SetString(ConfigError, "refit: bounds must satisfy 0 < low <= high < inf, "
+                                         "max_iter >= 1");
+            return NULL;
+        }
+    }
+    const int d = s->d, n = s->n_obs, np = d + 2;
+    lbsc_refit_info info = {0.0, 0.0, 0, 0, 0, 0};
+    if (n >= 2) {
+        double theta[np], lo[np], hi[np];
+        theta[0] = lbsc_log(s->s2);
+        theta[np - 1] = lbsc_log(s->noise);
+        lo[0] = lbsc_log(b[0]);
+        hi[0] = lbsc_log(b[1]);
+        lo[np - 1] = lbsc_log(b[4]);
+        hi[np - 1] = lbsc_log(b[5]);
+        for (int k = 0; k < d; k++) {
+            theta[1 + k] = lbsc_log(s->ls[k]);
+            lo[1 + k] = lbsc_log(b[2]);
+            hi[1 + k] = lbsc_log(b[3]);
+        }
+        int r = lbsc_gp_refit(n, d, s->X, s->y, theta, lo, hi, max_iter, time_limit, &info);
+        if (r < 0) return PyErr_NoMemory();
+        if (r == 1) {
+            s->s2 = lbsc_exp(theta[0]);
+            s->noise = lbsc_exp(theta[np - 1]);
+            for (int k = 0; k < d; k++) {
+                s->ls[k] = lbsc_exp(theta[1 + k]);
+                s->inv_ls[k] = 1.0 / (sqrt(2.0) * s->ls[k]);
+            }
+            s->c = 1.0 + s->noise / s->s2;
+            s->prior_std = sqrt(s->s2);
+            set_gram(s);
+        }
+    }
+    s->since_refit = 0;
+    if (n && factorize(s)) return NULL;
+    return Py_BuildValue("(Nddiii)", PyBool_FromLong(info.improved), info.lml_start,
+                         info.lml_end, info.nit, info.nfev, info.status);
+}
+
+static PyObject *Window_length_scales(Window *s, void *Py_UNUSED(closure)) {
+    if (!ready(s)) return NULL;
+    PyObject *t = PyTuple_New(s->d);
+    if (!t) return NULL;
+    for (int k = 0; k < s->d; k++) {
+        PyObject *v = PyFloat_FromDouble(s->ls[k]);
+        if (!v) {
+            Py_DECREF(t);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(t, k, v);
+    }
+    return t;
+}
+
+static PyGetSetDef Window_getset[] = {
+    {"length_scales", (getter)Window_length_scales, NULL, "the current length scales", NULL},
+    {NULL, NULL, NULL, NULL, NULL},
+};
+
 #define MEMBER(name, type, flags, doc) {#name, type, offsetof(Window, name), flags, doc}
 static PyMemberDef Window_members[] = {
     MEMBER(d, T_INT, READONLY, "number of features"),
@@ -539,6 +621,8 @@ static PyMethodDef Window_methods[] = {
      "predict_batch(X buffer) -> (means bytes, stds bytes)"},
     {"export", (PyCFunction)Window_export, METH_NOARGS, "export() -> (X, y) bytes, slot order"},
     {"load", (PyCFunction)Window_load, METH_VARARGS, "load(X, y, n_rejected)"},
+    {"refit", (PyCFunction)Window_refit, METH_VARARGS,
+     "refit(bounds, max_iter, time_limit) -> (improved, lml_start, lml_end, nit, nfev, status)"},
     {NULL, NULL, 0, NULL},
 };
 
@@ -554,6 +638,7 @@ static PyTypeObject WindowType = {
     .tp_dealloc = (destructor)Window_dealloc,
     .tp_methods = Window_methods,
     .tp_members = Window_members,
+    .tp_getset = Window_getset,
 };
 
 /* observe_all(windows, features, errors, band, surprise, mu, sigma) -> None or flags tuple:
@@ -620,35 +705,7 @@ static struct PyModuleDef module = {
     module_methods, NULL, NULL, NULL, NULL,
 };
 
-/* dpotrf from scipy.linalg.cython_lapack; the capsule's name is the C signature, checked. */
-static int load_dpotrf(void) {
-    static const char want[] = "void (char *, int *, __pyx_t_5scipy_6linalg_13cython_lapack_d *, "
-                               "int *, int *)";
-    PyObject *lapack = PyImport_ImportModule("scipy.linalg.cython_lapack");
-    if (!lapack) return -1;
-    PyObject *capi = PyObject_GetAttrString(lapack, "__pyx_capi__");
-    Py_DECREF(lapack);
-    if (!capi) return -1;
-    PyObject *cap = PyMapping_GetItemString(capi, "dpotrf");
-    Py_DECREF(capi);
-    if (!cap) return -1;
-    const char *name = PyCapsule_IsValid(cap, PyCapsule_GetName(cap)) ? PyCapsule_GetName(cap)
-                                                                     : NULL;
-    if (!name || strcmp(name, want) != 0) {
-        PyErr_Format(PyExc_ImportError, "scipy's dpotrf capsule has signature %s, expected %s",
-                     name ? name : "(none)", want);
-        Py_DECREF(cap);
-        return -1;
-    }
-    void *fn = PyCapsule_GetPointer(cap, name);
-    Py_DECREF(cap); /* the function lives in scipy's OpenBLAS, kept loaded by the import */
-    if (!fn) return -1;
-    memcpy(&dpotrf, &fn, sizeof dpotrf); /* object to function pointer, without UB casts */
-    return 0;
-}
-
 PyMODINIT_FUNC PyInit__cwindow(void) {
-    if (load_dpotrf() < 0) return NULL;
     PyObject *errors = PyImport_ImportModule("lbsc_fmi.errors");
     if (!errors) return NULL;
     ConfigError = PyObject_GetAttrString(errors, "ConfigError");

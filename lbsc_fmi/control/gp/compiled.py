@@ -4,15 +4,15 @@ per-step work (window update, Gram row, Cholesky factorization, prediction) in t
 
 Why: the controller's per-step GP call is dominated by NumPy dispatch overhead in the
 reference; the C type does the same arithmetic in the same order (agreement to rounding,
-tests/test_gp_compiled.py). The hyper-parameter refit stays here, in Python: it reads the
-window out of the C state and runs the reference's :func:`.fit.maximize_lml` on exactly the
-same numbers, so both implementations refit to the same hyper-parameters, then pushes them
-back into C (which recomputes the Gram matrix and refactorizes).
+tests/test_gp_compiled.py). The hyper-parameter refit is C too (``Window.refit``,
+``lbsc_fmi/native/gp_refit.c``): the reference's log marginal likelihood and SciPy's own
+L-BFGS-B algorithm (``lbsc_fmi/native/lbfgsb.c``), so both implementations refit to the same
+hyper-parameters up to rounding, and nothing in the compiled GP uses BLAS, LAPACK or NumPy:
+its results are the same bits on every CPU (README, "Reproducibility").
 """
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Sequence
 
@@ -52,6 +52,7 @@ class CompiledWindowGP(WindowParams):
             core.reset()
         self.n_refits_ = 0
         self.last_refit_seconds_ = 0.0
+        self.last_refit_: tuple[bool, float, float, int, int, int] | None = None
         self._set_hyperparameters(s2, ls, noise)
         self._ready = True
         return self
@@ -167,23 +168,28 @@ class CompiledWindowGP(WindowParams):
         return X, y - (y.mean() if n else 0.0)
 
     def refit(self) -> CompiledWindowGP:
-        """Maximize the log marginal likelihood now (the reference's L-BFGS-B refit on the
-        exported window), push the result into C and refactorize; keeps the current values
-        if the optimizer does not improve on them."""
+        """Maximize the log marginal likelihood now (L-BFGS-B in log-space, warm start from
+        the current values, within the bounds, in C), then refactorize; keeps the current
+        values if the optimizer does not improve on them. ``last_refit_`` holds what the
+        optimizer did: (improved, LML at the start, LML at the end, iterations, evaluations,
+        L-BFGS-B status)."""
         if not self._ready:
             self.reset()
         t0 = time.perf_counter()
         core = self.core_
-        core.since_refit = 0
-        improved = False
         if core.n_obs >= 2:
-            X, yc = self._centred_window()
-            th = self._optimized_theta(X, yc, t0)
-            if th is not None:
-                self._set_hyperparameters(math.exp(th[0]), np.exp(th[1:-1]), math.exp(th[-1]))
-                improved = True
-        if not improved:
-            core.factorize()  # the schedule may have skipped it (no-op on an empty window)
+            self.n_refits_ += 1
+        bounds = (
+            *self.signal_variance_bounds,
+            *self.length_scale_bounds,
+            *self.noise_variance_bounds,
+        )
+        limit = self.refit_time_limit or 0.0
+        self.last_refit_ = core.refit(bounds, int(self.refit_max_iter), float(limit))
+        if self.last_refit_[0]:
+            self.signal_variance_ = float(core.s2)
+            self.length_scales_ = np.array(core.length_scales, dtype=float)
+            self.noise_variance_ = float(core.noise)
         self.last_refit_seconds_ = time.perf_counter() - t0
         return self
 

@@ -23,6 +23,8 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <math.h>
+
+#include "detmath.h"
 #include <stdlib.h>
 
 #define FLAT 1e-300                /* problem._FLAT */
@@ -195,12 +197,19 @@ static void weighted_level(const ScalarQP *s, const int *level, int len, double 
     }
     *lo = *hi = best_v;
     if (with_input) return;
-    /* F constant at its minimum on an interval: the span of the points attaining it */
+    /* F constant at its minimum on an interval: the span of the points attaining it, to the
+     * rounding of F (scalar.py: (t + e)^2 - t^2 per group, e one ulp of its row terms) */
+    double cut = best_f;
+    for (int p = 0; p < np; p++) {
+        double t = slack_at(pp[p].x, pp[p].y, pp[p].k, best_v);
+        double e = EPS_ * row_scale(pp[p].x, pp[p].y, pp[p].k, best_v);
+        cut += pp[p].gam * e * (2.0 * t + e);
+    }
     size_t nf = 0, nz = 0;
     for (size_t i = 0; i < nb; i++)
-        if (vals[i] == best_f) SPAN_ADD(bps[i], nf, L, U);
+        if (vals[i] <= cut) SPAN_ADD(bps[i], nf, L, U);
     for (size_t i = 0; i < nv; i++)
-        if (vvals[i] == best_f) SPAN_ADD(verts[i], nf, L, U);
+        if (vvals[i] <= cut) SPAN_ADD(verts[i], nf, L, U);
     if (best_f > 0.0 && nf > 1) {
         *lo = L, *hi = U;
         return;
@@ -236,9 +245,9 @@ static void log_curvature(const double *nl, Py_ssize_t a, Py_ssize_t b, double l
         for (Py_ssize_t i = a; i < b; i++)
             if (nl[i] > FLAT && (!have || nl[i] < lo)) lo = nl[i], have = 1;
     }
-    double lh = log_2k + 2.0 * log(hi);
+    double lh = log_2k + 2.0 * lbsc_log(hi);
     *out_hi = lh;
-    *out_lo = lo == hi ? lh : log_2k + 2.0 * log(lo);
+    *out_lo = lo == hi ? lh : log_2k + 2.0 * lbsc_log(lo);
 }
 
 /* level_structure on s->ghi / s->glo: level i is lev_idx[lev_start[i] .. lev_start[i + 1]]
@@ -280,14 +289,14 @@ static int level_structure(ScalarQP *s)
     suffix[0] = 0.0;
     for (int i = n - 1; i > 0; i--) {
         double y = chi[i];
-        x = x == -INFINITY ? y : (y > x ? y : x) + log1p(exp(-fabs(x - y)));
+        x = x == -INFINITY ? y : (y > x ? y : x) + lbsc_log1p(lbsc_exp(-fabs(x - y)));
         suffix[i] = x;
     }
     double budget = 0.99 * s->rel_accuracy, used = 0.0, low = clo[0];
     st[nlev++] = 0;
     idx[m++] = cj[0];
     for (int i = 1; i < n; i++) {
-        double d = suffix[i] - low, r = d < 0.0 ? exp(d) : INFINITY;
+        double d = suffix[i] - low, r = d < 0.0 ? lbsc_exp(d) : INFINITY;
         if (used + r <= budget) {
             used += r;
             st[nlev++] = m;

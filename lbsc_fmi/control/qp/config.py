@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from lbsc_fmi import numerics
 from lbsc_fmi.control.qp.result import FloatArray
 from lbsc_fmi.errors import ConfigError
 
@@ -113,8 +114,8 @@ def _input_cost(
         "a_fast": a_fast,
         "h_scalar": float(Hm[0, 0]) if m == 1 else math.nan,
         "fast_threshold": rho * h_hi,
-        "log_h_hi": math.log(h_hi),
-        "log_h_lo": math.log(h_lo),
+        "log_h_hi": numerics.log(h_hi),
+        "log_h_lo": numerics.log(h_lo),
         "a_fast0": float(a_fast[0]),
         "q0": float(q[0]),
         "vh0": float(vh[0, 0]),
@@ -190,7 +191,7 @@ class ScaledQP:
             m=lo.size,
             group_names=tuple(names),
             weights=tuple(weights),
-            log_2k=tuple(math.log(2.0 * w) for w in weights),
+            log_2k=tuple(numerics.log(2.0 * w) for w in weights),
             priorities=checked_priorities,
             rel_accuracy=float(rel_accuracy),
             stage_tol=float(stage_tol),

@@ -41,6 +41,8 @@ from __future__ import annotations
 import math
 from operator import itemgetter
 
+from lbsc_fmi import numerics
+
 
 def level_structure(
     log_hi: list[float],
@@ -70,7 +72,7 @@ def level_structure(
     x = -math.inf
     for i in range(n - 1, 0, -1):
         y = costs[i][0]
-        x = y if x == -math.inf else max(x, y) + math.log1p(math.exp(-abs(x - y)))
+        x = y if x == -math.inf else max(x, y) + numerics.log1p(numerics.exp(-abs(x - y)))
         suffix[i] = x
     # Cut greedily, top down, while the cuts' error fractions r = (sum of the largest
     # curvatures below) / (smallest curvature above) add up to at most the budget.
@@ -81,7 +83,7 @@ def level_structure(
     for i in range(1, n):
         _, lo_i, j = costs[i]
         d = suffix[i] - low
-        r = math.exp(d) if d < 0.0 else math.inf
+        r = numerics.exp(d) if d < 0.0 else math.inf
         if used + r <= budget:
             used += r
             levels.append([j])

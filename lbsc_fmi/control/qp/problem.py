@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from lbsc_fmi import numerics
 from lbsc_fmi.errors import ConfigError
 
 # Row norms (in v) below this are treated as rows that do not depend on u (1/norm must be
@@ -35,8 +36,8 @@ def _log_curvature(norms: list[float], log_2k: float) -> tuple[float, float]:
     lo = min(norms)
     if not lo > _FLAT:
         lo = min([x for x in norms if x > _FLAT])
-    log_hi = log_2k + 2.0 * math.log(hi)
-    return log_hi, log_hi if lo == hi else log_2k + 2.0 * math.log(lo)
+    log_hi = log_2k + 2.0 * numerics.log(hi)
+    return log_hi, log_hi if lo == hi else log_2k + 2.0 * numerics.log(lo)
 
 
 def _flat_rows(

@@ -206,9 +206,17 @@ class ScalarClosedForm:
             return best_v, best_v
         # F constant at its minimum on an interval (a group whose slack is a constant row
         # there, the others zero): every point of it is a minimizer, and the levels below
-        # choose among them; F is convex, so the minimizers are the span of those attaining it
-        flat = [v for v, f in zip(bps, vals, strict=True) if f == best_f]
-        flat += [v for v, f in zip(vertices, vertex_vals, strict=True) if f == best_f]
+        # choose among them; F is convex, so the minimizers are the span of those attaining it,
+        # to the rounding of F (a row that crosses the constant one at the interval's end
+        # exceeds it there by an ulp of its terms: (t + e)^2 - t^2 per group, e = one ulp of
+        # the row terms at the minimum)
+        cut = best_f
+        for gam, grow in parts:
+            t = _slacks(grow, [best_v])[0]
+            e = _EPS * _row_scale(grow, best_v)
+            cut += gam * e * (2.0 * t + e)
+        flat = [v for v, f in zip(bps, vals, strict=True) if f <= cut]
+        flat += [v for v, f in zip(vertices, vertex_vals, strict=True) if f <= cut]
         if best_f > 0.0 and len(flat) > 1:
             return min(flat), max(flat)
         # F = 0 (every slack zero to the rounding of its rows) on an interval of breakpoints?

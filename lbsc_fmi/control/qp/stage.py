@@ -24,6 +24,7 @@ import math
 import numpy as np
 import quadprog
 
+from lbsc_fmi import numerics
 from lbsc_fmi.control.qp.config import ScaledQP
 from lbsc_fmi.control.qp.polish import _active_set_polish
 from lbsc_fmi.control.qp.problem import _EPS, _FLAT, _Entry, _Problem
@@ -142,11 +143,11 @@ def stage_once(
     if with_input:
         log_top = max([data.log_h_hi, *log_curv])
         G = np.zeros((m + p, m + p))
-        G[:m, :m] = data.vh * math.exp(-log_top)
+        G[:m, :m] = data.vh * numerics.exp(-log_top)
         a = np.zeros(m + p)
-        a[:m] = data.q * -math.exp(-log_top)
+        a[:m] = data.q * -numerics.exp(-log_top)
         for t, lc in enumerate(log_curv):
-            G[m + t, m + t] = max(math.exp(lc - log_top), _MIN_CURV)
+            G[m + t, m + t] = max(numerics.exp(lc - log_top), _MIN_CURV)
     else:
         if p == 1:
             # One group: minimize t^2/2 + t (same minimizer as t^2 for t >= 0) so that
@@ -155,7 +156,7 @@ def stage_once(
             alin = [0.0] * m + [-1.0]
         else:
             log_top = max(log_curv)
-            gam = [max(math.exp(lc - log_top), _MIN_CURV) for lc in log_curv]
+            gam = [max(numerics.exp(lc - log_top), _MIN_CURV) for lc in log_curv]
             mu = _MU * min(gam)
             gdiag = [mu] * m + gam
             alin = [0.0] * (m + p)

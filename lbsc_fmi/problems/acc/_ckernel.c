@@ -11,8 +11,8 @@
  *                          acceleration D w, |w| <= w_max), then the CLF row
  * The arithmetic follows lbsc_fmi/problems/acc/problem.py, lbsc_fmi/control/affine.py and
  * lbsc_fmi/control/constraints.py operation by operation; dot products are summed in index
- * order (NumPy's BLAS may fuse or reorder them: agreement to rounding). Build without FMA
- * contraction (plain x86-64 has none; elsewhere add -ffp-contract=off).
+ * order, as the reference's (lbsc_fmi.numerics: no BLAS) are, and V is d * d on both sides
+ * (no libm). Compiled with -ffp-contract=off (pyproject.toml): the same bits on every CPU.
  */
 #include "../_kernel_common.h"
 
@@ -36,7 +36,6 @@ typedef struct {
 } AccKernel;
 
 static const double D[N] = {0.0, 0.0, 0.0, 1.0}; /* the lead's acceleration enters v0' */
-static volatile double TWO = 2.0; /* pow(d, 2.0) as NumPy's float64 ** 2 (not folded to d*d) */
 
 /* ---- the reference's arithmetic ------------------------------------------------------ */
 
@@ -208,7 +207,7 @@ static PyObject *AccKernel_rows(AccKernel *self, PyObject *const *args, Py_ssize
     /* ControlLyapunovFunction.row: V = (v - v_d)^2 */
     double d = x[V] - self->vd;
     double vgrad[N] = {0.0, 2.0 * d, 0.0, 0.0};
-    values[NB] = pow(d, TWO);
+    values[NB] = d * d;
     for (int j = 0; j < Q; j++) tb[j] = lie(self, vgrad, 2 + j);
     double bv = lie(self, vgrad, 0) + worst(tb, mu, sigma, self->c_delta, 1.0, self->smoothing) +
                 disturbance_spread(self, vgrad);

@@ -63,9 +63,14 @@ class AccProblem(ControlAffineProblem):
             return np.array([0.0, -t_h + closing / brake, 1.0, -closing / brake])
 
         self.barriers = (Barrier("h", h, grad_h, relative_degree=1, alpha1=design.cbf_alpha1),)
+
+        def clf_value(x: FloatArray) -> FloatArray:
+            e = x[..., V] - vd
+            return e * e  # not e ** 2: a NumPy scalar's ** calls libm's pow
+
         self.clf = ControlLyapunovFunction(
             "V",
-            lambda x: (x[..., V] - vd) ** 2,
+            clf_value,
             lambda x: np.array([0.0, 2.0 * (x[V] - vd), 0.0, 0.0]),
             rate=design.clf_rate,
         )

@@ -7,10 +7,10 @@
  *   learning_data(t, u)    model errors (model_error) and GP features (CccProblem.features)
  *   rows(mu, sigma)        Barrier.row for h1, h2 (relative degree 2), then the CLF row
  * The arithmetic follows lbsc_fmi/problems/ccc/problem.py and lbsc_fmi/control/constraints.py
- * operation by operation (the same association and the same libm pow), so the results agree
- * with the reference to the last bit where NumPy's dot products are exact (they are here:
- * the gradients are sparse) and to rounding otherwise. Build without FMA contraction
- * (plain x86-64 has none; elsewhere add -ffp-contract=off).
+ * operation by operation (the same association; no libm: V is d * d on both sides), so the
+ * results agree with the reference to the last bit (the products the reference sums in order,
+ * lbsc_fmi.numerics, are the loops here). Compiled with -ffp-contract=off (pyproject.toml):
+ * no FMA contraction on any target, so the same bits on every CPU.
  */
 #include "../_kernel_common.h"
 
@@ -34,7 +34,6 @@ typedef struct {
     double jac[N][N];      /* J_f */
 } CccKernel;
 
-static volatile double TWO = 2.0; /* pow(d, 2.0) as NumPy's float64 ** 2 (not folded to d*d) */
 
 /* ---- the reference's arithmetic ------------------------------------------------------ */
 
@@ -232,7 +231,7 @@ static PyObject *CccKernel_rows(CccKernel *self, PyObject *const *args, Py_ssize
     barrier_row2(self, down, values[1], self->margin[1], mu, sigma, &A[1], &b[1]);
     /* ControlLyapunovFunction.row: V = 1/2 (v4 - v_d)^2 */
     double d = x[V4] - self->vd, grad[N] = {0.0, 0.0, 0.0, d}, terms[2 + Q];
-    values[NB] = 0.5 * pow(d, TWO);
+    values[NB] = 0.5 * (d * d);
     lie_terms(self, grad, terms);
     double bv = terms[0] + worst(terms + 2, mu, sigma, self->c_delta, 1.0, self->smoothing) + 0.0;
     bv += self->rate * values[NB];

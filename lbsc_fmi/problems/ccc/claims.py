@@ -165,7 +165,10 @@ def paper_claims(
             f"{lbsc['wall_time_s']:.2f} s per episode including the FMU",
         )
     if runs and PAPER_LBSC in runs and "gpas" in runs:
-        tv = {n: float(np.sum(np.abs(np.diff(runs[n].trajectory["u4"])))) for n in (PAPER_LBSC, "gpas")}
+        tv = {
+            n: float(np.sum(np.abs(np.diff(runs[n].trajectory["u4"]))))
+            for n in (PAPER_LBSC, "gpas")
+        }
         phases = summaries[PAPER_LBSC]["phases"] if PAPER_LBSC in summaries else []
         per = {n: _tv_by_phase(runs[n], phases) for n in (PAPER_LBSC, "gpas")}
         smooth = runs.get("lbsc")

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lbsc_fmi import numerics
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.problems.ccc.inputs import lead_velocity, rolling_resistance
 from lbsc_fmi.problems.ccc.scenario import CccScenario
@@ -143,7 +144,7 @@ def held_speeds(scenario: CccScenario) -> tuple[HeldSpeed, ...]:
             phase = seg.phase or 0.0
             held(
                 i,
-                start_v - seg.amplitude * math.sin(seg.omega * seg.start + phase),
+                start_v - seg.amplitude * numerics.sin(seg.omega * seg.start + phase),
                 seg.start,
                 "sine centre",
             )

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from lbsc_fmi.numerics import sin_array
 from lbsc_fmi.problems.ccc.plant import EXOGENOUS_INPUTS, PlantParameters
 from lbsc_fmi.problems.ccc.scenario import CccScenario, GradeSegment, LeadSegment, Road
 from lbsc_fmi.scenario.signals import ExogenousInputs, Segment, communication_times, segment_profile
@@ -70,7 +71,7 @@ def grade(segments: tuple[GradeSegment, ...], t: FloatArray) -> FloatArray:
     out = np.zeros_like(np.asarray(t, dtype=float))
     for seg in segments:
         mask = (t >= seg.start) & (t < seg.end)
-        out[mask] += seg.offset + seg.amplitude * np.sin(seg.omega * t[mask] + seg.phase)
+        out[mask] += seg.offset + seg.amplitude * sin_array(seg.omega * t[mask] + seg.phase)
     return out
 
 

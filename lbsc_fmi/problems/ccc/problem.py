@@ -23,6 +23,7 @@ from lbsc_fmi.control.constraints import (
 )
 from lbsc_fmi.control.kernel import StepKernel, compiled_kernel
 from lbsc_fmi.control.problem import ErrorModel
+from lbsc_fmi.numerics import matmul
 from lbsc_fmi.problems.ccc.plant import OUTPUTS
 from lbsc_fmi.problems.ccc.scenario import CccScenario
 
@@ -75,9 +76,14 @@ class CccProblem:
             headway_barrier("h2", lambda x: hi - (x[..., P3] - x[..., P4] - length), down),
         )
         vd = design.desired_velocity
+
+        def clf_value(x: FloatArray) -> FloatArray:
+            e = x[..., V4] - vd
+            return 0.5 * (e * e)  # e * e, not e ** 2: a NumPy scalar's ** calls libm's pow
+
         self.clf = ControlLyapunovFunction(
             "V",
-            lambda x: 0.5 * (x[..., V4] - vd) ** 2,
+            clf_value,
             lambda x: np.array([0.0, 0.0, 0.0, x[V4] - vd]),
             rate=design.clf_rate,
         )
@@ -145,8 +151,8 @@ class CccProblem:
         f = np.column_stack(
             [v3, self._human_acceleration(p2, v2, p3, v3), v4, -self._resistance(v4)]
         )
-        residual = Y[:, _DERIVATIVE_IDX] - f - U @ self._g.T
-        errors: FloatArray = residual @ self.error_map.T
+        residual = Y[:, _DERIVATIVE_IDX] - f - matmul(U, self._g.T)
+        errors: FloatArray = matmul(residual, self.error_map.T)
         return errors
 
     def step_kernel(

@@ -16,6 +16,7 @@ from typing import Literal
 from lbsc_fmi.problems.ccc.plant import PlantParameters
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.design import ControllerDesign
+from lbsc_fmi.scenario.signals import MAX_OMEGA, MAX_PHASE
 from lbsc_fmi.schema import spec
 
 __all__ = [
@@ -44,8 +45,8 @@ class LeadSegment:
     target_velocity: float | None = spec(None, unit="m/s", ge=0.0)
     acceleration: float | None = spec(None, unit="m/s2", gt=0.0)
     amplitude: float | None = spec(None, unit="m/s")
-    omega: float | None = spec(None, unit="rad/s", gt=0.0)
-    phase: float | None = spec(None, unit="rad")
+    omega: float | None = spec(None, unit="rad/s", gt=0.0, le=MAX_OMEGA)
+    phase: float | None = spec(None, unit="rad", ge=-MAX_PHASE, le=MAX_PHASE)
 
     def problems(self) -> list[str]:
         needs = {
@@ -70,10 +71,10 @@ class GradeSegment:
     """``g*dtheta = offset + amplitude*sin(omega t + phase)`` for ``start <= t < end``."""
 
     start: float = spec(unit="s", ge=0.0)
-    end: float = spec(math.inf, unit="s")
+    end: float = spec(math.inf, unit="s", finite=False)
     amplitude: float = spec(0.0, unit="m/s2")
-    omega: float = spec(0.0, unit="rad/s", ge=0.0)
-    phase: float = spec(0.0, unit="rad")
+    omega: float = spec(0.0, unit="rad/s", ge=0.0, le=MAX_OMEGA)
+    phase: float = spec(0.0, unit="rad", ge=-MAX_PHASE, le=MAX_PHASE)
     offset: float = spec(0.0, unit="m/s2")
 
     def problems(self) -> list[str]:
@@ -101,7 +102,9 @@ class Road:
         if any(b <= a for a, b in itertools.pairwise(times)):
             out.append("rolling_resistance times must increase strictly")
         for i, (t, c) in enumerate(self.rolling_resistance):
-            if not (math.isfinite(t) and math.isfinite(c) and 0.0 <= c < 1.0):
+            if not math.isfinite(t):
+                out.append(f"rolling_resistance[{i}] = ({t}, {c}): the time must be finite")
+            if not 0.0 <= c < 1.0:
                 out.append(f"rolling_resistance[{i}] = ({t}, {c}): coefficient must lie in [0, 1)")
         return out
 

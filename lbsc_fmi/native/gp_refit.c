@@ -1,0 +1,239 @@
+/*
+ * gp_refit.c -- the sliding-window GP's log marginal likelihood, its gradient and the L-BFGS-B
+ * refit (see gp_refit.h). Compile with -ffp-contract=off, like detmath.c and lbfgsb.c.
+ *
+ * The arithmetic follows kernel.py's lml() step by step (the same products, in the same
+ * association), so the two agree to rounding: the reductions here run sequentially where
+ * NumPy's sum and LAPACK's kernels pick their own order, and exp and log are detmath's.
+ * The factorizations are written out (n is the window, 30 in the paper): an unblocked
+ * Cholesky (dpotrf's result) and the inverse of the factor (dpotri's).
+ */
+#include "gp_refit.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "detmath.h"
+#include "lbfgsb.h"
+
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wunknown-pragmas"
+#pragma STDC FP_CONTRACT OFF
+#pragma GCC diagnostic pop
+
+/* Kernel values below this are flushed to 0 (kernel.py's _TINY). */
+#define TINY 1e-100
+/* math.log(2.0 * math.pi), kernel.py's _LOG_2PI */
+static const double LOG_2PI = 1.8378770664093453;
+
+long lbsc_gp_work_size(int n, int d) {
+    return 4L * n * n + 2L * n + d;
+}
+
+/* Lower Cholesky factor L of the symmetric K (n x n, row major) into L (row major, the
+ * strict upper triangle zeroed); 0, or the failing column (1-based) as dpotrf's info. */
+static int cholesky(int n, const double *K, double *L) {
+    memset(L, 0, sizeof(double) * (size_t)n * (size_t)n);
+    for (int j = 0; j < n; j++) {
+        const double *Lj = L + (size_t)j * n;
+        double s = K[(size_t)j * n + j];
+        for (int k = 0; k < j; k++) s -= Lj[k] * Lj[k];
+        if (!(s > 0.0)) return j + 1;
+        const double ljj = sqrt(s);
+        L[(size_t)j * n + j] = ljj;
+        for (int i = j + 1; i < n; i++) {
+            const double *Li = L + (size_t)i * n;
+            double t = K[(size_t)i * n + j];
+            for (int k = 0; k < j; k++) t -= Li[k] * Lj[k];
+            L[(size_t)i * n + j] = t / ljj;
+        }
+    }
+    return 0;
+}
+
+/* v = L^-1 v (forward substitution). */
+static void forward(int n, const double *L, double *v) {
+    for (int i = 0; i < n; i++) {
+        const double *Li = L + (size_t)i * n;
+        double t = v[i];
+        for (int k = 0; k < i; k++) t -= Li[k] * v[k];
+        v[i] = t / Li[i];
+    }
+}
+
+/* K^-1 = L^-T L^-1 from the factor (what dpotri gives), full symmetric, row major; M gets
+ * L^-1 on the way (lower). */
+static void inverse(int n, const double *L, double *M, double *Kinv) {
+    memset(M, 0, sizeof(double) * (size_t)n * (size_t)n);
+    for (int c = 0; c < n; c++) { /* column c of L^-1: L x = e_c */
+        for (int i = c; i < n; i++) {
+            const double *Li = L + (size_t)i * n;
+            double t = i == c ? 1.0 : 0.0;
+            for (int k = c; k < i; k++) t -= Li[k] * M[(size_t)k * n + c];
+            M[(size_t)i * n + c] = t / Li[i];
+        }
+    }
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j <= i; j++) { /* sum over k >= i of M[k][i] M[k][j] */
+            double t = 0.0;
+            for (int k = i; k < n; k++) t += M[(size_t)k * n + i] * M[(size_t)k * n + j];
+            Kinv[(size_t)i * n + j] = t;
+            Kinv[(size_t)j * n + i] = t;
+        }
+    }
+}
+
+double lbsc_gp_lml(int n, int d, const double *X, const double *yc, const double *theta,
+                   double *grad, double *work) {
+    const int np = d + 2;
+    if (grad)
+        for (int k = 0; k < np; k++) grad[k] = 0.0;
+    if (n <= 0) return 0.0;
+    double *own = NULL;
+    if (!work) {
+        own = malloc(sizeof(double) * (size_t)lbsc_gp_work_size(n, d));
+        if (!own) return NAN;
+        work = own;
+    }
+    const size_t nn = (size_t)n * (size_t)n;
+    double *Kf = work, *L = Kf + nn, *M = L + nn, *Kinv = M + nn;
+    double *beta = Kinv + nn, *alpha = beta + n, *inv_ls2 = alpha + n;
+    const double s2 = lbsc_exp(theta[0]), noise = lbsc_exp(theta[np - 1]);
+    for (int k = 0; k < d; k++) {
+        const double l = lbsc_exp(theta[1 + k]);
+        inv_ls2[k] = 1.0 / (l * l);
+    }
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) {
+            double r = 0.0;
+            for (int k = 0; k < d; k++) {
+                const double t = X[(size_t)i * d + k] - X[(size_t)j * d + k];
+                r += t * t * inv_ls2[k];
+            }
+            const double e = lbsc_exp(-0.5 * r);
+            Kf[(size_t)i * n + j] = s2 * (e < TINY ? 0.0 : e);
+        }
+    }
+    /* K = Kf + noise I, in Kinv's space until the factor is made */
+    memcpy(Kinv, Kf, sizeof(double) * nn);
+    for (int i = 0; i < n; i++) Kinv[(size_t)i * n + i] += noise;
+    double value = -INFINITY;
+    if (cholesky(n, Kinv, L)) goto done;
+    memcpy(beta, yc, sizeof(double) * (size_t)n);
+    forward(n, L, beta);
+    double bb = 0.0, logdet = 0.0;
+    for (int i = 0; i < n; i++) bb += beta[i] * beta[i];
+    for (int i = 0; i < n; i++) logdet += lbsc_log(L[(size_t)i * n + i]);
+    value = -0.5 * bb - logdet - 0.5 * n * LOG_2PI;
+    if (!grad) goto done;
+    inverse(n, L, M, Kinv);
+    for (int i = 0; i < n; i++) {
+        double t = 0.0;
+        for (int j = 0; j < n; j++) t += Kinv[(size_t)i * n + j] * yc[j];
+        alpha[i] = t;
+    }
+    double g0 = 0.0, gn = 0.0;
+    for (int i = 0; i < n; i++) {
+        for (int j = 0; j < n; j++) {
+            const double w = alpha[i] * alpha[j] - Kinv[(size_t)i * n + j];
+            const double wk = w * Kf[(size_t)i * n + j];
+            g0 += wk;
+            for (int k = 0; k < d; k++) {
+                const double t = X[(size_t)i * d + k] - X[(size_t)j * d + k];
+                grad[1 + k] += wk * (t * t * inv_ls2[k]);
+            }
+        }
+        gn += alpha[i] * alpha[i] - Kinv[(size_t)i * n + i];
+    }
+    grad[0] = 0.5 * g0;
+    for (int k = 0; k < d; k++) grad[1 + k] *= 0.5;
+    grad[np - 1] = 0.5 * noise * gn;
+done:
+    if (!(value > -INFINITY) && grad)
+        for (int k = 0; k < np; k++) grad[k] = 0.0;
+    free(own);
+    return value;
+}
+
+/* ------------------------------------------------------------------ the refit */
+
+typedef struct {
+    int n, d;
+    const double *X, *yc;
+    double *work;
+    double t0, limit;
+} refit_ctx;
+
+static double now_seconds(void) {
+    struct timespec ts;
+    timespec_get(&ts, TIME_UTC);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* fit.py's objective: the negative log marginal likelihood and gradient; 1e300 and a zero
+ * gradient where it is not finite. */
+static double objective(const double *theta, double *g, void *p) {
+    const refit_ctx *c = p;
+    const int np = c->d + 2;
+    double value = lbsc_gp_lml(c->n, c->d, c->X, c->yc, theta, g, c->work);
+    if (!isfinite(value)) {
+        for (int k = 0; k < np; k++) g[k] = 0.0;
+        return 1e300;
+    }
+    for (int k = 0; k < np; k++) g[k] = -g[k];
+    return -value;
+}
+
+/* fit.py's deadline callback: stop once the time limit has passed since the refit began. */
+static int deadline(void *p) {
+    const refit_ctx *c = p;
+    return c->limit > 0.0 && now_seconds() - c->t0 > c->limit;
+}
+
+static double clip(double v, double lo, double hi) {
+    return v < lo ? lo : (v > hi ? hi : v);
+}
+
+int lbsc_gp_refit(int n, int d, const double *X, const double *y, double *theta,
+                  const double *lower, const double *upper, int max_iter, double time_limit,
+                  lbsc_refit_info *info) {
+    const int np = d + 2;
+    if (n < 1 || d < 1 || !X || !y || !theta || !lower || !upper || max_iter < 1) return -1;
+    refit_ctx c = {n, d, X, NULL, NULL, now_seconds(), time_limit};
+    double *mem = malloc(sizeof(double) * ((size_t)lbsc_gp_work_size(n, d) + (size_t)n +
+                                           3 * (size_t)np));
+    if (!mem) return -1;
+    double *yc = mem + lbsc_gp_work_size(n, d), *x = yc + n, *g = x + np, *start = g + np;
+    double sum = 0.0;
+    for (int i = 0; i < n; i++) sum += y[i];
+    const double mean = sum / n;
+    for (int i = 0; i < n; i++) yc[i] = y[i] - mean;
+    c.yc = yc;
+    c.work = mem;
+    for (int k = 0; k < np; k++) start[k] = x[k] = clip(theta[k], lower[k], upper[k]);
+    const double f_start = objective(start, g, &c);
+    lbsc_lbfgsb_options opt = LBSC_LBFGSB_DEFAULT_OPTIONS;
+    opt.maxiter = max_iter;
+    lbsc_lbfgsb_result res = {0.0, 0, 0, 0};
+    int status = lbsc_lbfgsb_minimize(np, x, lower, upper, objective, deadline, &c, &opt, &res);
+    int improved = 0;
+    if (status != LBSC_LBFGSB_BAD_INPUT) {
+        int finite = 1;
+        for (int k = 0; k < np; k++) finite &= isfinite(x[k]) != 0;
+        improved = finite && res.f < f_start;
+    }
+    if (improved)
+        for (int k = 0; k < np; k++) theta[k] = clip(x[k], lower[k], upper[k]);
+    if (info) {
+        info->lml_start = -f_start;
+        info->lml_end = improved ? -res.f : -f_start;
+        info->nit = res.nit;
+        info->nfev = res.nfev;
+        info->status = status;
+        info->improved = improved;
+    }
+    free(mem);
+    return status == LBSC_LBFGSB_BAD_INPUT ? -1 : improved;
+}
