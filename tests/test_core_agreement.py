@@ -23,6 +23,8 @@ from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import plant_session, run_episode
 
+pytestmark = pytest.mark.numerics
+
 
 def test_the_compiled_core_is_built():
     # the install builds it (pyproject.toml ext-modules); a missing module is a broken install

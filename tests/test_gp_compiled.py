@@ -24,6 +24,8 @@ from lbsc_fmi._blas import blas_limited
 from lbsc_fmi.control.gp import CompiledWindowGP, SlidingWindowGP
 from lbsc_fmi.errors import ConfigError
 
+pytestmark = pytest.mark.numerics
+
 REL = 1e-10
 #: Hyper-parameters after the same refits (log-space), both cores: rounding differences of the
 #: objective (~1e-15 relative) carried through up to 10 L-BFGS-B iterations that stop before

@@ -33,6 +33,8 @@ from lbsc_fmi.experiments import compare
 from lbsc_fmi.numerics import DETERMINISTIC
 from lbsc_fmi.problems.ccc import paper_scenario
 
+pytestmark = pytest.mark.numerics
+
 PINS = json.loads((Path(__file__).parent / "data" / "paper_compare_pinned.json").read_text())
 ROWS = PINS["rows"]
 CONTROLLERS = sorted(PINS["controllers"])

@@ -393,16 +393,28 @@ def _with_found(test: Callable[..., None]) -> Callable[..., None]:
     return test
 
 
-@MODES
-@settings(
-    max_examples=10_000,
-    deadline=None,
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
-)
-@_with_found
-@given(problem=scalar_problems())
-def test_matches_exact_weighted_optimum(problem: dict, scalar_exact: bool, core: str) -> None:
-    """(a) never fails; (b) weighted objective within 1e-6 relative of the exact optimum, plus
+def _exact_optimum_test(examples: int) -> Callable[..., None]:
+    @MODES
+    @settings(
+        max_examples=examples,
+        deadline=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+    )
+    @_with_found
+    @given(problem=scalar_problems())
+    def test(problem: dict, scalar_exact: bool, core: str) -> None:
+        lo, hi, H, K, groups = (problem[k] for k in ("lo", "hi", "H", "weights", "groups"))
+        assert_near_exact_optimum(lo, hi, H, K, groups, scalar_exact, core)
+
+    return test
+
+
+def _documented(test: Callable[..., None], doc: str) -> Callable[..., None]:
+    test.__doc__ = doc
+    return test
+
+
+_EXACT_DOC = """(a) never fails; (b) weighted objective within 1e-6 relative of the exact optimum, plus
     the floor below; (c) a lone top-priority group gets its exact minimal slack.
 
     Floor of (b), two parts, both about what double precision can resolve:
@@ -419,8 +431,12 @@ def test_matches_exact_weighted_optimum(problem: dict, scalar_exact: bool, core:
     (c): 1e-9 of the row magnitude max_i |a_i| max(|u_min|, |u_max|) + |b_i| (the rounding of
     the row itself is 1e-16 of that).
     """
-    lo, hi, H, K, groups = (problem[k] for k in ("lo", "hi", "H", "weights", "groups"))
-    assert_near_exact_optimum(lo, hi, H, K, groups, scalar_exact, core)
+#: 1,500 hypothesis problems per mode in the default run (the explicit counterexamples first);
+#: the thorough run, 10,000 per mode, is marked slow (CI runs it: ``pytest -m slow``).
+test_matches_exact_weighted_optimum = _documented(_exact_optimum_test(1_500), _EXACT_DOC)
+test_matches_exact_weighted_optimum_thoroughly = pytest.mark.slow(
+    _documented(_exact_optimum_test(10_000), _EXACT_DOC)
+)
 
 
 def assert_near_exact_optimum(
@@ -613,6 +629,7 @@ def test_lbsc_n_trades_safety_for_stability(core: str) -> None:
 # --------------------------------------------------------------------- m = 2 against CVXOPT
 
 
+@pytest.mark.numerics
 def test_two_inputs_against_cvxopt() -> None:
     cvxopt = pytest.importorskip("cvxopt")
     options = {"show_progress": False, "abstol": 1e-9, "reltol": 1e-9, "feastol": 1e-9}
@@ -1047,6 +1064,7 @@ def golden_mismatches(got: dict[str, np.ndarray], want: Any) -> list[str]:
     return found
 
 
+@pytest.mark.numerics
 @CORES
 def test_golden_outputs_are_unchanged(core: str) -> None:
     """u, slacks and the rest of every result are those the solver gave before it was
@@ -1061,6 +1079,7 @@ def test_golden_outputs_are_unchanged(core: str) -> None:
     assert golden_mismatches(got, want) == []
 
 
+@pytest.mark.numerics
 def test_the_golden_comparison_catches_a_real_change(monkeypatch: pytest.MonkeyPatch) -> None:
     """A change of one line, the input cost scaled by 1 + 1e-9 in every problem, is caught
     in closed form and where quadprog solves."""

@@ -50,6 +50,7 @@ def _outcomes(scenarios: list[Any]) -> list[tuple[str, dict, dict, str | None]]:
     return out
 
 
+@pytest.mark.numerics
 def test_a_failed_initialization_changes_no_other_scenarios_outcome():
     """v0_5 = -1e308 loads, then the plant's exitInitializationMode returns Error (its initial
     derivatives overflow); the same worker's instance then runs the next scenarios. Each of

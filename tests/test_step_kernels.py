@@ -31,6 +31,8 @@ from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.problems.acc.plant import ACC_OUTPUTS
 from lbsc_fmi.problems.ccc.plant import OUTPUTS
 
+pytestmark = pytest.mark.numerics
+
 REL, ABS = 1e-12, 1e-12
 CI = {name: OUTPUTS.index(name) for name in OUTPUTS}
 AI = {name: ACC_OUTPUTS.index(name) for name in ACC_OUTPUTS}

@@ -1,24 +1,47 @@
-"""``lbsc-fmi bench gp``: timing of :class:`~lbsc_fmi.control.gp.SlidingWindowGP` on a synthetic
-trajectory."""
+"""``lbsc-fmi bench gp``: timing of the sliding-window GP on a synthetic trajectory, both cores
+in the same run (:class:`~lbsc_fmi.control.gp.SlidingWindowGP`, the reference: NumPy, LAPACK
+and SciPy's L-BFGS-B; :class:`~lbsc_fmi.control.gp.CompiledWindowGP`: C, its refit too)."""
 
 from __future__ import annotations
 
 import time
+from typing import Any
 
 import numpy as np
 
+from lbsc_fmi.control.core import compiled_available
 from lbsc_fmi.control.gp.window import SlidingWindowGP
 
 
 def benchmark_gp(
     n: int = 20000, *, window: int = 30, n_features: int = 3, seed: int = 0
 ) -> dict[str, float]:
+    """:func:`benchmark_gp_core` on the reference and (when built) the compiled core, one
+    after the other in this run; the compiled figures prefixed ``compiled_``."""
+    figures = benchmark_gp_core("reference", n, window=window, n_features=n_features, seed=seed)
+    if compiled_available():
+        compiled = benchmark_gp_core("compiled", n, window=window, n_features=n_features, seed=seed)
+        figures |= {f"compiled_{k}": v for k, v in compiled.items()}
+    return figures
+
+
+def benchmark_gp_core(
+    core: str, n: int = 20000, *, window: int = 30, n_features: int = 3, seed: int = 0
+) -> dict[str, float]:
     """Median/p99 microseconds of one ``update`` + ``predict`` at the next point on a full
     sliding window, median of the fused ``update_predict`` (the controller's per-channel
-    call), of ``predict_batch`` on 64 points; milliseconds of one (warm) refit. Synthetic
-    smooth model error along a random-walk trajectory."""
+    call), of ``predict_batch`` on 64 points; milliseconds of one (warm) refit (median, max
+    over 20, the paper design's at most 10 iterations). Synthetic smooth model error along a
+    random-walk trajectory."""
     rng = np.random.default_rng(seed)
-    gp = SlidingWindowGP(n_features, window=window, noise_variance=1e-2)
+    if core == "compiled":
+        from lbsc_fmi.control.gp.compiled import CompiledWindowGP
+
+        gp: Any = CompiledWindowGP(
+            n_features, window=window, noise_variance=1e-2, refit_max_iter=10
+        )
+    else:
+        gp = SlidingWindowGP(n_features, window=window, noise_variance=1e-2, refit_max_iter=10)
     X = np.cumsum(rng.normal(scale=0.05, size=(n + window, n_features)), axis=0)
     y = np.sin(X).sum(axis=1) + rng.normal(scale=0.05, size=n + window)
     for i in range(window):

@@ -1,7 +1,7 @@
 """Write tests/data/qp_golden.npz: the QP solver's outputs on tests/test_qp.py's
 golden_cases(). Run it only to re-baseline on purpose (python tests/data/capture_qp_golden.py):
-test_bit_identical_to_golden_outputs guards that a change to the solver leaves them bit for
-bit as they are."""
+test_golden_outputs_are_unchanged guards that a change to the solver leaves them as they are
+(bit for bit in closed form, to rounding where quadprog solves)."""
 
 from __future__ import annotations
 
