@@ -47,7 +47,7 @@ class GpasController:
     def start(self, problem: ControlProblem) -> GpasController:
         d = self.design or GpasDesign()
         self.problem_ = problem
-        warm_up()
+        warm_up(self.core)
         self.design_ = d
         m = len(problem.u_min)
         self.rng_ = np.random.default_rng(d.seed)

@@ -79,7 +79,7 @@ class LbscController:
         self.core_ = resolve_core(self.core)
         qp_core = {"core": self.core_}
         if self.learn:
-            warm_up()
+            warm_up(self.core_)
         design = self.gp or GpDesign()
         self.c_delta_ = design.c_delta if self.learn else 0.0
         rate = self.input_rate_max

@@ -20,13 +20,17 @@ __all__ = ["ChannelLearners", "FloatList", "propagated_noise", "warm_up"]
 _warm = False
 
 
-def warm_up() -> None:
-    """Run one GP fit and refit on synthetic data, once per process.
+def warm_up(core: str | None = None) -> None:
+    """Run one GP fit and refit on synthetic data, once per process, and import the compiled
+    GP when ``core`` is compiled: what a process does the first time, done before a run.
 
-    The first L-BFGS-B call of a fresh process loads code lazily (hundreds of ms); doing it
-    here, before a run, keeps it out of the first control steps' real-time budget.
-    """
+    The first L-BFGS-B call of a fresh process loads code lazily (hundreds of ms), and the
+    first import of the compiled GP's module compiles it where no bytecode is cached (3 ms,
+    measured: the first control step of every campaign worker); both are kept out of the
+    control steps' real-time budget."""
     global _warm
+    if resolve_core(core) == "compiled":
+        import lbsc_fmi.control.gp.compiled  # noqa: F401
     if _warm:
         return
     gp = SlidingWindowGP(2, window=10, refit_max_iter=3)
