@@ -16,6 +16,7 @@ from lbsc_fmi.cli_checks import (
     document,
     failing_worst_first,
     main_error,
+    settings_of,
 )
 from lbsc_fmi.cli_checks import binding_of as _binding
 from lbsc_fmi.cli_checks import controller_of as _controller
@@ -41,10 +42,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         _controller(args),
         args.out,
         problem=binding,
-        fmi_version=args.fmi_version,
-        core=args.core,
-        engine=args.engine,
-        emulate=args.engine_emulation,
+        settings=settings_of(args, binding),
     )
     shown = ["problem", "controller", "coupling", "engine", "clock", "status", "mae"]
     shown.append("safety_violation_steps")
@@ -65,9 +63,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
         _scenario(args, binding),
         args.out,
         problem=binding,
-        fmi_version=args.fmi_version,
-        core=args.core,
-        emulate=args.engine_emulation,
+        settings=settings_of(args, binding),
     )
     print(format_phase_table({name: summary for name, (_, summary) in results.items()}))
     print(f"\nwrote {Path(args.out) / 'summary.json'}")
@@ -95,13 +91,9 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         compare=not args.no_compare,
         fresh=args.fresh,
         progress=False if args.no_progress else None,
-        fmi_version=args.fmi_version,
-        problem=args.problem,
+        settings=settings_of(args, _binding(args)),
         coupling=args.coupling,
-        engine=args.engine,
-        core=args.core,
         max_episodes=args.max_episodes,
-        engine_emulation=args.engine_emulation,
     )
     gate = Gate(args.accept_inconclusive, args.fail_on_violation)
     report = dataclasses.replace(run_campaign(options), gate=gate)
@@ -159,9 +151,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 def _parser() -> argparse.ArgumentParser:
     from lbsc_fmi.control.base import CONTROLLERS
     from lbsc_fmi.control.core import CORES
-    from lbsc_fmi.master.emulation import EMULATIONS
     from lbsc_fmi.scenario.base import COUPLINGS
-    from lbsc_fmi.verification.options import CAMPAIGN_ENGINES
+    from lbsc_fmi.settings import ENGINE_NAMES
 
     parser = argparse.ArgumentParser(prog="lbsc-fmi", description=__doc__)
     parser.add_argument("--version", action=VersionAction)
@@ -212,7 +203,7 @@ def _parser() -> argparse.ArgumentParser:
     def emulation_arg(p: argparse.ArgumentParser) -> None:
         p.add_argument(
             "--engine-emulation",
-            choices=tuple(EMULATIONS),
+            choices=ENGINE_NAMES[1:],
             help="run the native master as that engine runs the exported loop (Jacobi; "
             "libcosim: its integer-nanosecond clock; fmpy-ssp: every input 0 over the first "
             "step), to reproduce its results within 1e-9; default: none",
@@ -239,7 +230,7 @@ def _parser() -> argparse.ArgumentParser:
     scenario_args(p)
     p.add_argument(
         "--engine",
-        choices=CAMPAIGN_ENGINES,
+        choices=ENGINE_NAMES,
         default="native",
         help="native: lbsc-fmi's master (default); libcosim / fmpy-ssp: the exported FMUs "
         "(controller, plant, scenario source) as an SSP loop in that engine, Jacobi coupling",
@@ -302,7 +293,7 @@ def _parser() -> argparse.ArgumentParser:
     coupling_arg(p)
     p.add_argument(
         "--engine",
-        choices=CAMPAIGN_ENGINES,
+        choices=ENGINE_NAMES,
         default="native",
         help="native: lbsc-fmi's master (default); libcosim / fmpy-ssp: the exported FMUs "
         "(controller, plant, scenario source) as an SSP loop in that engine, Jacobi coupling",

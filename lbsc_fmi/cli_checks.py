@@ -21,6 +21,7 @@ from lbsc_fmi.errors import LbscError
 
 if TYPE_CHECKING:
     from lbsc_fmi.binding import ProblemBinding
+    from lbsc_fmi.settings import RunSettings
 
 __all__ = [
     "HelpFormatter",
@@ -100,30 +101,6 @@ _FILES = {
 }
 
 
-def _engine_problems(args: argparse.Namespace) -> list[str]:
-    """--engine and --engine-emulation against each other and --coupling / --fmi-version
-    (verify's are checked with the campaign's options, CampaignOptions.problems)."""
-    if getattr(args, "command", None) == "verify":
-        return []
-    engine = getattr(args, "engine", "native")
-    emulated = getattr(args, "engine_emulation", None)
-    coupling = getattr(args, "coupling", None)
-    out = []
-    if emulated and engine not in (None, "native"):
-        out.append(
-            f"--engine-emulation: cannot be used with --engine {engine} (the emulation is the "
-            "native master reproducing that engine; choose one)"
-        )
-    named = emulated or (engine if engine not in (None, "native") else None)
-    if named and coupling == "gauss-seidel":
-        out.append(
-            f"--coupling: {named} is Jacobi (it steps every FMU in parallel), not gauss-seidel"
-        )
-    if engine not in (None, "native") and getattr(args, "fmi_version", 2) != 2:
-        out.append(f"--fmi-version: the exported loop {engine} runs is FMI 2.0")
-    return out
-
-
 def argument_problems(args: argparse.Namespace) -> list[str]:
     """Every invalid argument, each with its flag; then ``--out`` (created and written?)."""
     found = []
@@ -138,7 +115,6 @@ def argument_problems(args: argparse.Namespace) -> list[str]:
         if isinstance(value, str) and not Path(value).is_file():
             what = "is a directory" if Path(value).is_dir() else "no such file"
             found.append(f"{flag}: {what}: {value}")
-    found += _engine_problems(args)
     fmu = getattr(args, "path", None) if getattr(args, "command", None) == "fmu" else None
     if fmu and not Path(fmu).is_file():
         found.append(f"PATH: no such FMU file: {fmu}")
@@ -285,6 +261,25 @@ def _scenario_file(args: argparse.Namespace, binding: ProblemBinding) -> Any:
         file=sys.stderr,
     )
     return replay.scenario
+
+
+def settings_of(args: argparse.Namespace, binding: ProblemBinding) -> RunSettings:
+    """The run settings of a command line, built once: the problem, ``--fmi-version``,
+    ``--engine``, ``--engine-emulation``, ``--core`` (those it has); ConfigError names every
+    wrong one, and a ``--coupling`` that the engine contradicts."""
+    from lbsc_fmi.settings import RunSettings
+
+    settings = RunSettings.of(
+        binding.ref or binding.name,
+        fmi_version=getattr(args, "fmi_version", 2),
+        engine=getattr(args, "engine", None) or "native",
+        emulation=getattr(args, "engine_emulation", None),
+        core=getattr(args, "core", None),
+    )
+    wrong = settings.coupling_problem(getattr(args, "coupling", None))
+    if wrong:
+        raise UsageError(wrong)
+    return settings
 
 
 def controller_of(args: argparse.Namespace) -> str:

@@ -12,7 +12,7 @@ if TYPE_CHECKING:
 
 __all__ = ["cmd_replay"]
 
-# what replays an engine campaign's counterexample (lbsc_fmi.master.emulation)
+# what replays an engine campaign's counterexample (lbsc_fmi.settings: the native master emulating it)
 _EMULATED = {
     "libcosim": "native master (Jacobi) emulating libcosim's integer-nanosecond clock",
     "fmpy-ssp": "native master (Jacobi) emulating FMPy's inputs at 0 over the first step",
@@ -20,6 +20,7 @@ _EMULATED = {
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
+    from lbsc_fmi.settings import RunSettings
     from lbsc_fmi.verification.campaign import load_replay
     from lbsc_fmi.verification.catalogue import load_catalogue
     from lbsc_fmi.verification.evaluate import evaluate
@@ -34,15 +35,14 @@ def cmd_replay(args: argparse.Namespace) -> int:
     )
     catalogue = load_catalogue(args.catalogue, binding)
     controller = args.controller or replay.controller
-    core = args.core or replay.core
-    outcome, result = evaluate(
-        scenario,
-        controller,
-        catalogue,
-        problem=binding,
+    settings = RunSettings.of(  # the native master, as the campaign's engine ran it
+        binding.ref or binding.name,
         fmi_version=args.fmi_version,
         emulation=None if engine == "native" else engine,
-        core=core,
+        core=args.core or replay.core,
+    )
+    outcome, result = evaluate(
+        scenario, controller, catalogue, settings=settings.resolved(), binding=binding
     )
     print(f"{scenario.name}: controller {controller}, status {outcome.status}")
     if engine != "native":

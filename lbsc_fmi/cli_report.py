@@ -7,6 +7,7 @@ from collections.abc import Callable
 
 from lbsc_fmi.cli_checks import binding_of as _binding
 from lbsc_fmi.cli_checks import scenario_of as _scenario
+from lbsc_fmi.cli_checks import settings_of
 
 __all__ = ["add_report_parser"]
 
@@ -20,7 +21,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
         args.out,
         problem=binding,
         scenario=_scenario(args, binding),
-        fmi_version=args.fmi_version,
+        settings=settings_of(args, binding),
     )
     print(format_phase_table(result["summaries"]))
     print()

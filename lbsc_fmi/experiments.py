@@ -11,14 +11,15 @@ from typing import Any
 from lbsc_fmi._files import atomic_write_text
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
+from lbsc_fmi.binding.session import plant_session
 from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.registry import make_controller
+from lbsc_fmi.engines import run_in_engine
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.master.cosim import RunResult, plant_session, run_episode
-from lbsc_fmi.master.emulation import emulation_of
-from lbsc_fmi.master.engines import run_in_engine
+from lbsc_fmi.master.cosim import RunResult, run_episode
 from lbsc_fmi.master.summary import summarize
 from lbsc_fmi.master.truth import true_barrier_columns
+from lbsc_fmi.settings import RunSettings
 
 __all__ = ["compare", "format_phase_table", "problem_report", "simulate"]
 
@@ -33,37 +34,24 @@ def simulate(
     out: str | Path | None = None,
     *,
     problem: ProblemBinding | str | None = None,
-    fmi_version: int = 2,
-    core: str | None = None,
-    engine: str = "native",
-    emulate: str | None = None,
+    settings: RunSettings | None = None,
 ) -> tuple[RunResult, dict[str, Any]]:
-    """Run one episode; with ``out``, write ``trajectory.csv`` and ``summary.json`` there.
-    ``core``: ``compiled`` or ``reference`` (None: compiled when built). ``engine``
-    (``libcosim``, ``fmpy-ssp``): the exported loop run in that engine instead of the native
-    master (Jacobi, FMI 2.0); ``emulate`` (the same names): the native master reproducing that
-    engine's run (:mod:`lbsc_fmi.master.emulation`)."""
-    binding = load_problem(problem)
-    if engine != "native":
-        if emulate is not None:
-            raise ConfigError(
-                "engine and engine emulation: choose one (the emulation is the "
-                "native master reproducing the engine)"
-            )
-        if fmi_version != 2:
-            raise ConfigError(f"fmi_version: the exported loop is FMI 2.0, got {fmi_version}")
-        result = run_in_engine(
-            scenario.replace(coupling="jacobi"), controller, engine=engine, problem=binding
-        )
+    """Run one episode as ``settings`` say (:class:`~lbsc_fmi.settings.RunSettings`: the FMI
+    version, the core, the native master or an engine's exported loop, an engine's
+    emulation; an engine is Jacobi, so the scenario is run so); with ``out``, write
+    ``trajectory.csv`` and ``summary.json`` there. ``problem``: the binding or its reference
+    (default: ``settings.problem``'s)."""
+    settings = settings or RunSettings()
+    binding = load_problem(problem if problem is not None else settings.problem)
+    scenario = settings.for_scenario(scenario)
+    if settings.engine.exported:
+        result = run_in_engine(scenario, controller, engine=settings.engine, problem=binding)
     else:
-        scenario = _emulated_scenario(scenario, emulate)
         result = run_episode(
             scenario,
-            make_controller(controller, scenario, core=core),
+            make_controller(controller, scenario, core=settings.core),
             problem=binding,
-            fmi_version=fmi_version,
-            core=core,
-            **_emulation(emulate),
+            settings=settings,
         )
     summary = summarize(result, binding)
     if out is not None:
@@ -73,45 +61,30 @@ def simulate(
     return result, summary
 
 
-def _emulation(emulate: str | None) -> dict[str, Any]:
-    emulation = emulation_of(emulate)
-    return emulation.master_keywords() if emulation else {}
-
-
-def _emulated_scenario(scenario: Any, emulate: str | None) -> Any:
-    """An emulated engine is Jacobi: the scenario says so, so the controller learns against
-    the input the plant really ran with (as the exported controller does)."""
-    if emulation_of(emulate) is None:
-        return scenario
-    if scenario.coupling != "jacobi":
-        scenario = scenario.replace(coupling="jacobi")
-    return scenario
-
-
 def compare(
     scenario: Any,
     out: str | Path | None = None,
     *,
     problem: ProblemBinding | str | None = None,
     controllers: Sequence[str] = CONTROLLERS,
-    fmi_version: int = 2,
-    core: str | None = None,
-    emulate: str | None = None,
+    settings: RunSettings | None = None,
 ) -> dict[str, tuple[RunResult, dict[str, Any]]]:
-    """Run every controller on the same scenario and plant FMU (one instance, reset between);
-    ``core`` and ``emulate`` as for :func:`simulate`."""
-    binding = load_problem(problem)
-    scenario = _emulated_scenario(scenario, emulate)
+    """Run every controller on the same scenario and plant FMU (one instance, reset between)
+    on the native master, as ``settings`` say (see :func:`simulate`)."""
+    settings = settings or RunSettings()
+    if settings.engine.exported:
+        raise ConfigError("compare runs the native master: an engine's runs are simulate's")
+    binding = load_problem(problem if problem is not None else settings.problem)
+    scenario = settings.for_scenario(scenario)
     results: dict[str, tuple[RunResult, dict[str, Any]]] = {}
-    with plant_session(fmi_version, problem=binding) as slave:
+    with plant_session(settings.fmi_version, problem=binding) as slave:
         for name in controllers:
             result = run_episode(
                 scenario,
-                make_controller(name, scenario, core=core),
+                make_controller(name, scenario, core=settings.core),
                 problem=binding,
                 slave=slave,
-                core=core,
-                **_emulation(emulate),
+                settings=settings,
             )
             results[name] = (result, summarize(result, binding))
             if out is not None:
@@ -168,7 +141,7 @@ def problem_report(
     *,
     problem: ProblemBinding | str | None = None,
     scenario: Any = None,
-    fmi_version: int = 2,
+    settings: RunSettings | None = None,
 ) -> dict[str, Any]:
     """Run the four controllers on the problem's built-in scenario (or ``scenario``) and write
     the reproduction report: figures, per-phase table, the problem's claims checked and its
@@ -178,9 +151,10 @@ def problem_report(
     from lbsc_fmi.report import PaperRun, write_paper_report
     from lbsc_fmi.verification.provenance import provenance
 
-    binding = load_problem(problem)
+    settings = settings or RunSettings()
+    binding = load_problem(problem if problem is not None else settings.problem)
     scenario = scenario if scenario is not None else binding.load_scenario()
-    results = compare(scenario, Path(out), problem=binding, fmi_version=fmi_version)
+    results = compare(scenario, Path(out), problem=binding, settings=settings)
     summaries = {name: s for name, (_, s) in results.items()}
     runs_by_name = {name: r for name, (r, _) in results.items()}
     claims = binding.claims(summaries, runs_by_name) if binding.claims is not None else []
@@ -194,7 +168,7 @@ def problem_report(
     }
     prov = provenance(
         seeds={"gpas": scenario.design.gpas.seed, "sensors": scenario.sensors.seed},
-        fmi_version=fmi_version,
+        fmi_version=settings.fmi_version,
         problem=binding,
     )
     prov["problem"] = binding.name

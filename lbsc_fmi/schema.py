@@ -162,66 +162,92 @@ def _join(path: str, key: str) -> str:
 def _load_value(tp: Any, data: Any, path: str, meta: Mapping[str, Any]) -> Any:
     origin = get_origin(tp)
     if origin in (typing.Union, types.UnionType):
-        options = [a for a in get_args(tp) if a is not type(None)]
-        if data is None:
-            return None
-        if len(options) == 1:
-            return _load_value(options[0], data, path, meta)
-        errors = []
-        for option in options:
-            try:
-                return _load_value(option, data, path, meta)
-            except ConfigError as exc:
-                errors.append(str(exc))
-        raise _fail(path, "no accepted form: " + " | ".join(errors))
+        return _load_union(tp, data, path, meta)
     if origin is Literal:
-        choices = get_args(tp)
-        if data not in choices:
-            close = difflib.get_close_matches(str(data), [str(c) for c in choices], n=1)
-            hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise _fail(path, f"{data!r} is not one of {list(choices)}{hint}")
-        return data
+        return _load_literal(tp, data, path)
     if origin is dict:
-        key_type, value_type = get_args(tp)
-        if key_type is not str:
-            raise TypeError(f"schema: mapping keys must be str at {path}")
-        if not isinstance(data, Mapping):
-            raise _fail(path, f"expected a table, got {type(data).__name__}")
-        return {
-            str(k): _load_value(value_type, v, _join(path, str(k)), meta) for k, v in data.items()
-        }
+        return _load_dict(tp, data, path, meta)
     if origin is tuple:
-        args = get_args(tp)
-        if not isinstance(data, list | tuple):
-            raise _fail(path, f"expected a list, got {type(data).__name__}")
-        if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_load_value(args[0], v, f"{path}[{i}]", meta) for i, v in enumerate(data))
-        if len(data) != len(args):
-            raise _fail(path, f"expected {len(args)} items, got {len(data)}")
-        return tuple(
-            _load_value(a, v, f"{path}[{i}]", meta)
-            for i, (a, v) in enumerate(zip(args, data, strict=True))
-        )
+        return _load_tuple(tp, data, path, meta)
     if dataclasses.is_dataclass(tp):
         return _load_dataclass(tp, data, path)  # type: ignore[arg-type]
     if tp is float:
         return _load_float(data, path, meta)
     if tp is int:
-        if isinstance(data, bool) or not isinstance(data, int):
-            raise _fail(path, f"expected an integer, got {data!r}")
-        if abs(data) > MAX_INTEGER:
-            raise _fail(path, f"{data} is larger than any count here can be (at most 2**53)")
-        _check_bounds(data, path, meta)
-        return data
+        return _load_int(data, path, meta)
     if tp is bool:
-        if not isinstance(data, bool):
-            raise _fail(path, f"expected true or false, got {data!r}")
-        return data
+        return _load_bool(data, path)
     if tp is str:
-        if not isinstance(data, str):
-            raise _fail(path, f"expected a string, got {data!r}")
-        return data
+        return _load_str(data, path)
     raise TypeError(f"schema: unsupported field type {tp!r} at {path}")
+
+
+def _load_union(tp: Any, data: Any, path: str, meta: Mapping[str, Any]) -> Any:
+    options = [a for a in get_args(tp) if a is not type(None)]
+    if data is None:
+        return None
+    if len(options) == 1:
+        return _load_value(options[0], data, path, meta)
+    errors = []
+    for option in options:
+        try:
+            return _load_value(option, data, path, meta)
+        except ConfigError as exc:
+            errors.append(str(exc))
+    raise _fail(path, "no accepted form: " + " | ".join(errors))
+
+
+def _load_literal(tp: Any, data: Any, path: str) -> Any:
+    choices = get_args(tp)
+    if data not in choices:
+        close = difflib.get_close_matches(str(data), [str(c) for c in choices], n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise _fail(path, f"{data!r} is not one of {list(choices)}{hint}")
+    return data
+
+
+def _load_dict(tp: Any, data: Any, path: str, meta: Mapping[str, Any]) -> dict[str, Any]:
+    key_type, value_type = get_args(tp)
+    if key_type is not str:
+        raise TypeError(f"schema: mapping keys must be str at {path}")
+    if not isinstance(data, Mapping):
+        raise _fail(path, f"expected a table, got {type(data).__name__}")
+    return {str(k): _load_value(value_type, v, _join(path, str(k)), meta) for k, v in data.items()}
+
+
+def _load_tuple(tp: Any, data: Any, path: str, meta: Mapping[str, Any]) -> tuple[Any, ...]:
+    args = get_args(tp)
+    if not isinstance(data, list | tuple):
+        raise _fail(path, f"expected a list, got {type(data).__name__}")
+    if len(args) == 2 and args[1] is Ellipsis:
+        return tuple(_load_value(args[0], v, f"{path}[{i}]", meta) for i, v in enumerate(data))
+    if len(data) != len(args):
+        raise _fail(path, f"expected {len(args)} items, got {len(data)}")
+    return tuple(
+        _load_value(a, v, f"{path}[{i}]", meta)
+        for i, (a, v) in enumerate(zip(args, data, strict=True))
+    )
+
+
+def _load_int(data: Any, path: str, meta: Mapping[str, Any]) -> int:
+    if isinstance(data, bool) or not isinstance(data, int):
+        raise _fail(path, f"expected an integer, got {data!r}")
+    if abs(data) > MAX_INTEGER:
+        raise _fail(path, f"{data} is larger than any count here can be (at most 2**53)")
+    _check_bounds(data, path, meta)
+    return data
+
+
+def _load_bool(data: Any, path: str) -> bool:
+    if not isinstance(data, bool):
+        raise _fail(path, f"expected true or false, got {data!r}")
+    return data
+
+
+def _load_str(data: Any, path: str) -> str:
+    if not isinstance(data, str):
+        raise _fail(path, f"expected a string, got {data!r}")
+    return data
 
 
 def _load_float(data: Any, path: str, meta: Mapping[str, Any]) -> float:

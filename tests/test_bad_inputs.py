@@ -103,7 +103,9 @@ def test_an_fmu_with_an_absolute_member_path_is_refused(tmp_path, capsys):
     with zipfile.ZipFile(path, "w") as archive:
         archive.writestr("modelDescription.xml", "<fmiModelDescription fmiVersion='2.0'/>")
         archive.writestr("/tmp/lbsc-evil.txt", "outside")
-    with pytest.raises(FmuFileError, match=re.escape("outside its directory: '/tmp/lbsc-evil.txt'")):
+    with pytest.raises(
+        FmuFileError, match=re.escape("outside its directory: '/tmp/lbsc-evil.txt'")
+    ):
         open_fmu(path)
     err = _one_line_error(capsys, ["fmu", "info", str(path)])
     assert "refused" in err and not Path("/tmp/lbsc-evil.txt").exists()

@@ -18,6 +18,7 @@ from fmpy.util import read_csv
 from lbsc_fmi.binding import binding_problems, load_problem, plant_fmu
 from lbsc_fmi.cli import main
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.settings import RunSettings
 
 DATA = Path(__file__).parent / "data" / "byo"
 CONTROLLERS = ("lbsc", "lbsc-paper", "lbsc-n", "cbf-clf-qp", "gpas")
@@ -150,7 +151,10 @@ def test_verify_and_replay(tmp_path, problem, capsys):
     assert replays
     code, printed, _ = _run(capsys, "replay", str(replays[0]))
     assert code == 1  # a failing scenario
-    assert "SAF-PIER" in printed and "\nreproduced: SAF-PIER violated again; no margin moved" in printed
+    assert (
+        "SAF-PIER" in printed
+        and "\nreproduced: SAF-PIER violated again; no margin moved" in printed
+    )
     assert "NOT reproduced" not in printed
 
 
@@ -308,7 +312,9 @@ def test_a_users_problem_runs_the_compiled_gp_and_qp_as_the_reference(problem):
     runs = {}
     for core in ("compiled", "reference"):
         controller = make_controller("lbsc", scenario, core=core)
-        runs[core] = run_episode(scenario, controller, problem=binding, core=core)
+        runs[core] = run_episode(
+            scenario, controller, problem=binding, settings=RunSettings(binding.name, core=core)
+        )
         assert runs[core].completed, runs[core].reason
         assert controller.kernel_ is None  # the rows were assembled in Python on both
     fast, ref = runs["compiled"].trajectory, runs["reference"].trajectory

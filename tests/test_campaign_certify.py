@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from lbsc_fmi.binding.session import initial_outputs
 from lbsc_fmi.control.core import compiled_available
-from lbsc_fmi.master.cosim import initial_outputs
 from lbsc_fmi.verification.envelope import EnvelopeContext
 from lbsc_fmi.verification.evaluate import _slave, envelope_violations
 from lbsc_fmi.verification.options import CampaignOptions

@@ -15,6 +15,7 @@ import lbsc_fmi.verification.evaluate as evaluate_module
 from lbsc_fmi.control.core import compiled_available
 from lbsc_fmi.problems.ccc import binding
 from lbsc_fmi.report import write_campaign_report
+from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.campaign import CampaignOptions, resolve_plan, run_campaign, trace
 from lbsc_fmi.verification.catalogue import load_catalogue
 from lbsc_fmi.verification.executors import InlineExecutor
@@ -56,6 +57,8 @@ def _options(out: Path, **kw) -> CampaignOptions:
         controller="cbf-clf-qp", out=out, campaign=QUICK, examples=4, duration=4.0,
         compare=False, progress=False, workers=1,
     )  # fmt: skip
+    if "core" in kw:
+        kw["settings"] = RunSettings(core=kw.pop("core"))
     return CampaignOptions(**{**defaults, **kw})
 
 
@@ -70,7 +73,9 @@ def test_the_report_draws_kept_trajectories_equal_to_re_running_them(tmp_path, i
     )
     plan = resolve_plan(options)
     for case in report.traced:
-        again = trace(case.outcome, plan.catalogue, case.reason, CCC, kept=None)  # re-run
+        again = trace(
+            case.outcome, plan.catalogue, case.reason, CCC, plan.settings, kept=None
+        )  # re-run
         assert len(case.columns) > 5 and _same(case.columns, again.columns)
     assert len(inline["episodes"]) == 4 + len(report.traced)
     # a resumed campaign runs nothing and draws the same cases from the same kept files
@@ -106,7 +111,9 @@ def test_search_mode_draws_its_shrunk_counterexample_without_re_running_it(tmp_p
     kept = sorted(p.stem for p in (tmp_path / "s" / "traces").glob("*.npz"))
     assert kept == sorted(t.outcome.key for t in report.traced)
     plan = resolve_plan(options)
-    again = trace(shrunk[0].outcome, plan.catalogue, shrunk[0].reason, CCC, kept=None)
+    again = trace(
+        shrunk[0].outcome, plan.catalogue, shrunk[0].reason, CCC, plan.settings, kept=None
+    )
     assert _same(shrunk[0].columns, again.columns)
 
 
@@ -170,7 +177,7 @@ def test_the_core_enters_the_plan_identity_only_when_compiled(tmp_path):
     reference = resolve_plan(_options(tmp_path, core="reference"))
     assert reference.core == "reference" and "core" not in reference.identity()
     task = reference.evaluation_task(reference.base, "cbf-clf-qp", 0)
-    assert task.core == "reference" and task.trace and task.built is reference.base
+    assert task.settings.core == "reference" and task.trace and task.built is reference.base
     assert not reference.evaluation_task(reference.base, "lbsc", 0).trace  # not verified
     default = resolve_plan(_options(tmp_path))
     assert default.core == ("compiled" if compiled_available() else "reference")

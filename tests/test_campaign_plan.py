@@ -11,6 +11,7 @@ import pytest
 
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.problems.ccc import binding
+from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.campaign import CampaignOptions, load_campaign
 from lbsc_fmi.verification.dispatch import as_outcome, statistical_tasks
 from lbsc_fmi.verification.executors import WorkerDied
@@ -21,6 +22,8 @@ QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
 
 
 def _plan(tmp_path: Path, **options: object) -> CampaignPlan:
+    if "core" in options:
+        options["settings"] = RunSettings(core=options.pop("core"))  # type: ignore[arg-type]
     return resolve_plan(
         CampaignOptions(controller="lbsc", out=tmp_path, campaign=QUICK, **options)  # type: ignore[arg-type]
     )
@@ -72,12 +75,13 @@ def test_the_campaign_id_depends_on_the_results_not_on_how_they_are_run(tmp_path
 
 def test_tasks_are_keyed_and_survive_pickling(tmp_path):
     base = _plan(tmp_path)
-    plan = dataclasses.replace(base, binding=base.binding.replace(ref="/some/problem.py"))
+    settings = dataclasses.replace(base.settings, problem="/some/problem.py")
+    plan = dataclasses.replace(base, settings=settings)
     task = plan.evaluation_task(plan.base, "cbf-clf-qp", 4)
-    assert task.key == scenario_key(plan.base, "cbf-clf-qp") and task.problem == "/some/problem.py"
+    assert task.key == scenario_key(plan.base, "cbf-clf-qp") and task.settings == settings
     assert pickle.loads(pickle.dumps(task)) == task
     search = plan.search_task(1, 7, plan.store_path)
-    assert (search.seed, search.examples, search.problem) == (plan.seed + 1, 7, "/some/problem.py")
+    assert (search.seed, search.examples, search.settings) == (plan.seed + 1, 7, settings)
     assert Path(search.store).is_absolute() and Path(search.database).is_absolute()
     assert pickle.loads(pickle.dumps(search)) == search
     result = SearchResult(counterexamples=(task.error("x"),), notes=("n",))

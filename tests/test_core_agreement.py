@@ -18,10 +18,12 @@ import numpy as np
 import pytest
 
 from lbsc_fmi.binding import TIMING_COLUMNS, load_problem
+from lbsc_fmi.binding.session import plant_session
 from lbsc_fmi.control.core import compiled_available, missing_extensions, resolve_core
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.master.cosim import plant_session, run_episode
+from lbsc_fmi.master.cosim import run_episode
+from lbsc_fmi.settings import RunSettings
 
 pytestmark = pytest.mark.numerics
 
@@ -58,7 +60,7 @@ def _runs(problem: str, controller: str):
                 make_controller(controller, scenario, core=core),
                 problem=binding,
                 slave=slave,
-                core=core,
+                settings=RunSettings(binding.name, core=core),
             )
             assert run.completed, run.reason
             out[core] = run.trajectory
@@ -135,6 +137,7 @@ def test_a_campaign_gives_the_same_verdicts_and_margins_on_both_cores(tmp_path, 
     reports = {}
     for core in ("compiled", "reference"):
         options = CampaignOptions(
+            settings=RunSettings(core=core),
             controller="lbsc",
             out=tmp_path / core,
             examples=8,
@@ -142,7 +145,6 @@ def test_a_campaign_gives_the_same_verdicts_and_margins_on_both_cores(tmp_path, 
             compare=False,
             progress=False,
             workers=1,
-            core=core,
         )
         reports[core] = run_campaign(options)
     fast, ref = reports["compiled"], reports["reference"]

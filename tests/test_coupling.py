@@ -13,16 +13,18 @@ import numpy as np
 import pytest
 
 from lbsc_fmi.binding.registry import plant_fmu
+from lbsc_fmi.binding.session import plant_session
 from lbsc_fmi.cli import main
 from lbsc_fmi.control.base import Decision
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.master.cosim import RunResult, plant_session, run_episode
+from lbsc_fmi.master.cosim import RunResult, run_episode
 from lbsc_fmi.master.summary import summarize
 from lbsc_fmi.plant.fmu import FmuSlave
 from lbsc_fmi.problems.ccc import binding, paper_scenario
 from lbsc_fmi.report.diff import diff_summaries
 from lbsc_fmi.scenario import Phase, save_scenario, scenario_to_dict
+from lbsc_fmi.settings import FMPY_SSP, LIBCOSIM, RunSettings
 from lbsc_fmi.verification.campaign import CampaignOptions, load_replay, resolve_plan
 from lbsc_fmi.verification.dispatch import statistical_tasks
 from lbsc_fmi.verification.replay import with_replay
@@ -30,6 +32,7 @@ from lbsc_fmi.verification.results import ScenarioOutcome
 
 CCC = binding()
 SHORT = paper_scenario().replace(duration=4.0, phases=())
+JACOBI = SHORT.replace(coupling="jacobi")
 QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
 
 
@@ -102,7 +105,7 @@ def _drive(
 @pytest.mark.parametrize("controller", ["cbf-clf-qp", "lbsc"])
 def test_jacobi_applies_the_decision_of_the_step_before(slave, controller):
     recording = Recording(make_controller(controller, SHORT))
-    result = run_episode(SHORT, recording, slave=slave, coupling="jacobi")
+    result = run_episode(JACOBI, recording, slave=slave)
     assert result.completed and result.coupling == "jacobi"
     assert summarize(result, CCC)["coupling"] == "jacobi"
     outputs, exogenous, inputs = _columns(result)
@@ -135,10 +138,10 @@ def test_gauss_seidel_records_the_decision_of_each_step(slave):
 
 def test_jacobi_differs_from_gauss_seidel_by_a_little(slave):
     scenario = paper_scenario().replace(duration=8.0, phases=())
-    runs = {
-        c: run_episode(scenario, make_controller("cbf-clf-qp", scenario), slave=slave, coupling=c)
-        for c in ("gauss-seidel", "jacobi")
-    }
+    runs = {}
+    for c in ("gauss-seidel", "jacobi"):
+        coupled = scenario.replace(coupling=c)
+        runs[c] = run_episode(coupled, make_controller("cbf-clf-qp", coupled), slave=slave)
     gs, ja = (runs[c].trajectory for c in ("gauss-seidel", "jacobi"))
     assert gs.n == ja.n == scenario.n_steps
     headway = np.abs(gs["headway"] - ja["headway"])
@@ -147,25 +150,18 @@ def test_jacobi_differs_from_gauss_seidel_by_a_little(slave):
     assert headway.max() < 0.5 and speed.max() < 0.25  # but one 20 ms delay apart
 
 
-def test_the_scenario_coupling_is_the_default_and_the_argument_overrides_it(slave):
-    jacobi = SHORT.replace(coupling="jacobi")
-    by_scenario = run_episode(jacobi, make_controller("cbf-clf-qp", jacobi), slave=slave)
-    by_argument = run_episode(
-        SHORT, make_controller("cbf-clf-qp", SHORT), slave=slave, coupling="jacobi"
-    )
-    overridden = run_episode(
-        jacobi, make_controller("cbf-clf-qp", jacobi), slave=slave, coupling="gauss-seidel"
-    )
-    assert by_scenario.coupling == by_argument.coupling == "jacobi"
-    columns = by_scenario.trajectory.columns
-    assert overridden.coupling == "gauss-seidel"
-    work = [c for c in columns if not c.endswith("_us")]  # not the compute times
-    for column in work:
-        np.testing.assert_array_equal(
-            by_scenario.trajectory[column], by_argument.trajectory[column]
-        )
+def test_the_scenario_says_the_coupling_and_an_engine_needs_jacobi(slave):
+    """The coupling is the scenario's; settings that run or emulate an engine (Jacobi) refuse
+    a Gauss-Seidel scenario (``settings.for_scenario`` gives the one the engine runs)."""
+    result = run_episode(JACOBI, make_controller("cbf-clf-qp", JACOBI), slave=slave)
+    assert result.coupling == "jacobi"
+    libcosim = RunSettings(emulation=LIBCOSIM)
+    with pytest.raises(ConfigError, match=r"engine 'libcosim' is Jacobi, the scenario says"):
+        run_episode(SHORT, make_controller("cbf-clf-qp", SHORT), slave=slave, settings=libcosim)
+    assert libcosim.for_scenario(SHORT) == JACOBI
     with pytest.raises(ConfigError, match=r"coupling: 'parallel' is not one of"):
-        run_episode(SHORT, make_controller("cbf-clf-qp", SHORT), slave=slave, coupling="parallel")
+        bad = SHORT.replace(coupling="parallel")
+        run_episode(bad, make_controller("cbf-clf-qp", SHORT), slave=slave)
 
 
 def test_a_controller_error_still_ends_a_jacobi_run_at_its_step(slave):
@@ -175,9 +171,7 @@ def test_a_controller_error_still_ends_a_jacobi_run_at_its_step(slave):
                 raise RuntimeError("boom")
             return super().step(t, y)
 
-    result = run_episode(
-        SHORT, Failing(make_controller("cbf-clf-qp", SHORT)), slave=slave, coupling="jacobi"
-    )
+    result = run_episode(JACOBI, Failing(make_controller("cbf-clf-qp", JACOBI)), slave=slave)
     assert result.status == "controller-error" and result.failed_step == 17
     assert result.trajectory.n == 17
 
@@ -185,10 +179,12 @@ def test_a_controller_error_still_ends_a_jacobi_run_at_its_step(slave):
 # -- FMPy's SSP start: every plant input 0 over step 0 ------------------------------------------
 
 
-@pytest.mark.parametrize("coupling", ["gauss-seidel", "jacobi"])
-def test_zero_first_inputs_runs_step_zero_with_zero_inputs(slave, coupling):
-    recording = Recording(make_controller("cbf-clf-qp", SHORT))
-    result = run_episode(SHORT, recording, slave=slave, coupling=coupling, zero_first_inputs=True)
+def test_zero_first_inputs_runs_step_zero_with_zero_inputs(slave):
+    """FMPy's emulation (RunSettings(emulation=FMPY_SSP)): every plant input 0 over step 0."""
+    coupling = "jacobi"
+    recording = Recording(make_controller("cbf-clf-qp", JACOBI))
+    fmpy = RunSettings(emulation=FMPY_SSP)
+    result = run_episode(JACOBI, recording, slave=slave, settings=fmpy)
     assert result.completed and result.zero_first_inputs
     outputs, exogenous, inputs = _columns(result)
     scheduled = CCC.exogenous_inputs(SHORT).values
@@ -211,9 +207,7 @@ def test_zero_first_inputs_runs_step_zero_with_zero_inputs(slave, coupling):
         step0_exogenous=np.zeros_like(scheduled[0]),
     )
     np.testing.assert_array_equal(driven, outputs)
-    normal = run_episode(
-        SHORT, make_controller("cbf-clf-qp", SHORT), slave=slave, coupling=coupling
-    )
+    normal = run_episode(JACOBI, make_controller("cbf-clf-qp", JACOBI), slave=slave)
     assert not np.array_equal(_columns(normal)[0][1], outputs[1])  # step 0 really ran otherwise
 
 

@@ -20,8 +20,9 @@ import pytest
 
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.control.registry import make_controller
+from lbsc_fmi.engines import run_in_engine
 from lbsc_fmi.master.cosim import RunResult, run_episode
-from lbsc_fmi.master.engines import run_in_engine
+from lbsc_fmi.settings import FMPY_SSP, LIBCOSIM, Engine, RunSettings, engine_named
 
 pytest.importorskip("pythonfmu")
 libcosimpy = pytest.importorskip("libcosimpy")
@@ -41,11 +42,15 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
 
 
-def _native(binding: Any, scenario: Any, controller: str, **emulate: Any) -> RunResult:
+def _native(
+    binding: Any, scenario: Any, controller: str, emulation: Engine | None = None
+) -> RunResult:
     """The native master in Jacobi coupling; the controller is told so by the scenario (as the
     exported loop's is), so it learns against the input the plant ran with."""
     scenario = scenario.replace(coupling="jacobi")
-    return run_episode(scenario, make_controller(controller, scenario), problem=binding, **emulate)
+    settings = RunSettings(emulation=emulation)
+    controller_ = make_controller(controller, scenario)
+    return run_episode(scenario, controller_, problem=binding, settings=settings)
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +66,7 @@ def test_libcosim_runs_the_paper_loop_like_the_native_jacobi_master(
     run = paper_libcosim
     assert run.completed and run.trajectory.n == scenario.n_steps == 5000  # 100 s
     assert run.engine == "libcosim" and run.coupling == "jacobi"
-    native = _native(CCC, scenario, "lbsc", clock="nanoseconds")
+    native = _native(CCC, scenario, "lbsc", LIBCOSIM)
     assert _relative(_signals(CCC, run), _signals(CCC, native)) < 1e-9
     # the diagnostics are the controller's own: V and the GP band agree too
     for column in ("V", "mu_car4", "sigma_car4", "qp_status"):
@@ -84,13 +89,12 @@ def test_the_nanosecond_clock_explains_the_remaining_difference(
 
 
 @pytest.mark.slow
-def test_fmpy_runs_the_paper_loop_like_the_native_master_with_its_start(
-    ) -> None:
+def test_fmpy_runs_the_paper_loop_like_the_native_master_with_its_start() -> None:
     scenario = CCC.load_scenario()
     run = run_in_engine(scenario, "lbsc", engine="fmpy-ssp", problem=CCC)
     assert run.completed and run.trajectory.n == 5000
     assert run.trajectory["u4"][0] == 0.0  # FMPy's connectors start at 0
-    native = _native(CCC, scenario, "lbsc", zero_first_inputs=True)
+    native = _native(CCC, scenario, "lbsc", FMPY_SSP)
     assert _relative(_signals(CCC, run), _signals(CCC, native)) < 1e-9
     plain = _native(CCC, scenario, "lbsc")
     assert _relative(_signals(CCC, run), _signals(CCC, plain)) > 1e-6
@@ -101,8 +105,7 @@ def test_the_acc_loop_agrees_in_both_engines(engine: str) -> None:
     scenario = ACC.load_scenario()
     run = run_in_engine(scenario, "lbsc", engine=engine, problem=ACC)
     assert run.completed and run.trajectory.n == scenario.n_steps
-    emulate = {"clock": "nanoseconds"} if engine == "libcosim" else {"zero_first_inputs": True}
-    native = _native(ACC, scenario, "lbsc", **emulate)
+    native = _native(ACC, scenario, "lbsc", engine_named(engine))
     assert _relative(_signals(ACC, run), _signals(ACC, native)) < 1e-9
 
 
@@ -130,7 +133,9 @@ def test_two_exported_controllers_in_one_libcosim_execution(tmp_path: Any) -> No
         return {v.name: v.valueReference for v in read_model_description(str(path)).modelVariables}
 
     def add(path: Any, name: str) -> int:
-        index: int = execution.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name=name))
+        index: int = execution.add_local_slave(
+            CosimLocalSlave(fmu_path=str(path), instance_name=name)
+        )
         return index
 
     isrc = add(source, "source")
@@ -155,6 +160,6 @@ def test_two_exported_controllers_in_one_libcosim_execution(tmp_path: Any) -> No
         for c, (ip, ref) in plants.items():
             inputs[c].append(observer.last_real_values(ip, [ref])[0])
     for controller in plants:
-        alone = _native(CCC, scenario, controller, clock="nanoseconds")
+        alone = _native(CCC, scenario, controller, LIBCOSIM)
         np.testing.assert_allclose(inputs[controller], alone.trajectory["u4"], rtol=1e-9, atol=0)
     assert not np.allclose(inputs["lbsc"], inputs["cbf-clf-qp"])

@@ -29,6 +29,7 @@ from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.export.loop import export_loop
 from lbsc_fmi.master.cosim import run_episode
+from lbsc_fmi.settings import FMPY_SSP, LIBCOSIM, Engine, RunSettings
 
 pytest.importorskip("pythonfmu")
 pytest.importorskip("libcosimpy")
@@ -88,9 +89,12 @@ def _relative(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.max(np.abs(a - b) / np.maximum(1.0, np.abs(b))))
 
 
-def _native(binding: Any, **emulate: Any) -> np.ndarray:
+def _native(binding: Any, emulation: Engine | None = None) -> np.ndarray:
     scenario = binding.load_scenario().replace(coupling="jacobi")
-    run = run_episode(scenario, make_controller("lbsc", scenario), problem=binding, **emulate)
+    settings = RunSettings(emulation=emulation)
+    run = run_episode(
+        scenario, make_controller("lbsc", scenario), problem=binding, settings=settings
+    )
     assert run.completed
     return np.column_stack([run.trajectory[name] for name in _judged(binding)])
 
@@ -114,7 +118,7 @@ def test_libcosim_in_a_fresh_process_runs_as_the_native_master(loops, problem, t
     out = tmp_path / "libcosim.npy"
     _python(LIBCOSIM_SCRIPT, str(loops[problem]), str(out), json.dumps(names), str(n))
     seen = np.load(out)  # after step k: the outputs at t_k+1, the input the plant ran step k with
-    native = _native(binding, clock="nanoseconds")
+    native = _native(binding, LIBCOSIM)
     k = len(binding.input_names)
     assert _relative(seen[:-1, :-k], native[1:, :-k]) < 1e-9
     assert _relative(seen[:, -k:], native[:, -k:]) < 1e-9
@@ -136,7 +140,7 @@ def test_fmpy_in_a_fresh_process_runs_as_the_native_master(loops, problem, tmp_p
         repr(scenario.control_period),
     )
     seen = np.load(out)  # row k: the outputs after step k, the inputs step k+1 will set
-    native = _native(binding, zero_first_inputs=True)
+    native = _native(binding, FMPY_SSP)
     k = len(binding.input_names)
     assert _relative(seen[:-1, :-k], native[1:, :-k]) < 1e-9
     assert _relative(seen[:-1, -k:], native[1:, -k:]) < 1e-9

@@ -10,6 +10,7 @@ import pytest
 from lbsc_fmi import ConfigError
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.problems.ccc import CccProblem, binding, paper_scenario
+from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.catalogue import load_catalogue
 from lbsc_fmi.verification.monitors import margin, worst_time
 from lbsc_fmi.verification.options import load_campaign
@@ -147,9 +148,9 @@ def test_the_report_and_the_command_line_put_the_same_counterexample_first(monke
     suggested = failing_worst_first(report)
     assert [o.key for o in suggested] == ["h1-deep", "h1-shallow", "h2"]
     # statistical: no search counterexamples, the worst failing scenario is case 1
-    traced = tracing.traced_cases(catalogue, outcomes, [], CCC)
+    traced = tracing.traced_cases(catalogue, outcomes, [], CCC, RunSettings())
     assert traced[0].outcome.key == suggested[0].key
     assert traced[0].reason.startswith("counterexample")
     # search: its counterexamples, the worst first
-    traced = tracing.traced_cases(catalogue, [], outcomes, CCC)
+    traced = tracing.traced_cases(catalogue, [], outcomes, CCC, RunSettings())
     assert [t.outcome.key for t in traced] == ["h1-deep", "h1-shallow", "h2"]

@@ -53,8 +53,16 @@ def master(tmp_path_factory: pytest.TempPathFactory) -> Path:
         pytest.skip("no C compiler")
     out = tmp_path_factory.mktemp("c-master") / "master"
     subprocess.run(
-        [compiler, "-O1", "-I", str(HEADERS), str(HERE / "data" / "c_master" / "master.c"),
-         "-o", str(out), "-ldl"],
+        [
+            compiler,
+            "-O1",
+            "-I",
+            str(HEADERS),
+            str(HERE / "data" / "c_master" / "master.c"),
+            "-o",
+            str(out),
+            "-ldl",
+        ],
         check=True,
     )
     return out
@@ -70,8 +78,15 @@ def test_a_c_master_runs_the_exported_controller_as_documented(
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unzipped = extract(str(fmu), str(tmp_path / "unzipped"))
-    args = [str(master), str(unzipped), md.coSimulation.modelIdentifier, md.guid,
-            str(vr["u4"]), str(STEPS), "0.02"]
+    args = [
+        str(master),
+        str(unzipped),
+        md.coSimulation.modelIdentifier,
+        md.guid,
+        str(vr["u4"]),
+        str(STEPS),
+        "0.02",
+    ]
     env = {k: v for k, v in os.environ.items() if k not in ("LD_PRELOAD", "PYTHONPATH")}
 
     bare = subprocess.run(args, env=env, capture_output=True, text=True, timeout=120)

@@ -17,11 +17,12 @@ from fmpy.validation import validate_fmu
 from lxml import etree
 
 from lbsc_fmi.binding.registry import load_problem, plant_fmu
+from lbsc_fmi.binding.session import initial_outputs
 from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.controller import controller_interface, export_controller
-from lbsc_fmi.master.cosim import initial_outputs, run_episode
+from lbsc_fmi.master.cosim import run_episode
 
 pytest.importorskip("pythonfmu")
 pytest.importorskip("pythonfmu3")
@@ -60,7 +61,9 @@ def _instantiate(path: Path, name: str = "controller") -> tuple[Any, dict[str, i
 
 
 def _set(fmu: Any, refs: list[int], values: Any) -> None:
-    (fmu.setReal if isinstance(fmu, FMU2Slave) else fmu.setFloat64)(refs, [float(v) for v in values])
+    (fmu.setReal if isinstance(fmu, FMU2Slave) else fmu.setFloat64)(
+        refs, [float(v) for v in values]
+    )
 
 
 def _get(fmu: Any, refs: list[int]) -> list[float]:
@@ -128,7 +131,10 @@ def test_the_interface_is_the_bindings_with_units_ranges_and_requirements(
     outputs = [v.name for v in md.modelVariables if v.causality == "output"]
     assert outputs == ["u4", *controller_interface(CCC, scenario)]
     control = CCC.control_problem(scenario)
-    assert float(by_name["u4"].min) == control.u_min[0] and float(by_name["u4"].max) == control.u_max[0]
+    assert (
+        float(by_name["u4"].min) == control.u_min[0]
+        and float(by_name["u4"].max) == control.u_max[0]
+    )
     assert by_name["qp_status"].type == "Integer"
     params = {v.name: v for v in md.modelVariables if v.causality == "parameter"}
     assert float(params["design.clf_rate"].start) == scenario.design.clf_rate
@@ -254,9 +260,7 @@ def test_two_exported_controllers_share_a_process(
 ) -> None:
     """Unique module and class names: each FMU runs its own controller."""
     scenario = CCC.load_scenario().replace(duration=1.0)
-    alone = {
-        c: _gauss_seidel(CCC, scenario, exported[("ccc", c, 2)], 2) for c in ("lbsc", "gpas")
-    }
+    alone = {c: _gauss_seidel(CCC, scenario, exported[("ccc", c, 2)], 2) for c in ("lbsc", "gpas")}
     a, _ = _instantiate(exported[("ccc", "lbsc", 2)], "a")
     b, _ = _instantiate(exported[("ccc", "gpas", 2)], "b")  # both alive in the process
     together = {

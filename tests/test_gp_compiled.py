@@ -23,6 +23,7 @@ import pytest
 from lbsc_fmi._blas import blas_limited
 from lbsc_fmi.control.gp import CompiledWindowGP, SlidingWindowGP
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.settings import RunSettings
 
 pytestmark = pytest.mark.numerics
 
@@ -379,7 +380,9 @@ def paper_episode() -> tuple[Any, Any, np.ndarray, list[Any]]:
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(learning.ChannelLearners, "__init__", recording_init)
         patch.setattr(learning.ChannelLearners, "observe_values", recording_observe)
-        run = run_episode(scenario, controller, problem=binding, core="reference")
+        run = run_episode(
+            scenario, controller, problem=binding, settings=RunSettings(core="reference")
+        )
     assert run.completed and len(steps) >= 2000
     design = controller.gp or learning.GpDesign()
     return binding.control_problem(scenario), design, y0s[0], steps

@@ -6,13 +6,15 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
+from lbsc_fmi.binding.session import plant_session
 from lbsc_fmi.control.base import Decision
-from lbsc_fmi.master.cosim import RunResult, plant_session, run_episode
+from lbsc_fmi.master.cosim import RunResult, run_episode
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.sensors import SensorModel
 from lbsc_fmi.problems.ccc import V2V_SIGNALS, CccProblem, binding, paper_scenario
 from lbsc_fmi.problems.ccc.plant import OUTPUTS
 from lbsc_fmi.scenario import Fault, Sensors
+from lbsc_fmi.settings import RunSettings
 
 CCC = binding()
 
@@ -110,7 +112,7 @@ def _run_with_fault(slave, at: int, fault, core: str) -> RunResult:
                 fault()
             return hold.step(t, y)
 
-    return run_episode(SHORT, Faulty(), slave=slave, core=core)
+    return run_episode(SHORT, Faulty(), slave=slave, settings=RunSettings(core=core))
 
 
 @pytest.mark.parametrize("core", ["compiled", "reference"])

@@ -32,6 +32,7 @@ from lbsc_fmi.binding import TIMING_COLUMNS
 from lbsc_fmi.experiments import compare
 from lbsc_fmi.numerics import DETERMINISTIC
 from lbsc_fmi.problems.ccc import paper_scenario
+from lbsc_fmi.settings import RunSettings
 
 pytestmark = pytest.mark.numerics
 
@@ -91,12 +92,12 @@ def beyond_tolerance(pinned: dict[str, Any], columns: dict[str, np.ndarray]) -> 
 
 @pytest.fixture(scope="module")
 def compiled_runs() -> dict[str, Any]:
-    return compare(paper_scenario(), core="compiled")
+    return compare(paper_scenario(), settings=RunSettings(core="compiled"))
 
 
 @pytest.fixture(scope="module")
 def reference_runs() -> dict[str, Any]:
-    return compare(paper_scenario(), core="reference")
+    return compare(paper_scenario(), settings=RunSettings(core="reference"))
 
 
 @pytest.mark.parametrize("controller", CONTROLLERS)
@@ -124,7 +125,7 @@ def test_a_one_line_model_change_fails_both_checks():
     changes bits and moves beyond the reference core's tolerances."""
     scenario = paper_scenario()
     changed = scenario.replace(plant=dataclasses.replace(scenario.plant, k_p=2001.0))
-    run = compare(changed, core="compiled", controllers=["lbsc"])["lbsc"][0]
+    run = compare(changed, settings=RunSettings(core="compiled"), controllers=["lbsc"])["lbsc"][0]
     columns = _columns(run.trajectory)
     pinned = PINS["controllers"]["lbsc"]
     assert {"p4", "u4", "h1"} <= set(bit_differences(pinned, columns))

@@ -40,7 +40,7 @@ def _outcomes(scenarios: list[Any]) -> list[tuple[str, dict, dict, str | None]]:
 
     def work() -> None:
         for scenario in scenarios:
-            outcome, _ = evaluate(scenario, "cbf-clf-qp", catalogue, problem=CCC)
+            outcome, _ = evaluate(scenario, "cbf-clf-qp", catalogue, binding=CCC)
             margins = {k: v for k, v in outcome.margins.items() if k != "RT-BUDGET"}
             out.append((outcome.status, margins, outcome.verdicts, outcome.error))
 
@@ -109,9 +109,7 @@ def test_the_verdicts_and_exit_code_do_not_change_with_machine_load(tmp_path):
     (no time spent waiting for a core counts), each step by the least of up to three
     measurements, and LBSC's worst step is far under the 20 ms budget (README)."""
     idle = _verify(tmp_path / "idle")
-    hogs = [
-        subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)
-    ]
+    hogs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
     try:
         busy = _verify(tmp_path / "busy")
     finally:

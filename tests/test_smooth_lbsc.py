@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from lbsc_fmi.binding.registry import load_problem
+from lbsc_fmi.binding.session import initial_outputs
 from lbsc_fmi.control.lbsc import LbscController
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.master.cosim import initial_outputs, run_episode
+from lbsc_fmi.master.cosim import run_episode
 from lbsc_fmi.master.summary import summarize
 
 CCC = load_problem("ccc")

@@ -69,7 +69,9 @@ def _report(n: int, saf_fail: int = 0, mode: str = "statistical", **targets: flo
 
 
 def _gated(report: CampaignReport, accept: bool = False, strict: bool = False) -> CampaignReport:
-    return dataclasses.replace(report, gate=Gate(accept_inconclusive=accept, fail_on_violation=strict))
+    return dataclasses.replace(
+        report, gate=Gate(accept_inconclusive=accept, fail_on_violation=strict)
+    )
 
 
 def _junit(

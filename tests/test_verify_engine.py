@@ -21,6 +21,7 @@ from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, run_episode
 from lbsc_fmi.report.diff import diff_summaries
+from lbsc_fmi.settings import FMPY_SSP, LIBCOSIM, RunSettings
 from lbsc_fmi.verification import evaluate as evaluate_module
 from lbsc_fmi.verification.campaign import CampaignOptions, resolve_plan
 from lbsc_fmi.verification.catalogue import catalogue_from_dict, load_catalogue
@@ -38,6 +39,8 @@ ACC = load_problem("acc")
 CATALOGUE = load_catalogue(None, ACC)
 QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
 TIMING = {r.id for r in CATALOGUE.requirement if r.monitor == "step_budget"}
+ACC_LIBCOSIM = RunSettings(problem="acc", engine=LIBCOSIM)
+EMULATE_LIBCOSIM = RunSettings(problem="acc", emulation=LIBCOSIM)
 
 
 def _outcomes(out: Path) -> list[dict[str, Any]]:
@@ -69,8 +72,7 @@ def emulated_margins(libcosim_campaign: tuple[Path, int, float]) -> dict[str, di
             scenario,
             make_controller(o["controller"], scenario),
             problem=ACC,
-            coupling="jacobi",
-            clock="nanoseconds",
+            settings=EMULATE_LIBCOSIM,
         )
         assert run.completed
         margins[o["key"]] = {
@@ -101,11 +103,7 @@ def test_a_libcosim_campaign_completes_and_says_so_everywhere(libcosim_campaign)
 
 @pytest.mark.parametrize(
     "rid",
-    [
-        r.id
-        for r in CATALOGUE.requirement
-        if r.id not in TIMING
-    ],
+    [r.id for r in CATALOGUE.requirement if r.id not in TIMING],
 )
 def test_the_margins_equal_the_native_master_emulating_libcosim(
     libcosim_campaign, emulated_margins, rid
@@ -162,7 +160,10 @@ def test_an_fmpy_campaign_equals_the_native_master_emulating_fmpy(tmp_path):
     for o in outcomes:
         scenario = ACC.scenario_from_dict(o["scenario"])
         run = run_episode(
-            scenario, make_controller("lbsc", scenario), problem=ACC, zero_first_inputs=True
+            scenario,
+            make_controller("lbsc", scenario),
+            problem=ACC,
+            settings=RunSettings(emulation=FMPY_SSP),
         )
         for r in CATALOGUE.requirement:
             if r.id not in TIMING:
@@ -231,12 +232,24 @@ def test_a_missing_engine_package_is_one_configuration_error(tmp_path, capsys, m
 
 
 def test_options_name_the_engine_problems(tmp_path):
-    options = CampaignOptions(controller="lbsc", out=tmp_path, engine="x")
-    assert options.problems() == ["engine: 'x' is not one of native, libcosim, fmpy-ssp"]
-    with pytest.raises(ConfigError, match="engine: 'x' is not one of"):
-        resolve_plan(options)
-    ok = CampaignOptions(controller="lbsc", out=tmp_path, engine="libcosim", coupling="jacobi")
+    with pytest.raises(ConfigError, match="engine: 'x' is not one of native, libcosim, fmpy-ssp"):
+        RunSettings.of(engine="x")
+    with pytest.raises(ConfigError, match="engine emulation: 'y' is not one of"):
+        RunSettings.of(emulation="y")
+    libcosim = RunSettings.of(engine="libcosim")
+    ok = CampaignOptions(controller="lbsc", out=tmp_path, settings=libcosim, coupling="jacobi")
     assert ok.problems() == []
+    bad = CampaignOptions(
+        controller="lbsc", out=tmp_path, settings=libcosim, coupling="gauss-seidel"
+    )
+    assert bad.problems() == [
+        "coupling: 'gauss-seidel' cannot be used with engine 'libcosim': the engine steps all "
+        "FMUs in parallel (Jacobi); use coupling 'jacobi' or leave it out"
+    ]
+    with pytest.raises(ConfigError, match="coupling: 'gauss-seidel' cannot be used"):
+        resolve_plan(bad)
+    both = RunSettings(engine=LIBCOSIM, emulation=FMPY_SSP, fmi_version=3)
+    assert len(both.problems()) == 2
 
 
 # -- the plan: identity, tasks, store ------------------------------------------------------------
@@ -246,14 +259,17 @@ def test_an_engine_campaign_is_another_campaign(tmp_path):
     def plan(**kw: Any) -> Any:
         return resolve_plan(CampaignOptions(controller="lbsc", out=tmp_path, campaign=QUICK, **kw))
 
-    native, jacobi, engine = plan(), plan(coupling="jacobi"), plan(engine="libcosim")
+    libcosim = RunSettings(engine=LIBCOSIM)
+    native, jacobi, engine = plan(), plan(coupling="jacobi"), plan(settings=libcosim)
     assert engine.coupling == engine.base.coupling == "jacobi" and engine.engine == "libcosim"
     assert "engine" not in native.identity()  # native campaign ids are what they were
     ids = {native.campaign_id(), jacobi.campaign_id(), engine.campaign_id()}
     assert len(ids) == 3
     tasks = statistical_tasks(engine, set())
-    assert tasks and {(t.engine, t.scenario["coupling"]) for t in tasks} == {("libcosim", "jacobi")}
-    assert engine.search_task(0, 3, engine.store_path).engine == "libcosim"
+    assert tasks and {(t.settings.engine.name, t.scenario["coupling"]) for t in tasks} == {
+        ("libcosim", "jacobi")
+    }
+    assert engine.search_task(0, 3, engine.store_path).settings.engine == LIBCOSIM
     ResultStore(tmp_path / "r.sqlite", jacobi.campaign_id(), jacobi.description()).close()
     with pytest.raises(ConfigError, match="engine: stored 'native', requested 'libcosim'"):
         ResultStore(tmp_path / "r.sqlite", engine.campaign_id(), engine.description())
@@ -279,10 +295,13 @@ def test_diff_shows_an_engine_change_as_evidence():
 def test_the_engine_runs_every_episode_of_a_scenario(monkeypatch):
     calls: list[str] = []
 
-    def engine_run(scenario: Any, controller: str, *, engine: str, problem: Any) -> RunResult:
-        calls.append(engine)
+    def engine_run(scenario: Any, controller: str, *, engine: Any, problem: Any) -> RunResult:
+        calls.append(engine.name)
         return run_episode(
-            scenario, make_controller(controller, scenario), problem=problem, clock="nanoseconds"
+            scenario,
+            make_controller(controller, scenario),
+            problem=problem,
+            settings=EMULATE_LIBCOSIM,
         )
 
     monkeypatch.setattr(evaluate_module, "run_in_engine", engine_run)
@@ -292,16 +311,32 @@ def test_the_engine_runs_every_episode_of_a_scenario(monkeypatch):
         if r["id"] in TIMING:
             r["budget"] = 1e-6  # every step over budget: re-measured
     catalogue = catalogue_from_dict(data, ACC)
-    outcome, result = evaluate(scenario, "cbf-clf-qp", catalogue, problem=ACC, engine="libcosim")
+    outcome, result = evaluate(
+        scenario, "cbf-clf-qp", catalogue, settings=ACC_LIBCOSIM, binding=ACC
+    )
     assert result is not None and outcome.status == "failed"
     remeasure = max(r.remeasure or 0 for r in catalogue.requirement if r.id in TIMING)
     assert outcome.metrics["remeasured"]["runs"] == remeasure
     assert calls == ["libcosim"] * (1 + remeasure)
     calls.clear()
-    trace(outcome, CATALOGUE, "worst case", ACC, engine="libcosim")
+    trace(outcome, CATALOGUE, "worst case", ACC, ACC_LIBCOSIM)
     assert calls == ["libcosim"]
     calls.clear()
-    evaluate(scenario, "cbf-clf-qp", CATALOGUE, problem=ACC, emulation="libcosim")
+    evaluate(scenario, "cbf-clf-qp", CATALOGUE, settings=EMULATE_LIBCOSIM, binding=ACC)
     assert calls == []  # the native master emulating it
     with pytest.raises(ConfigError, match="coupling: engine 'libcosim' steps all FMUs"):
-        evaluate(scenario.replace(coupling="gauss-seidel"), "lbsc", CATALOGUE, engine="libcosim")
+        evaluate(
+            scenario.replace(coupling="gauss-seidel"), "lbsc", CATALOGUE, settings=ACC_LIBCOSIM
+        )
+
+
+def test_settings_cross_a_process_boundary_whole():
+    """A worker gets the settings the plan made: the registered engine itself (the run picks
+    its engine by it), equal settings."""
+    import pickle
+
+    settings = RunSettings.of("acc", engine="libcosim", core="reference")
+    again = pickle.loads(pickle.dumps(settings))
+    assert again == settings and again.engine is LIBCOSIM
+    emulated = pickle.loads(pickle.dumps(RunSettings(emulation=FMPY_SSP)))
+    assert emulated.emulation is FMPY_SSP

@@ -24,6 +24,7 @@ from typing import Any
 
 from lbsc_fmi.control.core import CORES, compiled_available
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.options import CampaignOptions
 from lbsc_fmi.verification.plan import CampaignPlan, resolve_plan
 from lbsc_fmi.verification.strategies import sample_scenario
@@ -44,7 +45,7 @@ def _tasks(
             plan.evaluation_task(
                 sample_scenario(generator, space, plan.base, plan.seed, offset + i), "lbsc", i
             ),
-            core=core,
+            settings=dataclasses.replace(plan.settings, core=core),
         )
         for i in range(n)
     ]
@@ -80,7 +81,8 @@ def bench_campaign(
     if repeats < 1 or n_episodes < 2:
         raise ConfigError(f"need repeats >= 1 and n_episodes >= 2, got {repeats}, {n_episodes}")
     with tempfile.TemporaryDirectory() as out:
-        plan = resolve_plan(CampaignOptions(controller="lbsc", out=Path(out), problem=problem))
+        settings = RunSettings(problem=problem or "ccc")
+        plan = resolve_plan(CampaignOptions(controller="lbsc", out=Path(out), settings=settings))
     cores = CORES if compiled_available() else ("reference",)
     tasks = {core: _tasks(plan, n_episodes, duration, 0, core) for core in cores}
     figures: dict[str, float | str] = {"compiled_built": float(compiled_available())}

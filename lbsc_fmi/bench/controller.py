@@ -124,9 +124,11 @@ def bench_controller(
     speed-up over the reference per controller, as the median and range of the per-round
     ratios (both measured in the same round). ``recipe``: also the paper's recipe."""
     from lbsc_fmi.binding import load_problem
+    from lbsc_fmi.binding.session import plant_session
     from lbsc_fmi.control.core import resolve_core
     from lbsc_fmi.control.registry import make_controller
-    from lbsc_fmi.master.cosim import plant_session, run_episode
+    from lbsc_fmi.master.cosim import run_episode
+    from lbsc_fmi.settings import RunSettings
 
     resolve_core("compiled")  # a clear error if it is not built
     binding = load_problem(problem)
@@ -139,7 +141,8 @@ def bench_controller(
 
     def episode(name: str, core: str) -> Any:
         controller = make_controller(name, scenario, core=core)
-        return run_episode(scenario, controller, problem=binding, slave=slave, core=core)
+        settings = RunSettings(problem=binding.name, core=core)
+        return run_episode(scenario, controller, problem=binding, slave=slave, settings=settings)
 
     with plant_session(2, problem=binding) as slave:
         for variant in VARIANTS:

@@ -20,18 +20,16 @@ def bench_engines(
 ) -> dict[str, Any]:
     from lbsc_fmi.binding import load_problem
     from lbsc_fmi.control.registry import make_controller
+    from lbsc_fmi.engines import run_in_engine
     from lbsc_fmi.master.cosim import run_episode
-    from lbsc_fmi.master.engines import run_in_engine
 
     binding = load_problem(problem)
-    scenario = binding.load_scenario()
+    scenario = binding.load_scenario().replace(coupling="jacobi")  # as the engines run it
     n = scenario.n_steps
     per_step: dict[str, list[float]] = {"native": [], "libcosim": [], "fmpy-ssp": []}
     totals: dict[str, list[float]] = {"libcosim": [], "fmpy-ssp": []}
     for _ in range(repeats):
-        native = run_episode(
-            scenario, make_controller(controller, scenario), problem=binding, coupling="jacobi"
-        )
+        native = run_episode(scenario, make_controller(controller, scenario), problem=binding)
         per_step["native"].append(native.wall_time / n * 1e6)
         for engine in ("libcosim", "fmpy-ssp"):
             t0 = time.perf_counter()

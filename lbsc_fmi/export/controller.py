@@ -47,7 +47,7 @@ def export_controller(
 ) -> Path:
     """Build ``controller`` for ``problem`` (its default scenario unless given) as a
     co-simulation FMU at ``out``; returns the path."""
-    from lbsc_fmi.master.cosim import initial_outputs
+    from lbsc_fmi.binding.session import initial_outputs
 
     binding = load_problem(problem)
     if controller not in CONTROLLERS:

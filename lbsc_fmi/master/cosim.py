@@ -25,8 +25,6 @@ import gc
 import itertools
 import math
 import time as _time
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,7 +34,8 @@ from numpy.typing import NDArray
 
 from lbsc_fmi._blas import blas_limited
 from lbsc_fmi.binding.model import ProblemBinding
-from lbsc_fmi.binding.registry import load_problem, plant_fmu
+from lbsc_fmi.binding.registry import load_problem
+from lbsc_fmi.binding.session import plant_session
 from lbsc_fmi.control.base import Controller, Decision
 from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.problem import model_errors
@@ -45,8 +44,9 @@ from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.sensors import SensorModel
 from lbsc_fmi.plant.fmu import FmuSlave
 from lbsc_fmi.scenario.base import coupling_problem
+from lbsc_fmi.settings import RunSettings
 
-__all__ = ["RunResult", "initial_outputs", "plant_session", "run_episode"]
+__all__ = ["RunResult", "run_episode"]
 
 COMPLETED = "completed"
 
@@ -75,84 +75,51 @@ class RunResult:
         return self.status == COMPLETED
 
 
-@contextmanager
-def plant_session(
-    fmi_version: int = 2, fmu: str | Path | None = None, *, problem: ProblemBinding | None = None
-) -> Iterator[FmuSlave]:
-    """An instantiated plant FMU of ``problem`` (default: the paper's), closed on exit."""
-    if fmu is None:
-        fmu = plant_fmu(load_problem(problem), fmi_version)
-    slave = FmuSlave(fmu)
-    try:
-        yield slave
-    finally:
-        slave.close()
-
-
-def initial_outputs(
-    binding: ProblemBinding, scenario: Any, slave: FmuSlave | None = None
-) -> NDArray[np.float64]:
-    """The plant's measured outputs at t = 0 for the scenario's start values and inputs."""
-    if slave is None:
-        with plant_session(problem=binding) as own:
-            return initial_outputs(binding, scenario, own)
-    slave.initialize(binding.start_values(scenario))  # from a clean instance, whatever came before
-    exo = binding.exogenous_inputs(scenario)
-    if exo.names:
-        port = slave.inputs(exo.names)
-        port.values[:] = exo.values[0]
-        port.write()
-    return slave.outputs(binding.measurement_names).read().copy()
-
-
 def run_episode(
     scenario: Any,
     controller: Controller,
     *,
     problem: ProblemBinding | None = None,
     slave: FmuSlave | None = None,
-    fmi_version: int = 2,
-    coupling: str | None = None,
-    zero_first_inputs: bool = False,
-    clock: str = "exact",
-    core: str | None = None,
+    settings: RunSettings | None = None,
 ) -> RunResult:
-    """One closed-loop episode. Pass ``slave`` to reuse an FMU instance across episodes.
+    """One closed-loop episode of ``scenario`` (its ``coupling`` says Gauss-Seidel or Jacobi,
+    see the module docstring). Pass ``slave`` to reuse an FMU instance across episodes;
+    ``problem`` the binding already loaded (default: ``settings.problem``'s).
 
-    ``coupling`` (``"gauss-seidel"`` or ``"jacobi"``, see the module docstring) overrides the
-    scenario's. ``zero_first_inputs`` emulates how FMPy's SSP runner
-    (``fmpy.ssp.simulation.simulate_ssp``) starts: it sets every connector to 0.0 before its
-    loop, each component's ``do_step`` first sets its inputs from the connector values, and
-    the connections are applied only after all components have stepped; so the plant runs
-    its first step ``[t_0, t_1)`` with every input, controlled and exogenous, at 0. With it,
-    the plant's inputs are 0 over step 0 (and the record holds those zeros for step 0); the
-    controller is still asked at t_0, with the outputs under the scenario's exogenous inputs
-    (what the exported controller's start values are). ``clock="nanoseconds"`` emulates
-    libcosim's time: an integer nanosecond grid, each FMU given ``t_k+1 - t_k`` as a double,
-    a few ulp off h. Both are master keywords, not scenario fields: they reproduce an
-    engine, they are not properties of the experiment. ``core`` (``compiled``, ``reference``;
-    None: compiled when built) picks how the plant's per-step FMI calls are made: one
-    foreign call per step phase from C, or the ctypes ports (the same values).
+    ``settings`` (:class:`~lbsc_fmi.settings.RunSettings`): the FMI version, the core (how the
+    plant's per-step FMI calls are made: one foreign call per step phase from C, or the ctypes
+    ports; the same values) and the engine the native master emulates, which needs a Jacobi
+    scenario (``settings.for_scenario``):
+
+    * FMPy's SSP runner (``zero_first_inputs``) sets every connector to 0.0 before its loop,
+      each component's ``do_step`` first sets its inputs from the connector values, and the
+      connections are applied only after all components have stepped; so the plant runs its
+      first step ``[t_0, t_1)`` with every input, controlled and exogenous, at 0 (the record
+      holds those zeros for step 0); the controller is still asked at t_0, with the outputs
+      under the scenario's exogenous inputs (what the exported controller's start values are);
+    * libcosim (``clock="nanoseconds"``) keeps an integer nanosecond grid and gives each FMU
+      ``t_k+1 - t_k`` as a double, a few ulp off h.
+
+    Both reproduce an engine: they are settings of the run, not properties of the experiment.
     """
-    binding = load_problem(problem)
-    coupling = scenario.coupling if coupling is None else coupling
+    settings = settings or RunSettings()
+    binding = load_problem(problem if problem is not None else settings.problem)
+    coupling = scenario.coupling
     if (wrong := coupling_problem(coupling)) is not None:
         raise ConfigError(wrong)
-    if clock not in ("exact", "nanoseconds"):
-        raise ConfigError(f"clock: {clock!r} is not one of exact, nanoseconds")
+    if settings.jacobi and coupling != "jacobi":
+        raise ConfigError(
+            f"coupling: engine {settings.named_engine!r} is Jacobi, the scenario says "
+            f"{coupling!r} (settings.for_scenario gives the scenario the engine runs)"
+        )
     if slave is None:
-        with plant_session(fmi_version, problem=binding) as own:
-            return run_episode(
-                scenario,
-                controller,
-                problem=binding,
-                slave=own,
-                coupling=coupling,
-                zero_first_inputs=zero_first_inputs,
-                clock=clock,
-                core=core,
-            )
-    core = resolve_core(core)
+        with plant_session(settings.fmi_version, problem=binding) as own:
+            return run_episode(scenario, controller, problem=binding, slave=own, settings=settings)
+    emulated = settings.emulation
+    zero_first_inputs = emulated is not None and emulated.zero_first_inputs
+    clock = emulated.clock if emulated is not None else "exact"
+    core = resolve_core(settings.core)
     jacobi = coupling == "jacobi"
     control = binding.control_problem(scenario)
     n, h = scenario.n_steps, scenario.control_period

@@ -29,6 +29,8 @@ __all__ = [
 #: A worst margin below this fraction of the plotted range gets a zoomed panel of its own.
 ZOOM_BELOW = 0.03
 
+_Bounds = tuple[float | None, float | None]  # (lower, upper); None: no such bound
+
 
 def _unit(y_label: str) -> str:
     return y_label[y_label.find("[") + 1 : y_label.rfind("]")] if "[" in y_label else ""
@@ -130,56 +132,16 @@ def safety_figures(
     lower, upper = bound_pair(lines)
     unit = _unit(y_label)
     hlines = bound_lines(lines, [(k, k) for k in lines])
-    regions = []
-    if lower is not None:
-        regions.append(Region(None, lower, "unsafe (beyond a bound)"))
-    if upper is not None:
-        regions.append(Region(upper, None, "unsafe (beyond a bound)"))
+    regions = _unsafe_regions(lower, upper)
     worst = worst_point(runs, column, lower, upper)
-    intervals: list[tuple[float, float]] = []
-    texts = []
-    for name, cols in runs.items():
-        if column in cols and "time" in cols and regions:
-            found = violation_intervals(cols["time"], cols[column], lower, upper)
-            intervals += found
-            if found:
-                texts.append(_interval_text(name if len(runs) > 1 else "", found, "s"))
+    intervals, texts = _violations(runs, column, lower, upper, regions)
     marker = None
     caption = ""
     if worst is not None and len(runs) > 1 and worst.margin is not None:
-        each = [(n, worst_point({n: c}, column, lower, upper)) for n, c in runs.items()]
-        caption = (
-            "Worst margin per run: "
-            + "; ".join(
-                f"{n} {format_number(w.margin)} {unit} at t = {_t(w.time)} s"
-                for n, w in each
-                if w is not None and w.margin is not None
-            )
-            + ". "
-        )
+        caption = _margins_per_run(runs, column, lower, upper, unit)
     if worst is not None:
-        who = f" ({worst.run})" if len(runs) > 1 and worst.run else ""
-        value = f"{column} = {format_number(worst.value, 5)} {unit}".strip()
-        if worst.margin is not None:
-            caption += (
-                f"Worst margin{who}: {format_number(worst.margin)} {unit} at t = "
-                f"{_t(worst.time)} s ({value} against {worst.side} "
-                f"{format_number(worst.bound, 5)})."
-            )
-            label = f"{format_number(worst.margin)} {unit} at t = {_t(worst.time)} s"
-        else:
-            caption = (
-                f"No fixed bound for {column} (its safe set depends on the state: see the "
-                f"requirement's margin). Its minimum{who}: {value} at t = {_t(worst.time)} s."
-            )
-            label = f"min {format_number(worst.value)} {unit} at t = {_t(worst.time)} s"
-        legend = "worst margin" if worst.margin is not None else f"minimum of {column}"
-        marker = Marker(worst.time, worst.value, label, legend)
-    caption += (
-        (" Violations: " + "; ".join(texts) + ".")
-        if texts
-        else (" No violation." if regions else "")
-    )
+        caption, marker = _describe_worst(caption, worst, runs, column, unit)
+    caption += _violations_caption(texts, regions)
     main = _plot(
         title,
         runs,
@@ -196,15 +158,101 @@ def safety_figures(
     figures = [main]
     if not zoom or worst is None or worst.margin is None or main.svg is None:
         return figures
+    figures += _zoom_figures(title, runs, column, y_label, styles, lower, upper, hlines, regions)
+    return figures
+
+
+def _unsafe_regions(lower: float | None, upper: float | None) -> list[Region]:
+    regions = []
+    if lower is not None:
+        regions.append(Region(None, lower, "unsafe (beyond a bound)"))
+    if upper is not None:
+        regions.append(Region(upper, None, "unsafe (beyond a bound)"))
+    return regions
+
+
+def _violations(
+    runs: Mapping[str, Columns],
+    column: str,
+    lower: float | None,
+    upper: float | None,
+    regions: Sequence[Region],
+) -> tuple[list[tuple[float, float]], list[str]]:
+    intervals: list[tuple[float, float]] = []
+    texts = []
+    for name, cols in runs.items():
+        if column in cols and "time" in cols and regions:
+            found = violation_intervals(cols["time"], cols[column], lower, upper)
+            intervals += found
+            if found:
+                texts.append(_interval_text(name if len(runs) > 1 else "", found, "s"))
+    return intervals, texts
+
+
+def _violations_caption(texts: Sequence[str], regions: Sequence[Region]) -> str:
+    if texts:
+        return " Violations: " + "; ".join(texts) + "."
+    return " No violation." if regions else ""
+
+
+def _margins_per_run(
+    runs: Mapping[str, Columns], column: str, lower: float | None, upper: float | None, unit: str
+) -> str:
+    each = [(n, worst_point({n: c}, column, lower, upper)) for n, c in runs.items()]
+    return (
+        "Worst margin per run: "
+        + "; ".join(
+            f"{n} {format_number(w.margin)} {unit} at t = {_t(w.time)} s"
+            for n, w in each
+            if w is not None and w.margin is not None
+        )
+        + ". "
+    )
+
+
+def _describe_worst(
+    caption: str, worst: Worst, runs: Mapping[str, Columns], column: str, unit: str
+) -> tuple[str, Marker]:
+    """``caption`` with the worst margin stated (or, with no fixed bound, replaced by the
+    minimum), and the marker for it."""
+    who = f" ({worst.run})" if len(runs) > 1 and worst.run else ""
+    value = f"{column} = {format_number(worst.value, 5)} {unit}".strip()
+    if worst.margin is not None:
+        caption += (
+            f"Worst margin{who}: {format_number(worst.margin)} {unit} at t = "
+            f"{_t(worst.time)} s ({value} against {worst.side} "
+            f"{format_number(worst.bound, 5)})."
+        )
+        label = f"{format_number(worst.margin)} {unit} at t = {_t(worst.time)} s"
+    else:
+        caption = (
+            f"No fixed bound for {column} (its safe set depends on the state: see the "
+            f"requirement's margin). Its minimum{who}: {value} at t = {_t(worst.time)} s."
+        )
+        label = f"min {format_number(worst.value)} {unit} at t = {_t(worst.time)} s"
+    legend = "worst margin" if worst.margin is not None else f"minimum of {column}"
+    return caption, Marker(worst.time, worst.value, label, legend)
+
+
+def _zoom_figures(
+    title: str,
+    runs: Mapping[str, Columns],
+    column: str,
+    y_label: str,
+    styles: Mapping[str, int] | None,
+    lower: float | None,
+    upper: float | None,
+    hlines: Sequence[HLine],
+    regions: Sequence[Region],
+) -> list[Figure]:
+    unit = _unit(y_label)
     span = _span(runs, column, hlines)
     # One zoomed panel per run and bound whose worst margin is too small to read on the full
     # axis (both bounds of a two-sided constraint can be violated in one run).
     sides = [b for b in ((lower, None), (None, upper)) if b != (None, None)]
+    figures = []
     for name in runs:
-        closest = [worst_point({name: runs[name]}, column, lo, hi) for lo, hi in sides]
-        small = [w for w in closest if w is not None and w.margin is not None]
-        small = [w for w in small if abs(w.margin or 0.0) < ZOOM_BELOW * span]
-        for mine in sorted(small, key=lambda w: w.margin or 0.0):
+        for mine in _small_margins(runs, name, column, sides, span):
             label = f"{format_number(mine.margin)} {unit} at t = {_t(mine.time)} s"
             figures.append(
                 _zoom(
@@ -224,6 +272,16 @@ def safety_figures(
                 )
             )
     return figures
+
+
+def _small_margins(
+    runs: Mapping[str, Columns], name: str, column: str, sides: Sequence[_Bounds], span: float
+) -> list[Worst]:
+    """Run ``name``'s worst points to the bounds ``sides`` too small to read, smallest first."""
+    closest = [worst_point({name: runs[name]}, column, lo, hi) for lo, hi in sides]
+    small = [w for w in closest if w is not None and w.margin is not None]
+    small = [w for w in small if abs(w.margin or 0.0) < ZOOM_BELOW * span]
+    return sorted(small, key=lambda w: w.margin or 0.0)
 
 
 def _span(runs: Mapping[str, Columns], column: str, hlines: Sequence[HLine]) -> float:

@@ -34,7 +34,7 @@ def build_report(
     platform = numerics_platform()
     replayed = {
         o.key: with_replay(
-            o, plan.out, plan.problem, plan.emulation or plan.engine, plan.core, platform
+            o, plan.out, plan.problem, plan.settings.named_engine, plan.core, platform
         )
         for o in [*failing, *counterexamples]
     }
@@ -44,11 +44,8 @@ def build_report(
         outcomes,
         [replayed[o.key] for o in counterexamples],
         plan.binding,
-        plan.fmi_version,
-        plan.engine,
+        plan.settings,
         kept=plan.kept_dir,
-        core=plan.core,
-        emulation=plan.emulation,
     )
     prune_kept(plan.kept_dir, (t.outcome.key for t in traced))  # keep only what is drawn
     notes = list(notes)

@@ -60,7 +60,7 @@ class EnvelopeContext:
     def initial_outputs(self) -> FloatArray:
         if self._initial is not None:
             return self._initial()
-        from lbsc_fmi.master.cosim import initial_outputs
+        from lbsc_fmi.binding.session import initial_outputs
 
         return initial_outputs(self.binding, self.scenario)
 

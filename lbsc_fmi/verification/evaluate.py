@@ -17,14 +17,15 @@ import numpy as np
 from lbsc_fmi._blas import one_blas_thread
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem, plant_fmu
+from lbsc_fmi.binding.session import initial_outputs
 from lbsc_fmi.control.registry import make_controller
+from lbsc_fmi.engines import run_in_engine
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.master.cosim import RunResult, initial_outputs, run_episode
-from lbsc_fmi.master.emulation import EMULATIONS, emulation_of
-from lbsc_fmi.master.engines import run_in_engine
+from lbsc_fmi.master.cosim import RunResult, run_episode
 from lbsc_fmi.master.summary import summarize
 from lbsc_fmi.plant.fmu import FmuSlave
 from lbsc_fmi.scenario.files import scenario_to_dict
+from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.catalogue import Catalogue, catalogue_from_dict
 from lbsc_fmi.verification.envelope import EnvelopeContext, check_kinds
 from lbsc_fmi.verification.kept import trace_arrays
@@ -49,26 +50,23 @@ def _slave(binding: ProblemBinding, fmi_version: int) -> FmuSlave:
 
 @dataclass(frozen=True)
 class _Runner:
-    """What runs an episode: the native master (emulating ``emulation``'s engine, if any), or
-    ``engine``, the exported loop in that co-simulation engine."""
+    """What runs an episode, as ``settings`` say: the native master (emulating an engine, if
+    they name one), or the exported loop in a co-simulation engine."""
 
     binding: ProblemBinding
-    fmi_version: int
-    engine: str
-    emulation: str | None = None
-    core: str | None = None  # the controller's per-step core (None: compiled when built)
+    settings: RunSettings
 
     def run(self, scenario: Any, controller: str) -> RunResult:
-        if self.engine == "native":
-            emulation = emulation_of(self.emulation)
+        settings = self.settings
+        if not settings.engine.exported:
             return run_episode(
                 scenario,
-                make_controller(controller, scenario, core=self.core),
+                make_controller(controller, scenario, core=settings.core),
                 problem=self.binding,
-                slave=_slave(self.binding, self.fmi_version),
-                **(emulation.master_keywords() if emulation else {}),
+                slave=_slave(self.binding, settings.fmi_version),
+                settings=settings,
             )
-        return run_in_engine(scenario, controller, engine=self.engine, problem=self.binding)
+        return run_in_engine(scenario, controller, engine=settings.engine, problem=self.binding)
 
 
 _METRICS = ("phases", "mae", "safety_violation_steps", "gp_coverage", "step_time_us", "steps")
@@ -96,33 +94,25 @@ def evaluate(
     controller: str,
     catalogue: Catalogue,
     *,
-    problem: ProblemBinding | None = None,
-    fmi_version: int = 2,
+    settings: RunSettings | None = None,
+    binding: ProblemBinding | None = None,
     index: int | None = None,
-    engine: str = "native",
-    emulation: str | None = None,
-    core: str | None = None,
     known: tuple[str, dict[str, Any]] | None = None,
 ) -> tuple[ScenarioOutcome, RunResult | None]:
-    """The outcome of one scenario (and the run, when there was one). ``engine``: what runs
-    the episode (``"native"``, ``"libcosim"``, ``"fmpy-ssp"``; an engine needs a Jacobi
-    scenario); ``emulation``: with the native master, the engine it emulates
-    (:mod:`lbsc_fmi.master.emulation`; a Jacobi scenario too);
-    ``core``: the controller's per-step core (:mod:`lbsc_fmi.control.core`); ``known``:
-    the scenario's key and data when the caller has them already (a task), not recomputed."""
-    binding = load_problem(problem)
-    if engine != "native" and engine not in EMULATIONS:
-        raise ConfigError(f"engine: {engine!r} is not one of native, {', '.join(EMULATIONS)}")
-    if engine != "native" and emulation is not None:
-        raise ConfigError(f"engine {engine!r} runs the exported loop: it emulates nothing")
-    emulation_of(emulation)  # a known name (ConfigError otherwise)
-    jacobi = engine if engine != "native" else emulation
-    if jacobi is not None and scenario.coupling != "jacobi":
+    """The outcome of one scenario (and the run, when there was one), run as ``settings`` say
+    (:class:`~lbsc_fmi.settings.RunSettings`: an engine, run or emulated, needs a Jacobi
+    scenario); ``binding``: the problem already loaded (default: ``settings.problem``'s);
+    ``known``: the scenario's key and data when the caller has them already (a task), not
+    recomputed."""
+    settings = settings or RunSettings()
+    binding = load_problem(binding if binding is not None else settings.problem)
+    if settings.jacobi and scenario.coupling != "jacobi":
         raise ConfigError(
-            f"coupling: engine {jacobi!r} steps all FMUs in parallel (Jacobi), but the "
-            f"scenario's coupling is {scenario.coupling!r}"
+            f"coupling: engine {settings.named_engine!r} steps all FMUs in parallel (Jacobi), "
+            f"but the scenario's coupling is {scenario.coupling!r}"
         )
-    runner = _Runner(binding, fmi_version, engine, emulation, core)
+    fmi_version = settings.fmi_version
+    runner = _Runner(binding, settings)
     start = time.perf_counter()
     key, data = known or (scenario_key(scenario, controller), scenario_to_dict(scenario))
     base = {"key": key, "name": scenario.name, "controller": controller, "index": index}
@@ -269,7 +259,7 @@ def _catalogue(task: EvaluationTask, binding: ProblemBinding) -> Catalogue:
     if not task.catalogue_id:
         return catalogue_from_dict(task.catalogue, binding)
     cache: dict[tuple[str, str], Catalogue] = _local.__dict__.setdefault("catalogues", {})
-    key = (task.problem, task.catalogue_id)
+    key = (task.settings.problem, task.catalogue_id)
     if key not in cache:
         cache[key] = catalogue_from_dict(task.catalogue, binding)
     return cache[key]
@@ -280,7 +270,7 @@ def evaluate_task_traced(task: EvaluationTask) -> Evaluated:
     the columns a report may draw of its run when ``task.trace`` (:mod:`.kept`)."""
     single_threaded_blas()
     try:
-        binding = load_problem(task.problem)
+        binding = load_problem(task.settings.problem)
         scenario = (
             task.built if task.built is not None else binding.scenario_from_dict(task.scenario)
         )
@@ -291,12 +281,9 @@ def evaluate_task_traced(task: EvaluationTask) -> Evaluated:
         scenario,
         task.controller,
         catalogue,
-        problem=binding,
-        fmi_version=task.fmi_version,
+        settings=task.settings,
+        binding=binding,
         index=task.index,
-        engine=task.engine,
-        emulation=task.emulation,
-        core=task.core,
         known=(task.key, task.scenario),
     )
     arrays = None

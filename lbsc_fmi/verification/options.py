@@ -4,21 +4,20 @@ options of one run (:class:`CampaignOptions`, from the command line or a caller)
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from lbsc_fmi.control.base import CONTROLLERS
-from lbsc_fmi.control.core import CORES
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.scenario.base import COUPLINGS, coupling_problem
+from lbsc_fmi.scenario.base import coupling_problem
 from lbsc_fmi.schema import load, read_toml, spec
+from lbsc_fmi.settings import RunSettings
 
-if TYPE_CHECKING:  # the command line's parser reads CAMPAIGN_ENGINES: no bindings loaded
+if TYPE_CHECKING:
     from lbsc_fmi.binding.model import ProblemBinding
 
 __all__ = [
-    "CAMPAIGN_ENGINES",
     "SCHEMA",
     "CampaignDefinition",
     "CampaignOptions",
@@ -28,10 +27,6 @@ __all__ = [
 
 SCHEMA = "lbsc-fmi/campaign/1"
 Mode = Literal["search", "statistical"]
-#: What runs a campaign's episodes: lbsc-fmi's own master, or the exported loop (plant,
-#: controller and scenario source FMUs as one SSP archive) in libcosim or FMPy's SSP runner
-#: (:func:`lbsc_fmi.master.engines.run_in_engine`).
-CAMPAIGN_ENGINES: tuple[str, ...] = ("native", "libcosim", "fmpy-ssp")
 
 
 @dataclass(frozen=True)
@@ -104,24 +99,19 @@ class CampaignOptions:
     compare: bool = True
     fresh: bool = False
     progress: bool | None = None  # None: only on a terminal
-    fmi_version: int = 2
-    problem: str | None = None  # a problem name or file (default: the paper's)
+    settings: RunSettings = field(default_factory=RunSettings)  # every run's problem, engine, ...
     coupling: str | None = None  # override the base scenario's (and so every drawn one's)
-    engine: str = "native"  # one of CAMPAIGN_ENGINES; an engine's campaign is Jacobi
-    core: str | None = None  # the controllers' per-step core (control.core.CORES; None:
-    # compiled when built, else reference)
     max_episodes: int | None = None  # search mode: episode budget (None: 20 per example)
-    engine_emulation: str | None = None  # the native master reproducing this engine's runs
 
     def problems(self) -> list[str]:
         out = []
-        if self.coupling is not None and (wrong := coupling_problem(self.coupling)):
+        wrong = coupling_problem(self.coupling) if self.coupling is not None else None
+        wrong = wrong or self.settings.coupling_problem(self.coupling)
+        if wrong:
             out.append(wrong)
-        out.extend(self._engine_problems())
+        out.extend(self.settings.problems())
         if self.controller not in CONTROLLERS:
             out.append(f"controller: {self.controller!r} is not one of {', '.join(CONTROLLERS)}")
-        if self.core is not None and self.core not in CORES:
-            out.append(f"core: {self.core!r} is not one of {', '.join(CORES)}")
         if self.mode not in ("search", "statistical"):
             out.append(f"mode: {self.mode!r} is not 'search' or 'statistical'")
         if self.examples is not None and self.examples < 1:
@@ -132,39 +122,4 @@ class CampaignOptions:
             out.append(f"workers: must be >= 1, got {self.workers}")
         if self.duration is not None and not (self.duration > 0 and math.isfinite(self.duration)):
             out.append(f"duration: must be a positive number of seconds, got {self.duration}")
-        return out
-
-    def _engine_problems(self) -> list[str]:
-        if self.engine not in CAMPAIGN_ENGINES:
-            return [f"engine: {self.engine!r} is not one of {', '.join(CAMPAIGN_ENGINES)}"]
-        emulated = self.engine_emulation
-        if emulated is not None:
-            if emulated not in CAMPAIGN_ENGINES[1:]:
-                return [
-                    f"engine_emulation: {emulated!r} is not one of "
-                    f"{', '.join(CAMPAIGN_ENGINES[1:])}"
-                ]
-            if self.engine != "native":
-                return [f"engine_emulation: cannot be used with engine {self.engine!r}"]
-            if self.coupling in COUPLINGS and self.coupling != "jacobi":
-                return [
-                    f"coupling: {self.coupling!r} cannot be used with engine emulation "
-                    f"{emulated!r} (Jacobi)"
-                ]
-            return []
-        if self.engine == "native":
-            return []
-        out = []
-        if self.coupling in COUPLINGS and self.coupling != "jacobi":
-            out.append(
-                f"coupling: {self.coupling!r} cannot be used with engine {self.engine!r}: "
-                "the engine steps all FMUs in parallel (Jacobi); use coupling 'jacobi' or "
-                "leave it out"
-            )
-        if self.fmi_version != 2:
-            out.append(
-                f"fmi_version: {self.fmi_version} cannot be used with engine {self.engine!r}: "
-                "the exported loop is FMI 2.0 (libcosim and FMPy's SSP runner read FMI 2.0 "
-                "only)"
-            )
         return out

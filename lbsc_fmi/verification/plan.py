@@ -2,9 +2,11 @@
 catalogue, resolved once (defaults applied, overrides merged) into one frozen value that
 every stage of the campaign reads.
 
-A new setting is a field of :class:`CampaignPlan` and its value in :func:`resolve_plan`; if
-the workers need it too, a field of the task (:mod:`.tasks`) set in
-:meth:`CampaignPlan.evaluation_task` and :meth:`CampaignPlan.search_task`.
+How each episode is run (the problem, FMI version, engine, core) is one
+:class:`~lbsc_fmi.settings.RunSettings`, carried whole from the options to every task and on
+to ``run_episode``: a new setting of the runs is a field there, and nothing in between
+changes. A new setting of the campaign itself is a field of :class:`CampaignPlan` and its
+value in :func:`resolve_plan`.
 """
 
 from __future__ import annotations
@@ -20,10 +22,10 @@ from typing import Any
 
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
-from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.schema import dump
+from lbsc_fmi.settings import Engine, RunSettings
 from lbsc_fmi.verification.catalogue import Catalogue, load_catalogue
 from lbsc_fmi.verification.kept import KEPT_DIR
 from lbsc_fmi.verification.options import CampaignOptions, Mode, load_campaign
@@ -66,16 +68,31 @@ class CampaignPlan:
     database: Path = DEFAULT_DATABASE  # this controller's example database (search mode)
     fresh: bool = False
     progress: bool | None = None  # None: only on a terminal
-    fmi_version: int = 2
-    engine: str = "native"  # what runs the episodes (options.CAMPAIGN_ENGINES)
-    core: str = "reference"  # the controllers' per-step core, resolved (control.core.CORES)
+    settings: RunSettings  # every episode's (problem, FMI version, engine, core resolved)
     max_episodes: int = 0  # search mode: the episode budget of all searches together
-    emulation: str | None = None  # the native master emulating this engine's runs
 
     @property
     def problem(self) -> str:
         """How workers find the problem again (a name or a file path)."""
-        return self.binding.ref or self.binding.name
+        return self.settings.problem
+
+    @property
+    def engine(self) -> str:
+        """What runs the episodes (``native`` or an engine's name)."""
+        return self.settings.engine.name
+
+    @property
+    def emulation(self) -> str | None:
+        """With the native master, the engine it emulates."""
+        return self.settings.emulation.name if self.settings.emulation else None
+
+    @property
+    def core(self) -> str:
+        return str(self.settings.core)
+
+    @property
+    def fmi_version(self) -> int:
+        return self.settings.fmi_version
 
     @property
     def coupling(self) -> str:
@@ -164,11 +181,7 @@ class CampaignPlan:
             controller=controller,
             scenario=data,
             catalogue=catalogue,
-            fmi_version=self.fmi_version,
-            problem=self.problem,
-            engine=self.engine,
-            emulation=self.emulation,
-            core=self.core,
+            settings=self.settings,
             trace=controller == self.controller,
             catalogue_id=catalogue_key,
             built=scenario,
@@ -189,11 +202,7 @@ class CampaignPlan:
             seed=self.seed + index,
             database=str(self.database.resolve()),
             store=str(store.resolve()),
-            fmi_version=self.fmi_version,
-            problem=self.problem,
-            engine=self.engine,
-            emulation=self.emulation,
-            core=self.core,
+            settings=self.settings,
             max_episodes=max_episodes,
         )
 
@@ -204,19 +213,18 @@ def resolve_plan(options: CampaignOptions) -> CampaignPlan:
     problems = options.problems()
     if problems:
         raise ConfigError("; ".join(problems))
-    binding = load_problem(options.problem)
+    binding = load_problem(options.settings.problem)
+    settings = dataclasses.replace(options.settings, problem=binding.ref or binding.name)
+    settings = settings.resolved()
     definition, space, base = load_campaign(options.campaign, binding)
     catalogue = load_catalogue(options.catalogue, binding)
     if options.duration is not None:
         space = dataclasses.replace(space, duration=options.duration)
-    coupling = options.coupling
-    if options.engine != "native":
-        engine_available(options.engine)
-        coupling = "jacobi"  # what the engine does (options.problems refused anything else)
-    if options.engine_emulation is not None:
-        coupling = "jacobi"  # what the emulated engine does
-    if coupling is not None:
-        base = base.replace(coupling=coupling)
+    if settings.engine.exported:
+        engine_available(settings.engine)
+    if options.coupling is not None:
+        base = base.replace(coupling=options.coupling)
+    base = settings.for_scenario(base)  # an engine's campaign is Jacobi, every drawn scenario too
     examples = options.examples or definition.examples
     return CampaignPlan(
         mode=options.mode,
@@ -238,28 +246,18 @@ def resolve_plan(options: CampaignOptions) -> CampaignPlan:
         database=(options.database or DEFAULT_DATABASE) / options.controller,
         fresh=options.fresh,
         progress=options.progress,
-        fmi_version=options.fmi_version,
-        engine=options.engine,
-        emulation=options.engine_emulation,
-        core=resolve_core(options.core),
+        settings=settings,
     )
 
 
-# the modules an engine's run imports: the engine's and PythonFMU (the controller FMU)
-_ENGINE_MODULES = {
-    "libcosim": (("libcosimpy.CosimExecution", "libcosimpy"), ("pythonfmu", "pythonfmu")),
-    "fmpy-ssp": (("fmpy.ssp.simulation", "fmpy"), ("pythonfmu", "pythonfmu")),
-}
-
-
-def engine_available(engine: str) -> None:
+def engine_available(engine: Engine) -> None:
     """Raise ConfigError when a package ``engine``'s runs need does not import: checked once
     here, not found missing by every scenario's run."""
-    for module, package in _ENGINE_MODULES.get(engine, ()):
+    for module, package in engine.modules:
         try:
             importlib.import_module(module)
         except ImportError as exc:
             raise ConfigError(
-                f"engine: {engine} needs the package {package}, which does not import "
+                f"engine: {engine.name} needs the package {package}, which does not import "
                 f"({exc}); install it: pip install {package} (or pip install 'lbsc-fmi[export]')"
             ) from None

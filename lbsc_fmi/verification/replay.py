@@ -20,7 +20,7 @@ from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.core import CORES
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.files import read_scenario_data
-from lbsc_fmi.verification.options import CAMPAIGN_ENGINES
+from lbsc_fmi.settings import ENGINE_NAMES
 from lbsc_fmi.verification.results import ScenarioOutcome
 
 __all__ = ["REPLAY_SCHEMA", "Replay", "load_replay", "replay_engine", "with_replay"]
@@ -130,8 +130,8 @@ def replay_engine(path: str | Path) -> str:
     without ``replay.engine``: the native master)."""
     replay = read_scenario_data(Path(path)).get("replay")
     engine = replay.get("engine", "native") if isinstance(replay, dict) else "native"
-    if engine not in CAMPAIGN_ENGINES:
+    if engine not in ENGINE_NAMES:
         raise ConfigError(
-            f"{path}: replay.engine {engine!r} is not one of {', '.join(CAMPAIGN_ENGINES)}"
+            f"{path}: replay.engine {engine!r} is not one of {', '.join(ENGINE_NAMES)}"
         )
     return str(engine)

@@ -53,7 +53,7 @@ def _violation_type(requirement_id: str) -> type[RequirementViolated]:
 
 
 def search_task(task: SearchTask) -> SearchResult:
-    binding = load_problem(task.problem)
+    binding = load_problem(task.settings.problem)
     catalogue = catalogue_from_dict(task.catalogue, binding)
     space: Any = load(binding.generator.space_type, task.space)
     base = binding.scenario_from_dict(task.base)
@@ -79,14 +79,7 @@ def search_task(task: SearchTask) -> SearchResult:
             reject()  # over budget: not run, so hypothesis runs out of examples and stops
         episodes += 1
         outcome, result = evaluate(
-            scenario,
-            controller,
-            catalogue,
-            problem=binding,
-            fmi_version=task.fmi_version,
-            engine=task.engine,
-            emulation=task.emulation,
-            core=task.core,
+            scenario, controller, catalogue, settings=task.settings, binding=binding
         )
         if store.put(outcome) and result is not None:
             keeper.offer(outcome, trace_arrays(result, scenario, binding))

@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from lbsc_fmi.scenario.files import scenario_to_dict
+from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.results import ScenarioOutcome
 
 __all__ = [
-    "DEFAULT_PROBLEM",
     "Evaluated",
     "EvaluationTask",
     "SearchResult",
@@ -29,8 +29,6 @@ __all__ = [
     "data_key",
     "scenario_key",
 ]
-
-DEFAULT_PROBLEM = "ccc"
 
 
 def scenario_key(scenario: Any, controller: str) -> str:
@@ -59,11 +57,7 @@ class EvaluationTask:
     controller: str
     scenario: dict[str, Any]  # scenario_to_dict
     catalogue: dict[str, Any]  # Catalogue.to_dict
-    fmi_version: int = 2
-    problem: str = DEFAULT_PROBLEM  # problem-binding reference the worker resolves
-    engine: str = "native"  # what runs the episode (options.CAMPAIGN_ENGINES)
-    emulation: str | None = None  # with the native master: the engine it emulates
-    core: str | None = None  # the controller's per-step core (control.core.CORES; None: default)
+    settings: RunSettings = field(default_factory=RunSettings)  # how the episode runs
     trace: bool = False  # return the columns the report may draw (evaluate_task_traced)
     catalogue_id: str = ""  # catalogue_id(catalogue), "" when not known: built every time
     built: Any = field(default=None, compare=False)  # the validated scenario object, or None
@@ -105,11 +99,7 @@ class SearchTask:
     seed: int
     database: str  # hypothesis example database directory (absolute)
     store: str  # the campaign's result store (absolute), opened by the worker
-    fmi_version: int = 2
-    problem: str = DEFAULT_PROBLEM
-    engine: str = "native"
-    emulation: str | None = None
-    core: str | None = None
+    settings: RunSettings = field(default_factory=RunSettings)
     max_episodes: int = 0  # this search's share of the episode budget (0: none)
 
 

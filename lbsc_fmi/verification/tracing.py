@@ -12,6 +12,7 @@ from typing import Any
 
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.master.cosim import RunResult
+from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.catalogue import Catalogue
 from lbsc_fmi.verification.evaluate import evaluate
 from lbsc_fmi.verification.kept import TRACED_MONITORS, read_kept, trace_arrays, trace_columns
@@ -35,29 +36,19 @@ def trace(
     catalogue: Catalogue,
     reason: str,
     binding: ProblemBinding,
-    fmi_version: int = 2,
-    engine: str = "native",
+    settings: RunSettings,
     *,
     kept: Path | None = None,
-    core: str | None = None,
-    emulation: str | None = None,
 ) -> TracedCase:
     """The traced case of a scenario: its columns kept from the evaluation (``kept``: the
-    directory of :mod:`.kept`), or else re-run (deterministic) in the ``engine`` and ``core``
-    that judged it, so the drawn trajectory is the judged one."""
+    directory of :mod:`.kept`), or else re-run (deterministic) as the ``settings`` that
+    judged it say, so the drawn trajectory is the judged one."""
     scenario = binding.scenario_from_dict(outcome.scenario)
     columns = read_kept(kept, outcome.key)
     if columns is not None:
         return _case(outcome, columns, scenario, reason, binding)
     _, result = evaluate(
-        scenario,
-        outcome.controller,
-        catalogue,
-        problem=binding,
-        fmi_version=fmi_version,
-        engine=engine,
-        emulation=emulation,
-        core=core,
+        scenario, outcome.controller, catalogue, settings=settings, binding=binding
     )
     return traced_case(outcome, result, scenario, reason, binding)
 
@@ -127,30 +118,17 @@ def traced_cases(
     outcomes: Sequence[ScenarioOutcome],
     counterexamples: Sequence[ScenarioOutcome],
     binding: ProblemBinding,
-    fmi_version: int = 2,
-    engine: str = "native",
+    settings: RunSettings,
     *,
     kept: Path | None = None,
-    core: str | None = None,
-    emulation: str | None = None,
 ) -> tuple[TracedCase, ...]:
     """The search's (shrunk) ``counterexamples`` (none: the worst failing one of
     ``outcomes``), the worst first, then the worst of ``outcomes`` for each traced
-    requirement; each scenario once (``kept``, ``core``: see :func:`trace`)."""
+    requirement; each scenario once (``settings``, ``kept``: see :func:`trace`)."""
     traced: list[TracedCase] = []
 
     def draw(o: ScenarioOutcome, reason: str) -> TracedCase:
-        return trace(
-            o,
-            catalogue,
-            reason,
-            binding,
-            fmi_version,
-            engine,
-            kept=kept,
-            core=core,
-            emulation=emulation,
-        )
+        return trace(o, catalogue, reason, binding, settings, kept=kept)
 
     seen: set[str] = set()
     ids = [r.id for r in catalogue.requirement]

@@ -45,8 +45,9 @@ def run(core: str, out: Path) -> None:
     from lbsc_fmi.binding import TIMING_COLUMNS
     from lbsc_fmi.experiments import compare
     from lbsc_fmi.problems.ccc import paper_scenario
+    from lbsc_fmi.settings import RunSettings
 
-    runs = compare(paper_scenario(), core=core)
+    runs = compare(paper_scenario(), settings=RunSettings(core=core))
     arrays = {}
     for name, (result, _) in runs.items():
         trajectory = result.trajectory
@@ -58,7 +59,9 @@ def run(core: str, out: Path) -> None:
 
 def _in_fresh_process(core: str, env: dict[str, str], out: Path) -> dict[str, np.ndarray]:
     code = f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
-    code += f"import make_paper_pins as m; m.run({core!r}, __import__('pathlib').Path({str(out)!r}))"
+    code += (
+        f"import make_paper_pins as m; m.run({core!r}, __import__('pathlib').Path({str(out)!r}))"
+    )
     subprocess.run(
         [sys.executable, "-c", code],
         env={**os.environ, "OPENBLAS_NUM_THREADS": "1", **env},

@@ -124,7 +124,7 @@ static void min_slack_interval(const double *x, const double *y, Py_ssize_t k, d
     *lo = L, *hi = U;
 }
 
-/* F / K_max at v (_weighted_level.F): the input cost part, then the groups' in order. */
+/* F / K_max at v (scalar._level_values): the input cost part, then the groups' in order. */
 static double F_at(const Part *pp, int np, double h, double q, double v)
 {
     double f = (0.5 * h * v + q) * v;

@@ -27,6 +27,8 @@ from lbsc_fmi.control.qp.levels import level_structure
 from lbsc_fmi.control.qp.problem import _EPS, _log_curvature
 
 Rows1D = list[tuple[float, float]]
+#: A weighted level's groups: (K_j / K_max, the group's rows) each.
+_Parts = list[tuple[float, Rows1D]]
 
 
 def _add_kinks(out: list[float], grow: Rows1D, lo: float, hi: float) -> None:
@@ -156,77 +158,119 @@ class ScalarClosedForm:
         with a closed-form vertex, and the least of the pieces' minima is the minimum (a few
         dozen pieces at most). Returns the interval of minimizers (a point, unless F is zero
         on an interval)."""
-        d = self._data
-        members = [g for g in level if g >= 0]
-        kmax = max([d.weights[g] for g in members])
-        parts = [(d.weights[g] / kmax, rows[groups[g]]) for g in members]
         with_input = -1 in level
-        h = d.vh0 / kmax if with_input else 0.0
-        q = d.q0 / kmax if with_input else 0.0
-        pts = [lo, hi]
-        for _, grow in parts:
-            _add_kinks(pts, grow, lo, hi)
-        bps = sorted(set(pts))
-
-        def F(vs: list[float], slacks: list[list[float]]) -> list[float]:
-            """F / K_max at each v in ``vs``, given each group's slacks there."""
-            fs = [(0.5 * h * v + q) * v for v in vs]
-            for (gam, _), ts in zip(parts, slacks, strict=True):
-                for i, t in enumerate(ts):
-                    if t > 0.0:
-                        fs[i] += gam * t * t
-            return fs
-
+        parts, h, q = self._level_parts(level, rows, groups, with_input)
+        bps = _breakpoints(parts, lo, hi)
         at_bps = [_slacks(grow, bps) for _, grow in parts]
-        vals = F(bps, at_bps)
-        best_f = min(vals)
-        best_v = bps[vals.index(best_f)]
-        # every piece's vertex (not only the best breakpoint's neighbours: rounding can tie
-        # breakpoints a few ulps apart), from the rows active at the piece's middle
-        vertices: list[float] = []
-        for p0, p1 in itertools.pairwise(bps):
-            mid = 0.5 * (p0 + p1)
-            A, B = h, q
-            for gam, grow in parts:
-                x, y = grow[0]  # the first row of the largest value at mid
-                for x2, y2 in grow:
-                    if x2 * mid + y2 > x * mid + y:
-                        x, y = x2, y2
-                if x * mid + y > 0.0:
-                    A += 2.0 * gam * x * x
-                    B += 2.0 * gam * x * y
-            if A > 0.0:
-                vertices.append(min(max(-B / A, p0), p1))
+        vals = _level_values(bps, at_bps, parts, h, q)
+        vertices = _piece_vertices(bps, parts, h, q)
         at_vertices = [_slacks(grow, vertices) for _, grow in parts]
-        vertex_vals = F(vertices, at_vertices)
-        for v, f in zip(vertices, vertex_vals, strict=True):
-            if f < best_f or (f == best_f and abs(v) < abs(best_v)):
-                best_v, best_f = v, f
+        vertex_vals = _level_values(vertices, at_vertices, parts, h, q)
+        best_v, best_f = _least(bps, vals, vertices, vertex_vals)
         if with_input:
             return best_v, best_v
         # F constant at its minimum on an interval (a group whose slack is a constant row
         # there, the others zero): every point of it is a minimizer, and the levels below
         # choose among them; F is convex, so the minimizers are the span of those attaining it,
-        # to the rounding of F (a row that crosses the constant one at the interval's end
-        # exceeds it there by an ulp of its terms: (t + e)^2 - t^2 per group, e = one ulp of
-        # the row terms at the minimum)
-        cut = best_f
-        for gam, grow in parts:
-            t = _slacks(grow, [best_v])[0]
-            e = _EPS * _row_scale(grow, best_v)
-            cut += gam * e * (2.0 * t + e)
+        # to the rounding of F (_flat_cut)
+        cut = _flat_cut(parts, best_v, best_f)
         flat = [v for v, f in zip(bps, vals, strict=True) if f <= cut]
         flat += [v for v, f in zip(vertices, vertex_vals, strict=True) if f <= cut]
         if best_f > 0.0 and len(flat) > 1:
             return min(flat), max(flat)
         # F = 0 (every slack zero to the rounding of its rows) on an interval of breakpoints?
-        zero: list[float] = []
-        for i, v in enumerate(bps):
-            for (_, grow), ts in zip(parts, at_bps, strict=True):
-                if ts[i] > _EPS * _row_scale(grow, v):
-                    break
-            else:
-                zero.append(v)
+        zero = _zero_breakpoints(bps, parts, at_bps)
         if not zero:
             return best_v, best_v
         return min(zero), max(zero)
+
+    def _level_parts(
+        self, level: list[int], rows: Rows1D, groups: list[slice], with_input: bool
+    ) -> tuple[_Parts, float, float]:
+        """The level's groups as (K_j / K_max, rows) and the input cost's curvature and slope
+        over K_max (zero if it is not in the level)."""
+        d = self._data
+        members = [g for g in level if g >= 0]
+        kmax = max([d.weights[g] for g in members])
+        parts = [(d.weights[g] / kmax, rows[groups[g]]) for g in members]
+        h = d.vh0 / kmax if with_input else 0.0
+        q = d.q0 / kmax if with_input else 0.0
+        return parts, h, q
+
+
+def _breakpoints(parts: _Parts, lo: float, hi: float) -> list[float]:
+    """lo, hi and the kinks of every group's slack between them, sorted and distinct."""
+    pts = [lo, hi]
+    for _, grow in parts:
+        _add_kinks(pts, grow, lo, hi)
+    return sorted(set(pts))
+
+
+def _level_values(
+    vs: list[float], slacks: list[list[float]], parts: _Parts, h: float, q: float
+) -> list[float]:
+    """F / K_max at each v in ``vs``, given each group's slacks there."""
+    fs = [(0.5 * h * v + q) * v for v in vs]
+    for (gam, _), ts in zip(parts, slacks, strict=True):
+        for i, t in enumerate(ts):
+            if t > 0.0:
+                fs[i] += gam * t * t
+    return fs
+
+
+def _piece_vertices(bps: list[float], parts: _Parts, h: float, q: float) -> list[float]:
+    """The vertex of F, clipped onto the piece, of every piece between breakpoints on which F
+    is curved (not only the best breakpoint's neighbours: rounding can tie breakpoints a few
+    ulps apart), from the rows active at the piece's middle."""
+    vertices: list[float] = []
+    for p0, p1 in itertools.pairwise(bps):
+        mid = 0.5 * (p0 + p1)
+        A, B = h, q
+        for gam, grow in parts:
+            x, y = grow[0]  # the first row of the largest value at mid
+            for x2, y2 in grow:
+                if x2 * mid + y2 > x * mid + y:
+                    x, y = x2, y2
+            if x * mid + y > 0.0:
+                A += 2.0 * gam * x * x
+                B += 2.0 * gam * x * y
+        if A > 0.0:
+            vertices.append(min(max(-B / A, p0), p1))
+    return vertices
+
+
+def _least(
+    bps: list[float], vals: list[float], vertices: list[float], vertex_vals: list[float]
+) -> tuple[float, float]:
+    """(v, F) at the least F: the first breakpoint attaining it, then a vertex that is lower,
+    or as low and nearer 0."""
+    best_f = min(vals)
+    best_v = bps[vals.index(best_f)]
+    for v, f in zip(vertices, vertex_vals, strict=True):
+        if f < best_f or (f == best_f and abs(v) < abs(best_v)):
+            best_v, best_f = v, f
+    return best_v, best_f
+
+
+def _flat_cut(parts: _Parts, best_v: float, best_f: float) -> float:
+    """The largest F / K_max that attains the minimum ``best_f`` at ``best_v`` to the rounding
+    of F: a row that crosses the constant one at the interval's end exceeds it there by an ulp
+    of its terms, (t + e)^2 - t^2 per group, e = one ulp of the row terms at the minimum."""
+    cut = best_f
+    for gam, grow in parts:
+        t = _slacks(grow, [best_v])[0]
+        e = _EPS * _row_scale(grow, best_v)
+        cut += gam * e * (2.0 * t + e)
+    return cut
+
+
+def _zero_breakpoints(bps: list[float], parts: _Parts, at_bps: list[list[float]]) -> list[float]:
+    """The breakpoints where every group's slack is zero to the rounding of its rows."""
+    zero: list[float] = []
+    for i, v in enumerate(bps):
+        for (_, grow), ts in zip(parts, at_bps, strict=True):
+            if ts[i] > _EPS * _row_scale(grow, v):
+                break
+        else:
+            zero.append(v)
+    return zero

@@ -59,63 +59,83 @@ def paper_claims(
     """Each claim of the paper (SPEC) with whether it reproduces here, and the numbers."""
     lbsc, lbsc_n = summaries.get(PAPER_LBSC), summaries.get("lbsc-n")
     claims: list[dict[str, Any]] = []
-
-    def add(claim: str, reproduced: bool | None, evidence: str, reason: str = "") -> None:
-        """``reason``: the measured facts behind a claim that does not reproduce (and what
-        the paper leaves open), shown beside it in the report."""
-        claims.append(
-            {
-                "claim": claim,
-                "reproduced": reproduced,
-                "evidence": evidence,
-                "reason": reason if reproduced is not True else "",
-            }
-        )
-
     if lbsc:
-        bad = [p["name"] for p in lbsc["phases"] if p["safety_violation_steps"]]
-        add(
-            "LBSC keeps the headway inside [25, 100] m in every phase",
-            not bad and lbsc["status"] == "completed",
-            f"headway range {lbsc['min_headway']:.2f} .. {lbsc['max_headway']:.2f} m; "
-            f"violation steps per phase {[p['safety_violation_steps'] for p in lbsc['phases']]}",
-            (
-                f"run status {lbsc['status']}; "
-                + "; ".join(
-                    f"{p['name']}: {p['safety_violation_steps']} violation steps, headway "
-                    + _headway_text(p)
-                    for p in lbsc["phases"]
-                    if p["safety_violation_steps"]
-                )
-            ),
-        )
+        claims.append(_headway_claim(lbsc))
     if lbsc_n and len(lbsc_n["phases"]) >= 3:
-        v = [p["safety_violation_steps"] for p in lbsc_n["phases"]]
-        add(
-            "LBSC-N violates the headway constraint in phases 2 and 3",
-            v[1] > 0 and v[2] > 0,
-            f"LBSC-N violation steps per phase {v}; headway range "
-            f"{lbsc_n['min_headway']:.2f} .. {lbsc_n['max_headway']:.2f} m",
-            "; ".join(
-                f"in {p['name']} LBSC-N's headway stays in {_headway_text(p)}, inside [25, 100] m"
-                for p in lbsc_n["phases"][1:3]
-                if not p["safety_violation_steps"]
-            )
-            + ". The paper gives the phase-3 grade (2.5 sin(0.5 t)) but not the amplitude of "
-            "the lead car's oscillation (\"slightly\"); with paper.toml's 1 m/s sine LBSC-N's "
-            "phase-3 headway stays inside the bounds.",
-        )
+        claims.append(_lbsc_n_violation_claim(lbsc_n))
     if lbsc:
-        for other in ("cbf-clf-qp", "gpas"):
-            if other not in summaries:
-                continue
-            mine = [p["mae"] for p in lbsc["phases"]]
-            theirs = [p["mae"] for p in summaries[other]["phases"]]
-            below = [
-                a is not None and b is not None and a < b for a, b in zip(mine, theirs, strict=True)
-            ]
-            overall_mine, overall_theirs = lbsc["mae"], summaries[other]["mae"]
-            add(
+        claims += _mae_claims(lbsc, summaries)
+        if "gpas" in summaries:
+            claims.append(_convergence_claim(lbsc, summaries["gpas"], lbsc_n))
+        claims.append(_conflict_claim(lbsc))
+        claims.append(_coverage_claim(lbsc))
+        claims.append(_cost_claim(lbsc))
+    if runs and PAPER_LBSC in runs and "gpas" in runs:
+        claims.append(_smoothness_claim(summaries, runs))
+    return claims
+
+
+def _claim(claim: str, reproduced: bool | None, evidence: str, reason: str = "") -> dict[str, Any]:
+    """``reason``: the measured facts behind a claim that does not reproduce (and what the
+    paper leaves open), shown beside it in the report."""
+    return {
+        "claim": claim,
+        "reproduced": reproduced,
+        "evidence": evidence,
+        "reason": reason if reproduced is not True else "",
+    }
+
+
+def _headway_claim(lbsc: dict[str, Any]) -> dict[str, Any]:
+    bad = [p["name"] for p in lbsc["phases"] if p["safety_violation_steps"]]
+    return _claim(
+        "LBSC keeps the headway inside [25, 100] m in every phase",
+        not bad and lbsc["status"] == "completed",
+        f"headway range {lbsc['min_headway']:.2f} .. {lbsc['max_headway']:.2f} m; "
+        f"violation steps per phase {[p['safety_violation_steps'] for p in lbsc['phases']]}",
+        (
+            f"run status {lbsc['status']}; "
+            + "; ".join(
+                f"{p['name']}: {p['safety_violation_steps']} violation steps, headway "
+                + _headway_text(p)
+                for p in lbsc["phases"]
+                if p["safety_violation_steps"]
+            )
+        ),
+    )
+
+
+def _lbsc_n_violation_claim(lbsc_n: dict[str, Any]) -> dict[str, Any]:
+    v = [p["safety_violation_steps"] for p in lbsc_n["phases"]]
+    return _claim(
+        "LBSC-N violates the headway constraint in phases 2 and 3",
+        v[1] > 0 and v[2] > 0,
+        f"LBSC-N violation steps per phase {v}; headway range "
+        f"{lbsc_n['min_headway']:.2f} .. {lbsc_n['max_headway']:.2f} m",
+        "; ".join(
+            f"in {p['name']} LBSC-N's headway stays in {_headway_text(p)}, inside [25, 100] m"
+            for p in lbsc_n["phases"][1:3]
+            if not p["safety_violation_steps"]
+        )
+        + ". The paper gives the phase-3 grade (2.5 sin(0.5 t)) but not the amplitude of "
+        "the lead car's oscillation (\"slightly\"); with paper.toml's 1 m/s sine LBSC-N's "
+        "phase-3 headway stays inside the bounds.",
+    )
+
+
+def _mae_claims(lbsc: dict[str, Any], summaries: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    claims = []
+    for other in ("cbf-clf-qp", "gpas"):
+        if other not in summaries:
+            continue
+        mine = [p["mae"] for p in lbsc["phases"]]
+        theirs = [p["mae"] for p in summaries[other]["phases"]]
+        below = [
+            a is not None and b is not None and a < b for a, b in zip(mine, theirs, strict=True)
+        ]
+        overall_mine, overall_theirs = lbsc["mae"], summaries[other]["mae"]
+        claims.append(
+            _claim(
                 f"LBSC's tracking MAE is well below {other.upper()}'s",
                 overall_mine < overall_theirs,
                 f"episode MAE {overall_mine:.3f} vs {overall_theirs:.3f} m/s; per phase "
@@ -123,77 +143,98 @@ def paper_claims(
                 + f" (LBSC lower in {sum(below)} of {len(below)} phases)",
                 _mae_reason(lbsc, summaries[other], other),
             )
-        if "gpas" in summaries:
-            a, b = _phase(lbsc, 0)["mae"], _phase(summaries["gpas"], 0)["mae"]
-            add(
-                "In phase 1 LBSC converges to v_d faster than GPAS",
-                a < b,
-                f"phase-1 MAE {a:.3f} vs {b:.3f} m/s",
-                f"LBSC's phase-1 MAE is {a / b:.1f} times GPAS's"
-                + (
-                    f"; LBSC-N's is {_phase(lbsc_n, 0)['mae']:.3f} m/s, so the learned model "
-                    "is not what slows it: LBSC's QP asks V to decay only at the CLF's rate "
-                    "c = 0.6, a constraint GPAS's MPC does not have"
-                    if lbsc_n
-                    else ""
-                )
-                + ". The paper shows the convergence only as a plot (Fig. 4 b) without "
-                "numbers and states no GPAS horizon or weights.",
-            )
-        p1, p2 = _phase(lbsc, 0)["mae"], _phase(lbsc, 1)["mae"]
-        add(
-            "LBSC's phase-2 MAE is much larger than its phase-1 MAE (safety wins the conflict)",
-            p2 > 2.0 * p1,
-            f"phase 1 {p1:.3f} m/s, phase 2 {p2:.3f} m/s (ratio {p2 / p1:.1f})",
-            f"the phase-2 MAE is only {p2 / p1:.1f} times the phase-1 MAE (needed: > 2)",
-        )
-        cov = lbsc["gp_coverage"]
-        add(
-            "The true model errors of cars 3 and 4 lie inside the GP's mu +- 3 sigma band",
-            all(v is not None and v >= 0.95 for v in cov.values()),
-            "fraction of steps inside the band: "
-            + ", ".join(f"{k} {v:.4f}" for k, v in cov.items() if v is not None),
-            "below 95 % inside the band: "
-            + ", ".join(f"{k} {v:.4f}" for k, v in cov.items() if v is None or v < 0.95),
-        )
-        step = lbsc["step_time_us"]["median"]
-        qp = lbsc["qp_time_us"]["median"]
-        add(
-            "Real-time cost (paper: 2.45 ms per QP, 9.8 ms per step, 49 s per 100-s episode)",
-            None,
-            f"here: {qp / 1000:.4f} ms per QP, {step / 1000:.4f} ms per step (medians), "
-            f"{lbsc['wall_time_s']:.2f} s per episode including the FMU",
-        )
-    if runs and PAPER_LBSC in runs and "gpas" in runs:
-        tv = {
-            n: float(np.sum(np.abs(np.diff(runs[n].trajectory["u4"]))))
-            for n in (PAPER_LBSC, "gpas")
-        }
-        phases = summaries[PAPER_LBSC]["phases"] if PAPER_LBSC in summaries else []
-        per = {n: _tv_by_phase(runs[n], phases) for n in (PAPER_LBSC, "gpas")}
-        smooth = runs.get("lbsc")
-        smooth_tv = float(np.sum(np.abs(np.diff(smooth.trajectory["u4"])))) if smooth else None
-        reason = ""
-        if phases and tv[PAPER_LBSC] > 0:
-            k = int(np.argmax(per[PAPER_LBSC]))
-            reason = (
-                "per phase, LBSC "
-                + ", ".join(f"{v:.3g}" for v in per[PAPER_LBSC])
-                + " N against GPAS "
-                + ", ".join(f"{v:.3g}" for v in per["gpas"])
-                + f" N: {100 * per[PAPER_LBSC][k] / tv[PAPER_LBSC]:.0f} % of LBSC's variation is in "
-                f"{phases[k]['name']} (see the wheel-force panels of Fig. 4 a). The paper "
-                "does not say how it measures smoothness; here: the total variation of u4."
-            )
-        add(
-            "LBSC's wheel force is smoother than GPAS's",
-            tv[PAPER_LBSC] < tv["gpas"],
-            f"total variation of u4: LBSC {tv[PAPER_LBSC]:.3g} N, GPAS {tv['gpas']:.3g} N"
-            + (
-                f"; beyond the paper, lbsc with its input-rate level {smooth_tv:.3g} N"
-                if smooth_tv is not None
-                else ""
-            ),
-            reason,
         )
     return claims
+
+
+def _convergence_claim(
+    lbsc: dict[str, Any], gpas: dict[str, Any], lbsc_n: dict[str, Any] | None
+) -> dict[str, Any]:
+    a, b = _phase(lbsc, 0)["mae"], _phase(gpas, 0)["mae"]
+    return _claim(
+        "In phase 1 LBSC converges to v_d faster than GPAS",
+        a < b,
+        f"phase-1 MAE {a:.3f} vs {b:.3f} m/s",
+        f"LBSC's phase-1 MAE is {a / b:.1f} times GPAS's"
+        + (
+            f"; LBSC-N's is {_phase(lbsc_n, 0)['mae']:.3f} m/s, so the learned model "
+            "is not what slows it: LBSC's QP asks V to decay only at the CLF's rate "
+            "c = 0.6, a constraint GPAS's MPC does not have"
+            if lbsc_n
+            else ""
+        )
+        + ". The paper shows the convergence only as a plot (Fig. 4 b) without "
+        "numbers and states no GPAS horizon or weights.",
+    )
+
+
+def _conflict_claim(lbsc: dict[str, Any]) -> dict[str, Any]:
+    p1, p2 = _phase(lbsc, 0)["mae"], _phase(lbsc, 1)["mae"]
+    return _claim(
+        "LBSC's phase-2 MAE is much larger than its phase-1 MAE (safety wins the conflict)",
+        p2 > 2.0 * p1,
+        f"phase 1 {p1:.3f} m/s, phase 2 {p2:.3f} m/s (ratio {p2 / p1:.1f})",
+        f"the phase-2 MAE is only {p2 / p1:.1f} times the phase-1 MAE (needed: > 2)",
+    )
+
+
+def _coverage_claim(lbsc: dict[str, Any]) -> dict[str, Any]:
+    cov = lbsc["gp_coverage"]
+    return _claim(
+        "The true model errors of cars 3 and 4 lie inside the GP's mu +- 3 sigma band",
+        all(v is not None and v >= 0.95 for v in cov.values()),
+        "fraction of steps inside the band: "
+        + ", ".join(f"{k} {v:.4f}" for k, v in cov.items() if v is not None),
+        "below 95 % inside the band: "
+        + ", ".join(f"{k} {v:.4f}" for k, v in cov.items() if v is None or v < 0.95),
+    )
+
+
+def _cost_claim(lbsc: dict[str, Any]) -> dict[str, Any]:
+    step = lbsc["step_time_us"]["median"]
+    qp = lbsc["qp_time_us"]["median"]
+    return _claim(
+        "Real-time cost (paper: 2.45 ms per QP, 9.8 ms per step, 49 s per 100-s episode)",
+        None,
+        f"here: {qp / 1000:.4f} ms per QP, {step / 1000:.4f} ms per step (medians), "
+        f"{lbsc['wall_time_s']:.2f} s per episode including the FMU",
+    )
+
+
+def _smoothness_claim(
+    summaries: dict[str, dict[str, Any]], runs: dict[str, RunResult]
+) -> dict[str, Any]:
+    tv = {n: float(np.sum(np.abs(np.diff(runs[n].trajectory["u4"])))) for n in (PAPER_LBSC, "gpas")}
+    phases = summaries[PAPER_LBSC]["phases"] if PAPER_LBSC in summaries else []
+    per = {n: _tv_by_phase(runs[n], phases) for n in (PAPER_LBSC, "gpas")}
+    smooth = runs.get("lbsc")
+    smooth_tv = float(np.sum(np.abs(np.diff(smooth.trajectory["u4"])))) if smooth else None
+    reason = ""
+    if phases and tv[PAPER_LBSC] > 0:
+        reason = _smoothness_reason(tv, per, phases)
+    return _claim(
+        "LBSC's wheel force is smoother than GPAS's",
+        tv[PAPER_LBSC] < tv["gpas"],
+        f"total variation of u4: LBSC {tv[PAPER_LBSC]:.3g} N, GPAS {tv['gpas']:.3g} N"
+        + (
+            f"; beyond the paper, lbsc with its input-rate level {smooth_tv:.3g} N"
+            if smooth_tv is not None
+            else ""
+        ),
+        reason,
+    )
+
+
+def _smoothness_reason(
+    tv: dict[str, float], per: dict[str, list[float]], phases: list[dict[str, Any]]
+) -> str:
+    k = int(np.argmax(per[PAPER_LBSC]))
+    return (
+        "per phase, LBSC "
+        + ", ".join(f"{v:.3g}" for v in per[PAPER_LBSC])
+        + " N against GPAS "
+        + ", ".join(f"{v:.3g}" for v in per["gpas"])
+        + f" N: {100 * per[PAPER_LBSC][k] / tv[PAPER_LBSC]:.0f} % of LBSC's variation is in "
+        f"{phases[k]['name']} (see the wheel-force panels of Fig. 4 a). The paper "
+        "does not say how it measures smoothness; here: the total variation of u4."
+    )

@@ -30,24 +30,26 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
+from lbsc_fmi.binding.session import initial_outputs
 from lbsc_fmi.control.problem import model_error
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.master.cosim import COMPLETED, RunResult, initial_outputs
+from lbsc_fmi.export.controller import controller_interface
+from lbsc_fmi.export.loop import export_loop
+from lbsc_fmi.master.cosim import COMPLETED, RunResult
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.plant.fmu_file import FmuFile, open_fmu
+from lbsc_fmi.settings import LIBCOSIM, Engine, engine_named
 
-__all__ = ["ENGINES", "EngineObservation", "record_observation", "run_in_engine"]
+__all__ = ["EngineObservation", "record_observation", "run_in_engine"]
 
 FloatArray = NDArray[np.float64]
-Engine = Literal["libcosim", "fmpy-ssp"]
-ENGINES: tuple[Engine, ...] = ("libcosim", "fmpy-ssp")
 
 
 @dataclass(frozen=True)
@@ -67,22 +69,22 @@ def run_in_engine(
     scenario: Any,
     controller: str,
     *,
-    engine: str = "libcosim",
+    engine: Engine | str = LIBCOSIM,
     problem: ProblemBinding | str | None = None,
 ) -> RunResult:
-    """One episode of ``scenario`` under ``controller``, run as an exported SSP loop."""
-    from lbsc_fmi.export.loop import export_loop
-
+    """One episode of ``scenario`` under ``controller``, run as an exported SSP loop in
+    ``engine`` (:data:`~lbsc_fmi.settings.ENGINES`: libcosim or FMPy's SSP runner)."""
     binding = load_problem(problem)
-    if engine not in ENGINES:
-        raise ConfigError(f"engine: {engine!r} is not one of {', '.join(ENGINES)}")
+    engine = engine_named(engine) if isinstance(engine, str) else engine
+    if not engine.exported:
+        raise ConfigError(f"engine: {engine.name!r} runs no exported loop (libcosim, fmpy-ssp)")
     with tempfile.TemporaryDirectory(prefix="lbsc-engine-") as tmp:
         loop = export_loop(binding, controller, Path(tmp) / "loop.ssp", scenario=scenario)
         with zipfile.ZipFile(loop.path) as archive:
             archive.extract("resources/plant.fmu", tmp)
         plant = open_fmu(Path(tmp) / "resources" / "plant.fmu")
         start = _time.perf_counter()
-        if engine == "libcosim":
+        if engine.name == LIBCOSIM.name:
             seen = _run_libcosim(binding, scenario, loop.path)
         else:
             seen = _run_fmpy(binding, scenario, loop.path, plant.path)
@@ -107,7 +109,7 @@ def record_observation(
     controller: str,
     seen: EngineObservation,
     *,
-    engine: str,
+    engine: Engine,
     wall_time: float,
     plant: FmuFile | None = None,
     u_start: Sequence[float] | None = None,
@@ -147,9 +149,9 @@ def record_observation(
         wall_time=wall_time,
         problem=binding.name,
         coupling="jacobi",
-        zero_first_inputs=engine == "fmpy-ssp",
-        clock="nanoseconds" if engine == "libcosim" else "exact",
-        engine=engine,
+        zero_first_inputs=engine.zero_first_inputs,
+        clock=engine.clock,
+        engine=engine.name,
     )
 
 
@@ -160,8 +162,6 @@ def _run_libcosim(binding: ProblemBinding, scenario: Any, ssp: Path) -> EngineOb
         from libcosimpy.CosimObserver import CosimObserver
     except ImportError:
         raise ConfigError("engine libcosim needs libcosimpy: pip install libcosimpy") from None
-    from lbsc_fmi.export.controller import controller_interface
-
     log_output_level(CosimLogLevel.ERROR)
     execution = CosimExecution.from_ssp_file(str(ssp))
     last = CosimObserver.create_last_value()
@@ -213,8 +213,6 @@ def _run_libcosim(binding: ProblemBinding, scenario: Any, ssp: Path) -> EngineOb
 
 def _run_fmpy(binding: ProblemBinding, scenario: Any, ssp: Path, plant: Path) -> EngineObservation:
     from fmpy.ssp.simulation import simulate_ssp
-
-    from lbsc_fmi.export.controller import controller_interface
 
     n, h = scenario.n_steps, scenario.control_period
     # FMPy's loop is ``while time < stop_time: ...; time += step_size``: a float sum that can
