@@ -74,7 +74,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     from lbsc_fmi.report import write_campaign_report
     from lbsc_fmi.report.summary import exit_code, overall_verdict, violations_text
     from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
-    from lbsc_fmi.verification.results import Gate
+    from lbsc_fmi.verification.results.outcomes import Gate
 
     options = CampaignOptions(
         controller=args.controller,

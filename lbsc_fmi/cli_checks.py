@@ -151,7 +151,7 @@ def version_text() -> str:
 
     text = f"lbsc-fmi {lbsc_fmi.__version__}"
     try:
-        from lbsc_fmi.verification.provenance import code_version
+        from lbsc_fmi.verification.results.provenance import code_version
 
         described = code_version()
     except Exception:  # provenance is extra: the version alone must always print
@@ -251,7 +251,7 @@ def scenario_of(args: argparse.Namespace, binding: ProblemBinding) -> Any:
 def _scenario_file(args: argparse.Namespace, binding: ProblemBinding) -> Any:
     if replay_table(args.scenario) is None:
         return binding.load_scenario(args.scenario)
-    from lbsc_fmi.verification.replay import load_replay
+    from lbsc_fmi.verification.results.replay import load_replay
 
     replay = load_replay(args.scenario, binding)
     print(
@@ -299,7 +299,7 @@ class UsageError(LbscError):
 def failing_worst_first(report: Any) -> list[Any]:
     """The failing scenarios of a campaign report that have a replay file, the worst first
     (the order of the report's traced cases: :func:`.tracing.worst_first`)."""
-    from lbsc_fmi.verification.tracing import worst_first
+    from lbsc_fmi.verification.campaign.tracing import worst_first
 
     failed = [o for o in report.scenarios if o.status == "failed" and o.replay_command]
     return worst_first(failed, [r.id for r in report.requirements])

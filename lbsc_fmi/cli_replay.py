@@ -22,9 +22,9 @@ _EMULATED = {
 def cmd_replay(args: argparse.Namespace) -> int:
     from lbsc_fmi.settings import RunSettings
     from lbsc_fmi.verification.campaign import load_replay
-    from lbsc_fmi.verification.catalogue import load_catalogue
-    from lbsc_fmi.verification.evaluate import evaluate
-    from lbsc_fmi.verification.monitors import worst_time
+    from lbsc_fmi.verification.campaign.evaluate import evaluate
+    from lbsc_fmi.verification.requirements.catalogue import load_catalogue
+    from lbsc_fmi.verification.requirements.monitors import worst_time
 
     replay = load_replay(args.file, args.problem)
     binding, scenario, engine, failing = (
@@ -109,7 +109,7 @@ def _reproduction(
 
 def _platforms(found: dict[str, Any]) -> str:
     """Where the campaign ran, beside here, when the numerics platforms differ."""
-    from lbsc_fmi.verification.provenance import numerics_platform
+    from lbsc_fmi.verification.results.provenance import numerics_platform
 
     here = numerics_platform()
 
@@ -137,7 +137,8 @@ def _write_replay(
 ) -> None:
     """``replay --out``: the trajectory (as simulate writes it) and the one-case page."""
     from lbsc_fmi.report.case import write_case
-    from lbsc_fmi.verification.tracing import traced_case
+    from lbsc_fmi.report.layout import report_layout
+    from lbsc_fmi.verification.campaign.tracing import traced_case
 
     out = Path(args.out)
     written = []
@@ -145,7 +146,7 @@ def _write_replay(
         written.append(result.trajectory.to_csv(out / "trajectory.csv"))
     reason = "replay of " + (f"a counterexample of {', '.join(failing)}" if failing else args.file)
     case = traced_case(outcome, result, scenario, reason, binding)
-    layout = binding.report_layout(scenario)
+    layout = report_layout(binding, scenario)
     written.append(
         write_case(
             case,

@@ -149,7 +149,8 @@ def problem_report(
     from lbsc_fmi.binding.analysis import AnalysisSection
     from lbsc_fmi.errors import LbscError
     from lbsc_fmi.report import PaperRun, write_paper_report
-    from lbsc_fmi.verification.provenance import provenance
+    from lbsc_fmi.report.layout import report_layout
+    from lbsc_fmi.verification.results.provenance import provenance
 
     settings = settings or RunSettings()
     binding = load_problem(problem if problem is not None else settings.problem)
@@ -183,7 +184,7 @@ def problem_report(
     files = write_paper_report(
         runs,
         Path(out),
-        layout=binding.report_layout(scenario),
+        layout=report_layout(binding, scenario),
         claims=claims,
         provenance=prov,
         gp_controller="lbsc-paper",

@@ -21,11 +21,11 @@ from lbsc_fmi.problems.ccc import binding
 from lbsc_fmi.scenario import scenario_to_dict
 from lbsc_fmi.verification.campaign import CampaignOptions, load_replay, run_campaign
 from lbsc_fmi.verification.campaign import load_campaign as _load_campaign
-from lbsc_fmi.verification.catalogue import load_catalogue as _load_catalogue
-from lbsc_fmi.verification.evaluate import evaluate, evaluate_task
-from lbsc_fmi.verification.executors import LocalExecutor, WorkerDied
-from lbsc_fmi.verification.tasks import EvaluationTask
-from lbsc_fmi.verification.verdicts import requirement_results
+from lbsc_fmi.verification.campaign.evaluate import evaluate, evaluate_task
+from lbsc_fmi.verification.campaign.executors import LocalExecutor, WorkerDied
+from lbsc_fmi.verification.campaign.tasks import EvaluationTask
+from lbsc_fmi.verification.requirements.catalogue import load_catalogue as _load_catalogue
+from lbsc_fmi.verification.results.verdicts import requirement_results
 
 QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
 CLI = [sys.executable, "-m", "lbsc_fmi.cli"]
@@ -247,7 +247,7 @@ def test_an_error_is_recorded_and_the_campaign_goes_on(tmp_path, monkeypatch):
         def step(self, t, y):
             raise ZeroDivisionError("bad luck")
 
-    import lbsc_fmi.verification.evaluate as ev
+    import lbsc_fmi.verification.campaign.evaluate as ev
 
     monkeypatch.setattr(ev, "make_controller", lambda name, sc, core=None: Boom())
     outcome, result = evaluate(scenario, "lbsc", catalogue)
@@ -313,7 +313,7 @@ def _spiking_runs(monkeypatch, spikes: list[float], perturb_call: int | None = N
     """Make the k-th episode of evaluate() report ``spikes[k]`` ms more CPU time at step 10
     (the machine's noise, emulated); ``perturb_call`` changes u4 in that run (not the same
     work). Returns the list the calls are counted in."""
-    import lbsc_fmi.verification.evaluate as ev
+    import lbsc_fmi.verification.campaign.evaluate as ev
 
     real, calls = ev.run_episode, []
 

@@ -11,12 +11,12 @@ import pytest
 
 from lbsc_fmi.binding.session import initial_outputs
 from lbsc_fmi.control.core import compiled_available
-from lbsc_fmi.verification.envelope import EnvelopeContext
-from lbsc_fmi.verification.evaluate import _slave, envelope_violations
-from lbsc_fmi.verification.options import CampaignOptions
-from lbsc_fmi.verification.plan import resolve_plan
-from lbsc_fmi.verification.stats import scenarios_to_pass
-from lbsc_fmi.verification.strategies import sample_scenario
+from lbsc_fmi.scenario.draw import sample_scenario
+from lbsc_fmi.verification.campaign.evaluate import _slave, envelope_violations
+from lbsc_fmi.verification.campaign.options import CampaignOptions
+from lbsc_fmi.verification.campaign.plan import resolve_plan
+from lbsc_fmi.verification.requirements.envelope import EnvelopeContext
+from lbsc_fmi.verification.results.stats import scenarios_to_pass
 
 ROOT = Path(__file__).resolve().parents[1]
 CERTIFY = ROOT / "verification" / "ccc" / "campaigns" / "certify.toml"

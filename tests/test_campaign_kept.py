@@ -10,17 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import lbsc_fmi.verification.campaign as campaign_module
-import lbsc_fmi.verification.evaluate as evaluate_module
+import lbsc_fmi.verification.campaign.evaluate as evaluate_module
+import lbsc_fmi.verification.campaign.run as campaign_module
 from lbsc_fmi.control.core import compiled_available
 from lbsc_fmi.problems.ccc import binding
 from lbsc_fmi.report import write_campaign_report
 from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.campaign import CampaignOptions, resolve_plan, run_campaign, trace
-from lbsc_fmi.verification.catalogue import load_catalogue
-from lbsc_fmi.verification.executors import InlineExecutor
-from lbsc_fmi.verification.kept import Keeper, kept_path, read_kept, write_kept
-from lbsc_fmi.verification.results import ScenarioOutcome
+from lbsc_fmi.verification.campaign.executors import InlineExecutor
+from lbsc_fmi.verification.requirements.catalogue import load_catalogue
+from lbsc_fmi.verification.results.kept import Keeper, kept_path, read_kept, write_kept
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
 
 QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
 CCC = binding()

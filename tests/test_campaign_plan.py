@@ -13,10 +13,10 @@ from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.problems.ccc import binding
 from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.campaign import CampaignOptions, load_campaign
-from lbsc_fmi.verification.dispatch import as_outcome, statistical_tasks
-from lbsc_fmi.verification.executors import WorkerDied
-from lbsc_fmi.verification.plan import CampaignPlan, resolve_plan
-from lbsc_fmi.verification.tasks import EvaluationTask, SearchResult, scenario_key
+from lbsc_fmi.verification.campaign.dispatch import as_outcome, statistical_tasks
+from lbsc_fmi.verification.campaign.executors import WorkerDied
+from lbsc_fmi.verification.campaign.plan import CampaignPlan, resolve_plan
+from lbsc_fmi.verification.campaign.tasks import EvaluationTask, SearchResult, scenario_key
 
 QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
 

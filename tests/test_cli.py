@@ -17,7 +17,7 @@ from fmpy.util import read_csv
 from lbsc_fmi.cli import main
 from lbsc_fmi.problems.ccc import paper_scenario
 from lbsc_fmi.scenario import save_scenario, scenario_to_dict
-from lbsc_fmi.verification.replay import REPLAY_SCHEMA
+from lbsc_fmi.verification.results.replay import REPLAY_SCHEMA
 
 SUMMARY_KEYS = {
     "phases", "min_headway", "max_headway", "safety_violation_steps", "gp_coverage",

@@ -16,11 +16,12 @@ from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.master.cosim import run_episode
 from lbsc_fmi.master.record import Trajectory
+from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.problems.ccc.scenario import GradeSegment
-from lbsc_fmi.verification import monitors
-from lbsc_fmi.verification.catalogue import catalogue_from_dict, load_catalogue
-from lbsc_fmi.verification.comfort import SpeedBound, phase_comfort, window_mean
-from lbsc_fmi.verification.envelope import EnvelopeContext, check_kinds
+from lbsc_fmi.verification.requirements import monitors
+from lbsc_fmi.verification.requirements.catalogue import catalogue_from_dict, load_catalogue
+from lbsc_fmi.verification.requirements.comfort import SpeedBound, phase_comfort, window_mean
+from lbsc_fmi.verification.requirements.envelope import EnvelopeContext, check_kinds
 
 CCC = load_problem("ccc")
 ACC = load_problem("acc")
@@ -34,7 +35,7 @@ PAPER_LBSC = "lbsc-paper" if "lbsc-paper" in CONTROLLERS else "lbsc"
 
 
 def _trajectory(n: int, binding=CCC, scenario=PAPER, **columns) -> Trajectory:
-    traj = Trajectory(binding.record_schema(binding.control_problem(scenario)).columns, n)
+    traj = Trajectory(RecordSchema.of(binding, binding.control_problem(scenario)).columns, n)
     traj.n = n
     traj.data[:] = 0.0
     traj.data[:, 0] = np.arange(n) * scenario.control_period

@@ -17,11 +17,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lbsc_fmi.binding import TIMING_COLUMNS, load_problem
+from lbsc_fmi.binding import load_problem
 from lbsc_fmi.binding.session import plant_session
 from lbsc_fmi.control.core import compiled_available, missing_extensions, resolve_core
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.master import TIMING_COLUMNS
 from lbsc_fmi.master.cosim import run_episode
 from lbsc_fmi.settings import RunSettings
 
@@ -129,9 +130,9 @@ def test_a_campaign_gives_the_same_verdicts_and_margins_on_both_cores(tmp_path, 
     compiled and the reference core: every scenario's verdicts equal, every margin within
     1e-6 of its scale (measured: 1.8e-8; the refits' rounding), every requirement's verdict
     and counts equal. Timing margins (RT-BUDGET) are measurements and differ by nature."""
-    import lbsc_fmi.verification.campaign as campaign_module
+    import lbsc_fmi.verification.campaign.run as campaign_module
     from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
-    from lbsc_fmi.verification.executors import InlineExecutor
+    from lbsc_fmi.verification.campaign.executors import InlineExecutor
 
     monkeypatch.setattr(campaign_module, "make_executor", lambda *_: InlineExecutor())
     reports = {}

@@ -19,6 +19,7 @@ from lbsc_fmi.control.base import Decision
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, run_episode
+from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.master.summary import summarize
 from lbsc_fmi.plant.fmu import FmuSlave
 from lbsc_fmi.problems.ccc import binding, paper_scenario
@@ -26,9 +27,9 @@ from lbsc_fmi.report.diff import diff_summaries
 from lbsc_fmi.scenario import Phase, save_scenario, scenario_to_dict
 from lbsc_fmi.settings import FMPY_SSP, LIBCOSIM, RunSettings
 from lbsc_fmi.verification.campaign import CampaignOptions, load_replay, resolve_plan
-from lbsc_fmi.verification.dispatch import statistical_tasks
-from lbsc_fmi.verification.replay import with_replay
-from lbsc_fmi.verification.results import ScenarioOutcome
+from lbsc_fmi.verification.campaign.dispatch import statistical_tasks
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
+from lbsc_fmi.verification.results.replay import with_replay
 
 CCC = binding()
 SHORT = paper_scenario().replace(duration=4.0, phases=())
@@ -62,7 +63,7 @@ def slave():
 
 def _columns(result: RunResult) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The run's recorded (outputs, exogenous inputs, inputs), one row per step."""
-    schema = CCC.record_schema(CCC.control_problem(result.scenario))
+    schema = RecordSchema.of(CCC, CCC.control_problem(result.scenario))
     data = result.trajectory.data[: result.trajectory.n]
     return data[:, schema.outputs], data[:, schema.exogenous], data[:, schema.inputs]
 
@@ -115,7 +116,7 @@ def test_jacobi_applies_the_decision_of_the_step_before(slave, controller):
     np.testing.assert_array_equal(inputs[1:], decided[:-1])  # then the one of step k-1
     assert not np.array_equal(inputs, decided)  # so the record does not hold the decisions
     # the barrier, CLF and GP columns stay those of each step's own decision
-    schema = CCC.record_schema(CCC.control_problem(SHORT))
+    schema = RecordSchema.of(CCC, CCC.control_problem(SHORT))
     data = result.trajectory.data
     np.testing.assert_array_equal(
         data[:, schema.barriers], [d.barrier_values for d in recording.decisions]

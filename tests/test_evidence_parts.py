@@ -9,14 +9,15 @@ import pytest
 
 from lbsc_fmi import ConfigError
 from lbsc_fmi.master.record import Trajectory
+from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.problems.ccc import CccProblem, binding, paper_scenario
 from lbsc_fmi.settings import RunSettings
-from lbsc_fmi.verification.catalogue import load_catalogue
-from lbsc_fmi.verification.monitors import margin, worst_time
-from lbsc_fmi.verification.options import load_campaign
-from lbsc_fmi.verification.results import ScenarioOutcome
-from lbsc_fmi.verification.store import ResultStore, describe_difference
-from lbsc_fmi.verification.tracing import worst_first
+from lbsc_fmi.verification.campaign.options import load_campaign
+from lbsc_fmi.verification.campaign.tracing import worst_first
+from lbsc_fmi.verification.requirements.catalogue import load_catalogue
+from lbsc_fmi.verification.requirements.monitors import margin, worst_time
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
+from lbsc_fmi.verification.results.store import ResultStore, describe_difference
 
 CCC = binding()
 REQ = {r.id: r for r in load_catalogue(None, CCC).requirement}
@@ -25,7 +26,7 @@ H = PAPER.control_period
 
 
 def _trajectory(n: int = 6, **columns) -> Trajectory:
-    traj = Trajectory(CCC.record_schema(CccProblem(PAPER)).columns, n)
+    traj = Trajectory(RecordSchema.of(CCC, CccProblem(PAPER)).columns, n)
     traj.n = n
     traj.data[:] = 0.0
     traj.data[:, 0] = np.arange(n) * H
@@ -124,7 +125,7 @@ def test_the_report_and_the_command_line_put_the_same_counterexample_first(monke
     from types import SimpleNamespace
 
     from lbsc_fmi.cli_checks import failing_worst_first
-    from lbsc_fmi.verification import tracing
+    from lbsc_fmi.verification.campaign import tracing
 
     catalogue = load_catalogue(None, CCC)
     ids = [r.id for r in catalogue.requirement]

@@ -23,6 +23,7 @@ from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.controller import controller_interface, export_controller
 from lbsc_fmi.master.cosim import run_episode
+from lbsc_fmi.master.schema import RecordSchema
 
 pytest.importorskip("pythonfmu")
 pytest.importorskip("pythonfmu3")
@@ -174,7 +175,7 @@ def test_an_fmpy_gauss_seidel_loop_reproduces_the_native_master(
     scenario = binding.load_scenario().replace(duration=duration)
     native = run_episode(scenario, make_controller(controller, scenario), problem=binding)
     assert native.completed
-    schema = binding.record_schema(binding.control_problem(scenario))
+    schema = RecordSchema.of(binding, binding.control_problem(scenario))
     expected = native.trajectory.data[: native.trajectory.n, schema.inputs]
     got = _gauss_seidel(binding, scenario, exported[(problem, controller, version)], version)
     assert np.ptp(expected) > 1.0  # the input moves: a real comparison

@@ -12,9 +12,9 @@ import pytest
 from lbsc_fmi import ConfigError
 from lbsc_fmi.binding import load_problem
 from lbsc_fmi.scenario import Segment, Signal
+from lbsc_fmi.scenario.draw import sample_scenario
 from lbsc_fmi.scenario.files import read_scenario_data
-from lbsc_fmi.verification.space import GenericSpace, SignalSpace
-from lbsc_fmi.verification.strategies import sample_scenario
+from lbsc_fmi.scenario.generic import GenericSpace, SignalSpace
 
 ACC = load_problem("acc")
 T = np.linspace(0.0, 20.0, 2001)

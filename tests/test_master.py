@@ -10,6 +10,7 @@ from lbsc_fmi.binding.session import plant_session
 from lbsc_fmi.control.base import Decision
 from lbsc_fmi.master.cosim import RunResult, run_episode
 from lbsc_fmi.master.record import Trajectory
+from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.master.sensors import SensorModel
 from lbsc_fmi.problems.ccc import V2V_SIGNALS, CccProblem, binding, paper_scenario
 from lbsc_fmi.problems.ccc.plant import OUTPUTS
@@ -181,7 +182,7 @@ def test_controller_sees_measurements_master_records_truth(slave):
 
 
 def test_trajectory_csv_round_trip(tmp_path):
-    traj = Trajectory(CCC.record_schema(CccProblem(SHORT)).columns, 3)
+    traj = Trajectory(RecordSchema.of(CCC, CccProblem(SHORT)).columns, 3)
     traj.data[:] = np.arange(3 * len(traj.columns)).reshape(3, -1) / 7.0
     traj.n = 3
     back = Trajectory.from_csv(traj.to_csv(tmp_path / "t.csv"))

@@ -28,8 +28,8 @@ import fmpy
 import numpy as np
 import pytest
 
-from lbsc_fmi.binding import TIMING_COLUMNS
 from lbsc_fmi.experiments import compare
+from lbsc_fmi.master import TIMING_COLUMNS
 from lbsc_fmi.numerics import DETERMINISTIC
 from lbsc_fmi.problems.ccc import paper_scenario
 from lbsc_fmi.settings import RunSettings

@@ -27,9 +27,10 @@ from lbsc_fmi.report import (
 )
 from lbsc_fmi.report.campaign import relative_href
 from lbsc_fmi.report.downsample import minmax_columns
+from lbsc_fmi.report.layout import report_layout
 from lbsc_fmi.report.svg import Band, HLine, Series, Span, bar_chart, line_plot
 from lbsc_fmi.report.ticks import format_ticks, nice_ticks
-from lbsc_fmi.verification.results import (
+from lbsc_fmi.verification.results.outcomes import (
     CampaignReport,
     ControllerComparison,
     RequirementResult,
@@ -44,7 +45,8 @@ PHASES = [
     {"name": "phase 2", "start": 20.0, "end": 70.0},
     {"name": "phase 3", "start": 70.0, "end": 100.0},
 ]
-LAYOUT = binding().report_layout(paper_scenario())  # headway [25, 100] m, u4 +-4855.95 N
+PAPER = paper_scenario()  # c_delta = 3
+LAYOUT = report_layout(binding(), PAPER)  # headway [25, 100] m, u4 +-4855.95 N
 
 
 # ---------------------------------------------------------------- fake data (realistic shapes)
@@ -223,15 +225,14 @@ def _outcomes() -> tuple[ScenarioOutcome, ...]:
 def _report(traced: int = 3, n: int = 5000) -> CampaignReport:
     outcomes = _outcomes()
     cases = [
-        TracedCase(outcomes[3], _columns(n, 1), LAYOUT.traced, 3.0, "counterexample (shrunk)"),
+        TracedCase(outcomes[3], _columns(n, 1), PAPER, "counterexample (shrunk)"),
         TracedCase(
             outcomes[9],
             _columns(n, 2, car3_predicts=False),
-            LAYOUT.traced,
-            3.0,
+            PAPER,
             "counterexample with an external replay file",
         ),
-        TracedCase(outcomes[20], _columns(n, 3), LAYOUT.traced, 3.0, "worst margin of SAF-H2"),
+        TracedCase(outcomes[20], _columns(n, 3), PAPER, "worst margin of SAF-H2"),
     ][:traced]
     return CampaignReport(
         title="LBSC safety campaign & friends <v1>",
@@ -240,7 +241,8 @@ def _report(traced: int = 3, n: int = 5000) -> CampaignReport:
         requirements=_requirements(),
         scenarios=outcomes,
         traced=tuple(cases),
-        layout=LAYOUT,
+        binding=binding(),
+        base=PAPER,
         comparison=(
             ControllerComparison("LBSC", 200, 0.015, 0.6, 0.42),
             ControllerComparison("LBSC-N", 200, 0.31, 4.2, 0.35),

@@ -17,7 +17,7 @@ import tomli_w
 import lbsc_fmi
 from lbsc_fmi.cli import _parser, main
 from lbsc_fmi.report.diff import diff_summaries, format_diff, render_diff
-from lbsc_fmi.verification import provenance as prov
+from lbsc_fmi.verification.results import provenance as prov
 
 ROOT = Path(__file__).resolve().parent.parent
 ACC = ROOT / "verification" / "acc"

@@ -14,11 +14,11 @@ from typing import Any
 import pytest
 
 from lbsc_fmi.binding import load_problem
-from lbsc_fmi.verification import evaluate as evaluate_module
-from lbsc_fmi.verification.catalogue import load_catalogue
-from lbsc_fmi.verification.evaluate import evaluate
-from lbsc_fmi.verification.options import load_campaign
-from lbsc_fmi.verification.strategies import sample_scenario
+from lbsc_fmi.scenario.draw import sample_scenario
+from lbsc_fmi.verification.campaign import evaluate as evaluate_module
+from lbsc_fmi.verification.campaign.evaluate import evaluate
+from lbsc_fmi.verification.campaign.options import load_campaign
+from lbsc_fmi.verification.requirements.catalogue import load_catalogue
 
 HERE = Path(__file__).parent
 QUICK = HERE / "data" / "quick_campaign.toml"

@@ -18,11 +18,11 @@ import tomli_w
 from lbsc_fmi.problems.ccc import binding
 from lbsc_fmi.report.junit import junit_xml
 from lbsc_fmi.report.summary import campaign_summary, exit_code, overall_verdict, verdict_line
-from lbsc_fmi.verification.catalogue import catalogue_from_dict, load_catalogue
-from lbsc_fmi.verification.dispatch import phases
-from lbsc_fmi.verification.progress import Progress
-from lbsc_fmi.verification.results import CampaignReport, Gate, ScenarioOutcome
-from lbsc_fmi.verification.verdicts import requirement_results
+from lbsc_fmi.verification.campaign.dispatch import phases
+from lbsc_fmi.verification.campaign.progress import Progress
+from lbsc_fmi.verification.requirements.catalogue import catalogue_from_dict, load_catalogue
+from lbsc_fmi.verification.results.outcomes import CampaignReport, Gate, ScenarioOutcome
+from lbsc_fmi.verification.results.verdicts import requirement_results
 
 CCC = binding()
 QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
@@ -194,7 +194,7 @@ def test_the_html_report_leads_with_the_violations_and_states_the_rule():
 
 
 def test_phases_put_the_controller_under_verification_first():
-    from lbsc_fmi.verification.tasks import EvaluationTask
+    from lbsc_fmi.verification.campaign.tasks import EvaluationTask
 
     tasks = [
         EvaluationTask(key=f"{c}{i}", index=i, controller=c, scenario={}, catalogue={})

@@ -12,15 +12,16 @@ from scipy.stats import binomtest
 from lbsc_fmi import ConfigError
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.master.record import Trajectory
+from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.problems.ccc import CccProblem, binding, paper_scenario
 from lbsc_fmi.problems.ccc.generator import CccGenerator, ScenarioSpace, draw_scenario
 from lbsc_fmi.scenario import Fault, Sensors
-from lbsc_fmi.verification import monitors
-from lbsc_fmi.verification.catalogue import catalogue_from_dict, load_catalogue
-from lbsc_fmi.verification.envelope import EnvelopeContext, check_kinds
-from lbsc_fmi.verification.stats import clopper_pearson, scenarios_to_pass, verdict
-from lbsc_fmi.verification.strategies import HypothesisDraw, NumpyDraw
-from lbsc_fmi.verification.strategies import sample_scenario as _sample
+from lbsc_fmi.scenario.draw import HypothesisDraw, NumpyDraw
+from lbsc_fmi.scenario.draw import sample_scenario as _sample
+from lbsc_fmi.verification.requirements import monitors
+from lbsc_fmi.verification.requirements.catalogue import catalogue_from_dict, load_catalogue
+from lbsc_fmi.verification.requirements.envelope import EnvelopeContext, check_kinds
+from lbsc_fmi.verification.results.stats import clopper_pearson, scenarios_to_pass, verdict
 
 CCC = binding()
 CATALOGUE = load_catalogue(None, CCC)
@@ -247,7 +248,7 @@ def test_envelope_violations_are_named():
 
 
 def _trajectory(n: int = 6, **columns) -> Trajectory:
-    traj = Trajectory(CCC.record_schema(CccProblem(PAPER)).columns, n)
+    traj = Trajectory(RecordSchema.of(CCC, CccProblem(PAPER)).columns, n)
     traj.n = n
     traj.data[:] = 0.0
     traj.data[:, 0] = np.arange(n) * PAPER.control_period

@@ -22,15 +22,15 @@ from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, run_episode
 from lbsc_fmi.report.diff import diff_summaries
 from lbsc_fmi.settings import FMPY_SSP, LIBCOSIM, RunSettings
-from lbsc_fmi.verification import evaluate as evaluate_module
 from lbsc_fmi.verification.campaign import CampaignOptions, resolve_plan
-from lbsc_fmi.verification.catalogue import catalogue_from_dict, load_catalogue
-from lbsc_fmi.verification.dispatch import statistical_tasks
-from lbsc_fmi.verification.evaluate import evaluate
-from lbsc_fmi.verification.monitors import margin
-from lbsc_fmi.verification.replay import replay_engine
-from lbsc_fmi.verification.store import ResultStore
-from lbsc_fmi.verification.tracing import trace
+from lbsc_fmi.verification.campaign import evaluate as evaluate_module
+from lbsc_fmi.verification.campaign.dispatch import statistical_tasks
+from lbsc_fmi.verification.campaign.evaluate import evaluate
+from lbsc_fmi.verification.campaign.tracing import trace
+from lbsc_fmi.verification.requirements.catalogue import catalogue_from_dict, load_catalogue
+from lbsc_fmi.verification.requirements.monitors import margin
+from lbsc_fmi.verification.results.replay import replay_engine
+from lbsc_fmi.verification.results.store import ResultStore
 
 pytest.importorskip("pythonfmu")
 pytest.importorskip("libcosimpy")

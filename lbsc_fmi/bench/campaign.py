@@ -8,7 +8,7 @@ interleaved (which core and which worker count goes first alternates, so a drift
 machine's load falls on all alike); the figures are the median throughput over those rounds
 with the range, and the 2-vs-1 scaling as the median and range of each repeat's ratio.
 Every count and core runs the same scenarios through
-the campaign's own worker entry (:func:`~lbsc_fmi.verification.evaluate.evaluate_task_traced`,
+the campaign's own worker entry (:func:`~lbsc_fmi.verification.campaign.evaluate.evaluate_task_traced`,
 returning the columns a report may draw, as in a campaign), so the scaling and the core ratio
 compare equal work. Without the compiled core built, only the reference is measured (``compiled_built`` 0).
 """
@@ -24,11 +24,11 @@ from typing import Any
 
 from lbsc_fmi.control.core import CORES, compiled_available
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.scenario.draw import sample_scenario
 from lbsc_fmi.settings import RunSettings
-from lbsc_fmi.verification.options import CampaignOptions
-from lbsc_fmi.verification.plan import CampaignPlan, resolve_plan
-from lbsc_fmi.verification.strategies import sample_scenario
-from lbsc_fmi.verification.tasks import EvaluationTask
+from lbsc_fmi.verification.campaign.options import CampaignOptions
+from lbsc_fmi.verification.campaign.plan import CampaignPlan, resolve_plan
+from lbsc_fmi.verification.campaign.tasks import EvaluationTask
 
 __all__ = ["bench_campaign"]
 
@@ -75,8 +75,8 @@ def bench_campaign(
     compiled/reference ratio per worker count. The unprefixed figures
     (``episodes_per_minute_1_worker``, ...) are the default core's (compiled when built).
     ``duration``: the episodes' length (default: the campaign's 100 s; shorter for tests)."""
-    from lbsc_fmi.verification.evaluate import evaluate_task_traced
-    from lbsc_fmi.verification.executors import LocalExecutor
+    from lbsc_fmi.verification.campaign.evaluate import evaluate_task_traced
+    from lbsc_fmi.verification.campaign.executors import LocalExecutor
 
     if repeats < 1 or n_episodes < 2:
         raise ConfigError(f"need repeats >= 1 and n_episodes >= 2, got {repeats}, {n_episodes}")

@@ -21,7 +21,6 @@ from lbsc_fmi.binding.model import (
     Trace,
     Variable,
 )
-from lbsc_fmi.binding.record import TIMING_COLUMNS, RecordSchema
 from lbsc_fmi.binding.registry import (
     DEFAULT_PROBLEM,
     ProblemInfo,
@@ -32,7 +31,6 @@ from lbsc_fmi.binding.registry import (
 
 __all__ = [
     "DEFAULT_PROBLEM",
-    "TIMING_COLUMNS",
     "BuiltinFmu",
     "CheckKind",
     "ControlInput",
@@ -41,7 +39,6 @@ __all__ = [
     "Measurement",
     "ProblemBinding",
     "ProblemInfo",
-    "RecordSchema",
     "ScenarioGenerator",
     "Setting",
     "Trace",

@@ -20,12 +20,16 @@ from typing import TYPE_CHECKING, Any, Literal, Protocol
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.files import read_scenario_data, scenario_from_dict
+from lbsc_fmi.scenario.generic import (
+    GenericScenario,
+    Setting,
+    generic_scenario_problems,
+    with_defaults,
+)
 from lbsc_fmi.scenario.signals import ExogenousInputs
 
 if TYPE_CHECKING:
     from lbsc_fmi.binding.analysis import AnalysisSection
-    from lbsc_fmi.binding.layout import ReportLayout
-    from lbsc_fmi.binding.record import RecordSchema
     from lbsc_fmi.control.problem import ControlProblem
 
 __all__ = [
@@ -67,16 +71,6 @@ class Measurement(Variable):
 @dataclass(frozen=True)
 class ControlInput(Variable):
     """An FMU input the controller sets."""
-
-
-@dataclass(frozen=True)
-class Setting:
-    """A named number of a :class:`~lbsc_fmi.scenario.generic.GenericScenario`'s settings."""
-
-    name: str
-    default: float | None = None  # None: every scenario must state it
-    unit: str | None = None
-    doc: str = ""
 
 
 @dataclass(frozen=True)
@@ -226,9 +220,9 @@ class ProblemBinding:
     # -- scenarios ---------------------------------------------------------------------------
 
     def scenario_from_dict(self, data: dict[str, Any], source: str = "scenario") -> Any:
-        from lbsc_fmi.binding.scenarios import with_defaults
-
-        scenario = with_defaults(self, scenario_from_dict(data, self.scenario_type, source))
+        scenario = scenario_from_dict(data, self.scenario_type, source)
+        if isinstance(scenario, GenericScenario):
+            scenario = with_defaults(scenario, self.settings)
         found = self.validate_scenario(scenario)
         if found:
             raise ConfigError(f"{source}: " + "; ".join(found))
@@ -240,9 +234,22 @@ class ProblemBinding:
         return self.scenario_from_dict(read_scenario_data(path), source=str(path))
 
     def validate_scenario(self, scenario: ScenarioBase) -> list[str]:
-        from lbsc_fmi.binding.scenarios import generic_problems
-
-        return generic_problems(self, scenario) + self.scenario_problems(scenario)
+        """What is wrong with ``scenario`` for this problem (empty: nothing)."""
+        out = []
+        if scenario.problem is not None and scenario.problem != self.name:
+            out.append(f"problem: the scenario is for {scenario.problem!r}, not {self.name!r}")
+        measured = set(self.measurement_names)
+        for i, fault in enumerate(scenario.sensors.faults):
+            if fault.signal is not None and fault.signal not in measured:
+                out.append(f"sensors.faults[{i}].signal: {fault.signal!r} is not a measured output")
+        if isinstance(scenario, GenericScenario):
+            out += generic_scenario_problems(
+                scenario,
+                parameters={p.name for p in self.parameters},
+                exogenous=self.exogenous_names,
+                settings=self.settings,
+            )
+        return out + self.scenario_problems(scenario)
 
     def trace_lines(self, scenario: Any) -> dict[str, dict[str, float]]:
         """Per plotted column, the horizontal lines drawn with it (bounds and references)."""
@@ -251,16 +258,6 @@ class ProblemBinding:
         for j, name in enumerate(problem.input_names):
             lines[name] = {"min": float(problem.u_min[j]), "max": float(problem.u_max[j])}
         return lines
-
-    def report_layout(self, scenario: Any) -> ReportLayout:
-        from lbsc_fmi.binding.layout import report_layout
-
-        return report_layout(self, scenario)
-
-    def record_schema(self, problem: ControlProblem) -> RecordSchema:
-        from lbsc_fmi.binding.record import RecordSchema
-
-        return RecordSchema.of(self, problem)
 
     def replace(self, **changes: Any) -> ProblemBinding:
         return dataclasses.replace(self, **changes)

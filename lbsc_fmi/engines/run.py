@@ -44,6 +44,7 @@ from lbsc_fmi.export.controller import controller_interface
 from lbsc_fmi.export.loop import export_loop
 from lbsc_fmi.master.cosim import COMPLETED, RunResult
 from lbsc_fmi.master.record import Trajectory
+from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.plant.fmu_file import FmuFile, open_fmu
 from lbsc_fmi.settings import LIBCOSIM, Engine, engine_named
 
@@ -117,7 +118,7 @@ def record_observation(
     """The native record of an engine's run: the same columns, filled from the observation;
     the true model error recomputed from the true outputs and the applied inputs."""
     control = binding.control_problem(scenario)
-    schema = binding.record_schema(control)
+    schema = RecordSchema.of(binding, control)
     n = len(seen.outputs)
     traj = Trajectory(schema.columns, scenario.n_steps)
     data = traj.data

@@ -41,6 +41,7 @@ from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.problem import model_errors
 from lbsc_fmi.errors import ConfigError, FmuError, NonFiniteOutputError
 from lbsc_fmi.master.record import Trajectory
+from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.master.sensors import SensorModel
 from lbsc_fmi.plant.fmu import FmuSlave
 from lbsc_fmi.scenario.base import coupling_problem
@@ -126,7 +127,7 @@ def run_episode(
     exo = binding.exogenous_inputs(scenario)
     exo_values = exo.values
     steps = _step_sizes(n, h, clock)
-    schema = binding.record_schema(control)
+    schema = RecordSchema.of(binding, control)
     traj = Trajectory(schema.columns, n)
     data = traj.data
     history = data[:, schema.outputs]  # true outputs per step, for the sensor model

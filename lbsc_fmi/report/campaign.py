@@ -18,10 +18,11 @@ from lbsc_fmi.report.figures import (
     phase_spans,
     signal_figure,
 )
+from lbsc_fmi.report.layout import ReportLayout, campaign_layout, case_layout
 from lbsc_fmi.report.paper import mae_label
 from lbsc_fmi.report.safety import safety_figures
 from lbsc_fmi.report.summary import exit_code, overall_verdict, verdict_line
-from lbsc_fmi.verification.results import (
+from lbsc_fmi.verification.results.outcomes import (
     CampaignReport,
     RequirementResult,
     ScenarioOutcome,
@@ -102,8 +103,8 @@ def _margin_rows(outcome: ScenarioOutcome, reqs: dict[str, RequirementResult]) -
 
 def _trace_figures(
     case: TracedCase,
+    layout: ReportLayout | None,
     controller: str,
-    channel_labels: dict[str, str],
     safety: set[str] | None = None,
     units: dict[str, str] | None = None,
 ) -> list[Figure]:
@@ -116,7 +117,9 @@ def _trace_figures(
     spans = phase_spans(case.outcome.scenario.get("phases") or [])
     runs = {case.outcome.controller or controller: cols}
     figures: list[Figure] = []
-    for k, spec in enumerate(case.plots):
+    plots = layout.traced if layout is not None else ()
+    channel_labels = dict(layout.channel_labels) if layout is not None else {}
+    for k, spec in enumerate(plots):
         axis = spec.axis
         if "[" not in axis and spec.column in units:
             axis = f"{axis} [{units[spec.column]}]"
@@ -127,7 +130,8 @@ def _trace_figures(
         figures.append(
             signal_figure(spec.title, runs, spec.column, axis, hlines=hlines, spans=spans)
         )
-    c = case.c_delta if math.isfinite(case.c_delta) else None
+    c_delta = layout.c_delta if layout is not None else math.nan
+    c = c_delta if math.isfinite(c_delta) else None
     for channel in gp_channels(cols):
         label = channel_labels.get(channel, channel)
         figures.append(
@@ -168,13 +172,13 @@ def _sort_key(row: ScenarioRow) -> tuple[int, int]:
 def campaign_context(report: CampaignReport) -> dict[str, Any]:
     """Everything ``campaign.html`` renders."""
     reqs = {r.id: r for r in report.requirements}
-    labels = dict(report.layout.channel_labels) if report.layout else {}
-    safety = {s.column for s in report.layout.safety} if report.layout else set()
+    layout = campaign_layout(report)
+    safety = {s.column for s in layout.safety} if layout else set()
     # The CLF has no unit in the layout; its decay requirement's margin is in V's unit.
     units = {}
     for r in report.requirements:
-        if report.layout and r.monitor == "clf_decay" and r.margin_unit:
-            units[report.layout.clf.column] = r.margin_unit
+        if layout and r.monitor == "clf_decay" and r.margin_unit:
+            units[layout.clf.column] = r.margin_unit
     traced = [
         TracedView(
             number=i,
@@ -182,7 +186,9 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
             outcome=case.outcome,
             margins=_margin_rows(case.outcome, reqs),
             replay_href=relative_href(case.outcome.replay_file),
-            figures=_trace_figures(case, report.controller, labels, safety, units),
+            figures=_trace_figures(
+                case, case_layout(report.binding, case), report.controller, safety, units
+            ),
         )
         for i, case in enumerate(report.traced, start=1)
     ]
@@ -197,5 +203,5 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
         "counts": report.counts(),
         "traced": traced,
         "scenario_rows": rows,
-        "mae_label": mae_label(report.layout) if report.layout else "",
+        "mae_label": mae_label(layout) if layout else "",
     }

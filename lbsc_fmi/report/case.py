@@ -9,10 +9,10 @@ from pathlib import Path
 from typing import Any
 
 from lbsc_fmi._files import atomic_write_text
-from lbsc_fmi.binding.layout import ReportLayout
 from lbsc_fmi.report.campaign import _trace_figures
-from lbsc_fmi.verification.catalogue import Catalogue
-from lbsc_fmi.verification.results import TracedCase
+from lbsc_fmi.report.layout import ReportLayout
+from lbsc_fmi.verification.requirements.catalogue import Catalogue
+from lbsc_fmi.verification.results.outcomes import TracedCase
 
 __all__ = ["CaseMargin", "case_context", "render_case", "write_case"]
 
@@ -41,7 +41,6 @@ def case_context(
     """Everything ``case.html`` renders; its plots as in the campaign report (``layout``: the
     problem's, for the scenario; ``engine``: what ran the campaign's episodes)."""
     o = case.outcome
-    labels = dict(layout.channel_labels) if layout else {}
     safety = {s.column for s in layout.safety} if layout else set()
     units: dict[str, str] = {}
     for r in catalogue.requirement:
@@ -65,7 +64,7 @@ def case_context(
         "case": case,
         "outcome": o,
         "margins": rows,
-        "figures": _trace_figures(case, o.controller, labels, safety, units),
+        "figures": _trace_figures(case, layout, o.controller, safety, units),
         "source": source,
         "coupling": o.scenario.get("coupling", "gauss-seidel"),
         "engine": engine,

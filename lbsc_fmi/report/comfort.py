@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from lbsc_fmi.errors import LbscError
-from lbsc_fmi.verification.comfort import PhaseComfort, phase_comfort
+from lbsc_fmi.verification.requirements.comfort import PhaseComfort, phase_comfort
 
 __all__ = ["ComfortRow", "ComfortSpec", "comfort_rows", "comfort_spec", "comfort_summary"]
 
@@ -49,7 +49,7 @@ def comfort_spec(problem: str) -> ComfortSpec | None:
     """The comfort requirements of ``problem``'s catalogue as a table spec (None: it has no
     jerk or chatter requirement, or its catalogue cannot be read)."""
     from lbsc_fmi.binding.registry import load_problem
-    from lbsc_fmi.verification.catalogue import load_catalogue
+    from lbsc_fmi.verification.requirements.catalogue import load_catalogue
 
     try:
         binding = load_problem(problem)

@@ -15,16 +15,16 @@ from markupsafe import Markup
 
 from lbsc_fmi._files import atomic_write_text
 from lbsc_fmi.binding.analysis import AnalysisSection
-from lbsc_fmi.binding.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report._json import dumps
 from lbsc_fmi.report._text import clean_text
 from lbsc_fmi.report._units import pretty_unit
 from lbsc_fmi.report.campaign import campaign_context
 from lbsc_fmi.report.junit import junit_xml
+from lbsc_fmi.report.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report.paper import PaperRun, paper_context, paper_summary
 from lbsc_fmi.report.summary import campaign_summary
 from lbsc_fmi.report.ticks import format_number
-from lbsc_fmi.verification.results import CampaignReport
+from lbsc_fmi.verification.results.outcomes import CampaignReport
 
 __all__ = [
     "render_campaign_report",

@@ -1,5 +1,5 @@
 """JUnit XML for CI: one test case per requirement, read as the exit code reads the verdicts
-(the report's :class:`~lbsc_fmi.verification.results.Gate`). FAIL is a <failure>;
+(the report's :class:`~lbsc_fmi.verification.results.outcomes.Gate`). FAIL is a <failure>;
 INCONCLUSIVE and NO COUNTEREXAMPLE are a <failure> too (with why), or <skipped> with it when
 accepted (``--accept-inconclusive``); N/A is <skipped> with the reason; PASS passes. In-envelope
 violations within a requirement's target are listed in its case's <system-out> (and are a
@@ -11,7 +11,7 @@ import xml.etree.ElementTree as ET
 
 from lbsc_fmi.report._text import clean_text
 from lbsc_fmi.report.ticks import format_number
-from lbsc_fmi.verification.results import CampaignReport, Gate, RequirementResult
+from lbsc_fmi.verification.results.outcomes import CampaignReport, Gate, RequirementResult
 
 __all__ = ["junit_xml"]
 

@@ -1,6 +1,6 @@
 """The reproduction report's data: one :class:`PaperRun` per controller on a problem's
 scenario, and what the template shows (for the paper's benchmark, its Fig. 2-4 panels and
-tables), laid out by the problem's :class:`~lbsc_fmi.binding.layout.ReportLayout`."""
+tables), laid out by the problem's :class:`~lbsc_fmi.report.layout.ReportLayout`."""
 
 from __future__ import annotations
 
@@ -12,7 +12,6 @@ from typing import Any
 import numpy as np
 
 from lbsc_fmi.binding.analysis import AnalysisSection
-from lbsc_fmi.binding.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report._json import jsonable
 from lbsc_fmi.report.analysis import analysis_views
 from lbsc_fmi.report.claims import ClaimRow, claim_rows, claims_summary
@@ -26,6 +25,7 @@ from lbsc_fmi.report.figures import (
     phase_spans,
     signal_figure,
 )
+from lbsc_fmi.report.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report.safety import panel_figure, safety_figures
 from lbsc_fmi.report.svg import BarSeries, bar_chart
 

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from lbsc_fmi.report._json import jsonable
-from lbsc_fmi.verification.results import (
+from lbsc_fmi.verification.results.outcomes import (
     CampaignReport,
     RequirementResult,
     ScenarioOutcome,
@@ -52,7 +52,7 @@ def overall_verdict(requirements: Sequence[RequirementResult]) -> Verdict:
 
 
 def exit_code(report: CampaignReport) -> int:
-    """The CI gate, as the verdicts say (:class:`~lbsc_fmi.verification.results.Gate`): 1 when
+    """The CI gate, as the verdicts say (:class:`~lbsc_fmi.verification.results.outcomes.Gate`): 1 when
     a requirement FAILed (or, with ``fail_on_violation``, on any in-envelope violation); 0 when
     every applicable requirement PASSed; 3 otherwise (INCONCLUSIVE, NO COUNTEREXAMPLE), 0 when
     ``accept_inconclusive``."""

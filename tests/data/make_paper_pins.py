@@ -42,8 +42,8 @@ TOLERANCE_FACTOR = 10.0
 
 def run(core: str, out: Path) -> None:
     """The five controllers on the paper scenario with ``core``, columns saved to ``out``."""
-    from lbsc_fmi.binding import TIMING_COLUMNS
     from lbsc_fmi.experiments import compare
+    from lbsc_fmi.master import TIMING_COLUMNS
     from lbsc_fmi.problems.ccc import paper_scenario
     from lbsc_fmi.settings import RunSettings
 
@@ -74,7 +74,7 @@ def _in_fresh_process(core: str, env: dict[str, str], out: Path) -> dict[str, np
 def main() -> None:
     import fmpy
 
-    from lbsc_fmi.verification.provenance import numerics_platform
+    from lbsc_fmi.verification.results.provenance import numerics_platform
 
     with tempfile.TemporaryDirectory() as tmp:
         pinned = _in_fresh_process("compiled", {}, Path(tmp) / "compiled.npz")

@@ -22,13 +22,16 @@ from lbsc_fmi.binding.model import (
     Trace,
     Variable,
 )
-from lbsc_fmi.binding.scenarios import generic_exogenous, generic_start_values
 from lbsc_fmi.problems.acc.claims import acc_claims
 from lbsc_fmi.problems.acc.plant import MODEL, AccPlantParameters
 from lbsc_fmi.problems.acc.problem import AccProblem
-from lbsc_fmi.scenario.generic import GenericScenario
+from lbsc_fmi.scenario.generic import (
+    GenericGenerator,
+    GenericScenario,
+    generic_exogenous,
+    generic_start_values,
+)
 from lbsc_fmi.scenario.signals import communication_times
-from lbsc_fmi.verification.space import GenericGenerator
 
 __all__ = ["AccProblem", "binding"]
 

@@ -11,7 +11,7 @@ from lbsc_fmi.binding.model import CheckKind
 from lbsc_fmi.problems.ccc.inputs import ccc_inputs, lead_force
 from lbsc_fmi.problems.ccc.plant import PlantParameters
 from lbsc_fmi.schema import spec
-from lbsc_fmi.verification.envelope import EnvelopeContext
+from lbsc_fmi.verification.requirements.envelope import EnvelopeContext
 
 __all__ = ["CCC_CHECKS", "LeadForceFraction", "PlantRanges"]
 

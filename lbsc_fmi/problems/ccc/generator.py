@@ -17,8 +17,8 @@ import numpy as np
 from lbsc_fmi.problems.ccc.inputs import lead_velocity, physical_problems
 from lbsc_fmi.problems.ccc.scenario import CccScenario, GradeSegment, LeadSegment, Road
 from lbsc_fmi.scenario.base import Phase
+from lbsc_fmi.scenario.draw import Draw, InfeasibleDraw, draw_sensors, ranges_problems
 from lbsc_fmi.schema import spec
-from lbsc_fmi.verification.strategies import Draw, InfeasibleDraw, draw_sensors, ranges_problems
 
 __all__ = ["CccGenerator", "ScenarioSpace", "draw_scenario"]
 

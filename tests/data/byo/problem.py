@@ -20,11 +20,10 @@ from lbsc_fmi.binding import (
     Trace,
     Variable,
 )
-from lbsc_fmi.binding.scenarios import generic_exogenous, generic_start_values
 from lbsc_fmi.control.affine import ControlAffineProblem
 from lbsc_fmi.control.constraints import Barrier, ControlLyapunovFunction
 from lbsc_fmi.scenario import GenericScenario
-from lbsc_fmi.verification.space import GenericGenerator
+from lbsc_fmi.scenario.generic import GenericGenerator, generic_exogenous, generic_start_values
 
 HERE = Path(__file__).resolve().parent
 POS, SPD, ACC = range(3)  # the measurements' order, below: y[..., POS] is Vessel.pos_m

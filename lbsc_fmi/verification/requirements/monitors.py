@@ -24,7 +24,7 @@ from lbsc_fmi.control.base import QP_STATUS
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.truth import band_covers, barrier_values, channels, clf_values
-from lbsc_fmi.verification.comfort import (
+from lbsc_fmi.verification.requirements.comfort import (
     SpeedBound,
     input_jumps,
     window_mean,
@@ -33,7 +33,7 @@ from lbsc_fmi.verification.comfort import (
 )
 
 if TYPE_CHECKING:
-    from lbsc_fmi.verification.catalogue import Requirement
+    from lbsc_fmi.verification.requirements.catalogue import Requirement
 
 __all__ = ["MONITORS", "MonitorContext", "MonitorKind", "margin", "worst_time"]
 

@@ -8,8 +8,9 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from lbsc_fmi.binding.model import ProblemBinding, Trace
+    from lbsc_fmi.verification.results.outcomes import CampaignReport, TracedCase
 
-__all__ = ["PlotSpec", "ReportLayout", "report_layout"]
+__all__ = ["PlotSpec", "ReportLayout", "campaign_layout", "case_layout", "report_layout"]
 
 
 @dataclass(frozen=True)
@@ -104,3 +105,18 @@ def report_layout(binding: ProblemBinding, scenario: Any) -> ReportLayout:
         bounds=bounds,
         mae_figure=binding.figure_titles.get("mae", ""),
     )
+
+
+def campaign_layout(report: CampaignReport) -> ReportLayout | None:
+    """The layout of a campaign's report: its problem's, for its base scenario (None: the
+    report names no problem)."""
+    if report.binding is None or report.base is None:
+        return None
+    return report_layout(report.binding, report.base)
+
+
+def case_layout(binding: ProblemBinding | None, case: TracedCase) -> ReportLayout | None:
+    """The layout of one traced case: the bounds of its own scenario (None: unknown)."""
+    if binding is None or case.scenario is None:
+        return None
+    return report_layout(binding, case.scenario)

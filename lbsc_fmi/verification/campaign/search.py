@@ -25,14 +25,14 @@ from hypothesis.database import DirectoryBasedExampleDatabase
 from hypothesis.errors import HypothesisException
 
 from lbsc_fmi.binding.registry import load_problem
+from lbsc_fmi.scenario.draw import scenarios
 from lbsc_fmi.schema import load
-from lbsc_fmi.verification.catalogue import catalogue_from_dict
-from lbsc_fmi.verification.evaluate import evaluate
-from lbsc_fmi.verification.kept import KEPT_DIR, Keeper, trace_arrays
-from lbsc_fmi.verification.results import ScenarioOutcome
-from lbsc_fmi.verification.store import ResultStore
-from lbsc_fmi.verification.strategies import scenarios
-from lbsc_fmi.verification.tasks import SearchResult, SearchTask, scenario_key
+from lbsc_fmi.verification.campaign.evaluate import evaluate
+from lbsc_fmi.verification.campaign.tasks import SearchResult, SearchTask, scenario_key
+from lbsc_fmi.verification.requirements.catalogue import catalogue_from_dict
+from lbsc_fmi.verification.results.kept import KEPT_DIR, Keeper, trace_arrays
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
+from lbsc_fmi.verification.results.store import ResultStore
 
 __all__ = ["RequirementViolated", "search_task"]
 

@@ -6,17 +6,17 @@ from __future__ import annotations
 
 import threading
 
+from lbsc_fmi.scenario.draw import sample_scenario
 from lbsc_fmi.scenario.files import scenario_to_dict
-from lbsc_fmi.verification.evaluate import evaluate_task_traced
-from lbsc_fmi.verification.executors import Executor
-from lbsc_fmi.verification.kept import Keeper
-from lbsc_fmi.verification.plan import CampaignPlan
-from lbsc_fmi.verification.progress import Progress
-from lbsc_fmi.verification.results import ScenarioOutcome
-from lbsc_fmi.verification.search import search_task
-from lbsc_fmi.verification.store import ResultStore
-from lbsc_fmi.verification.strategies import sample_scenario
-from lbsc_fmi.verification.tasks import Evaluated, EvaluationTask, data_key, scenario_key
+from lbsc_fmi.verification.campaign.evaluate import evaluate_task_traced
+from lbsc_fmi.verification.campaign.executors import Executor
+from lbsc_fmi.verification.campaign.plan import CampaignPlan
+from lbsc_fmi.verification.campaign.progress import Progress
+from lbsc_fmi.verification.campaign.search import search_task
+from lbsc_fmi.verification.campaign.tasks import Evaluated, EvaluationTask, data_key, scenario_key
+from lbsc_fmi.verification.results.kept import Keeper
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
+from lbsc_fmi.verification.results.store import ResultStore
 
 __all__ = [
     "as_outcome",

@@ -1,7 +1,7 @@
 """Ride comfort of a recorded run: the windowed jerk and acceleration a passenger feels (in
 the spirit of ISO 15622's ACC limits), and how much the controller's input chatters.
 
-One implementation serves the comfort monitors (:mod:`lbsc_fmi.verification.monitors`) and
+One implementation serves the comfort monitors (:mod:`lbsc_fmi.verification.requirements.monitors`) and
 the reproduction report's comfort table, so the two always agree. Windows are whole numbers
 of samples: ``k = round(W / h)`` steps of the control period ``h``, a window starting at
 every sample with ``k`` samples after it; a run shorter than one window is judged as one

@@ -1,5 +1,5 @@
 """Statistics of a campaign: Clopper-Pearson bounds, how many more scenarios a verdict needs,
-and the verdict rule of the catalogue (:data:`lbsc_fmi.verification.results.VERDICT_RULE`)."""
+and the verdict rule of the catalogue (:data:`lbsc_fmi.verification.results.outcomes.VERDICT_RULE`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 from scipy.stats import beta, binom
 
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.verification.results import Verdict
+from lbsc_fmi.verification.results.outcomes import Verdict
 
 __all__ = ["clopper_pearson", "scenarios_to_pass", "verdict"]
 

@@ -13,10 +13,10 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from lbsc_fmi.scenario.base import Phase
-from lbsc_fmi.scenario.generic import GenericScenario
+from lbsc_fmi.scenario.draw import Draw, InfeasibleDraw, draw_sensors, ranges_problems
+from lbsc_fmi.scenario.generic.scenario import GenericScenario
 from lbsc_fmi.scenario.signals import Segment, Signal
 from lbsc_fmi.schema import spec
-from lbsc_fmi.verification.strategies import Draw, InfeasibleDraw, draw_sensors, ranges_problems
 
 __all__ = ["GenericGenerator", "GenericSpace", "SignalSpace"]
 

@@ -26,12 +26,12 @@ from lbsc_fmi.master.summary import summarize
 from lbsc_fmi.plant.fmu import FmuSlave
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.settings import RunSettings
-from lbsc_fmi.verification.catalogue import Catalogue, catalogue_from_dict
-from lbsc_fmi.verification.envelope import EnvelopeContext, check_kinds
-from lbsc_fmi.verification.kept import trace_arrays
-from lbsc_fmi.verification.monitors import margin
-from lbsc_fmi.verification.results import ScenarioOutcome
-from lbsc_fmi.verification.tasks import Evaluated, EvaluationTask, scenario_key
+from lbsc_fmi.verification.campaign.tasks import Evaluated, EvaluationTask, scenario_key
+from lbsc_fmi.verification.requirements.catalogue import Catalogue, catalogue_from_dict
+from lbsc_fmi.verification.requirements.envelope import EnvelopeContext, check_kinds
+from lbsc_fmi.verification.requirements.monitors import margin
+from lbsc_fmi.verification.results.kept import trace_arrays
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
 
 __all__ = ["evaluate", "evaluate_task", "evaluate_task_traced", "scenario_key"]
 

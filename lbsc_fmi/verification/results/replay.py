@@ -21,7 +21,7 @@ from lbsc_fmi.control.core import CORES
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.files import read_scenario_data
 from lbsc_fmi.settings import ENGINE_NAMES
-from lbsc_fmi.verification.results import ScenarioOutcome
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
 
 __all__ = ["REPLAY_SCHEMA", "Replay", "load_replay", "replay_engine", "with_replay"]
 

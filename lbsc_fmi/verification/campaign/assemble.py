@@ -8,15 +8,15 @@ import json
 from collections.abc import Sequence
 from typing import Any
 
-from lbsc_fmi.verification.comparison import controller_comparison
-from lbsc_fmi.verification.kept import prune_kept
-from lbsc_fmi.verification.plan import CampaignPlan
-from lbsc_fmi.verification.provenance import numerics_platform, provenance
-from lbsc_fmi.verification.replay import with_replay
-from lbsc_fmi.verification.results import CampaignReport, ScenarioOutcome
-from lbsc_fmi.verification.store import ResultStore
-from lbsc_fmi.verification.tracing import traced_cases
-from lbsc_fmi.verification.verdicts import requirement_results
+from lbsc_fmi.verification.campaign.plan import CampaignPlan
+from lbsc_fmi.verification.campaign.tracing import traced_cases
+from lbsc_fmi.verification.results.comparison import controller_comparison
+from lbsc_fmi.verification.results.kept import prune_kept
+from lbsc_fmi.verification.results.outcomes import CampaignReport, ScenarioOutcome
+from lbsc_fmi.verification.results.provenance import numerics_platform, provenance
+from lbsc_fmi.verification.results.replay import with_replay
+from lbsc_fmi.verification.results.store import ResultStore
+from lbsc_fmi.verification.results.verdicts import requirement_results
 
 __all__ = ["build_report", "campaign_provenance"]
 
@@ -75,7 +75,8 @@ def build_report(
         comparison=comparison,
         provenance=campaign_provenance(plan),
         notes=tuple(notes),
-        layout=plan.binding.report_layout(plan.base),
+        binding=plan.binding,
+        base=plan.base,
         coupling=plan.coupling,
         engine=plan.engine,
         emulation=plan.emulation,

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.verification.results import ScenarioOutcome
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
 
 __all__ = ["ResultStore", "describe_difference", "outcome_from_dict"]
 

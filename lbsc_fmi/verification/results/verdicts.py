@@ -1,12 +1,12 @@
 """The verdict on each requirement of the catalogue over a campaign's outcomes (PASS, FAIL,
 INCONCLUSIVE, N/A or, in search mode, NO COUNTEREXAMPLE; with its bounds, worst margin and the
-evidence in one paragraph). The rule: :data:`lbsc_fmi.verification.results.VERDICT_RULE`."""
+evidence in one paragraph). The rule: :data:`lbsc_fmi.verification.results.outcomes.VERDICT_RULE`."""
 
 from __future__ import annotations
 
-from lbsc_fmi.verification.catalogue import Catalogue
-from lbsc_fmi.verification.results import RequirementResult, ScenarioOutcome
-from lbsc_fmi.verification.stats import clopper_pearson, scenarios_to_pass, verdict
+from lbsc_fmi.verification.requirements.catalogue import Catalogue
+from lbsc_fmi.verification.results.outcomes import RequirementResult, ScenarioOutcome
+from lbsc_fmi.verification.results.stats import clopper_pearson, scenarios_to_pass, verdict
 
 __all__ = ["requirement_results"]
 

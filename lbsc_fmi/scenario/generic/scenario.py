@@ -2,7 +2,7 @@
 
 FMU start values and exogenous signals are named by FMU variable; ``settings`` holds the
 problem's named numbers (safe-set bounds, references, the nominal model the controller
-believes), which the binding declares with units and defaults (:class:`lbsc_fmi.binding.Setting`).
+believes), which the binding declares with units and defaults (:class:`Setting`).
 """
 
 from __future__ import annotations
@@ -13,7 +13,17 @@ from dataclasses import dataclass
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.signals import Signal
 
-__all__ = ["GenericScenario"]
+__all__ = ["GenericScenario", "Setting"]
+
+
+@dataclass(frozen=True)
+class Setting:
+    """A named number of a :class:`GenericScenario`'s settings, as a binding declares it."""
+
+    name: str
+    default: float | None = None  # None: every scenario must state it
+    unit: str | None = None
+    doc: str = ""
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from typing import Any
 
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.settings import RunSettings
-from lbsc_fmi.verification.results import ScenarioOutcome
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
 
 __all__ = [
     "Evaluated",

@@ -13,10 +13,15 @@ from typing import Any
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.master.cosim import RunResult
 from lbsc_fmi.settings import RunSettings
-from lbsc_fmi.verification.catalogue import Catalogue
-from lbsc_fmi.verification.evaluate import evaluate
-from lbsc_fmi.verification.kept import TRACED_MONITORS, read_kept, trace_arrays, trace_columns
-from lbsc_fmi.verification.results import ScenarioOutcome, TracedCase
+from lbsc_fmi.verification.campaign.evaluate import evaluate
+from lbsc_fmi.verification.requirements.catalogue import Catalogue
+from lbsc_fmi.verification.results.kept import (
+    TRACED_MONITORS,
+    read_kept,
+    trace_arrays,
+    trace_columns,
+)
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome, TracedCase
 
 __all__ = [
     "MAX_TRACED",
@@ -74,14 +79,7 @@ def _case(
     reason: str,
     binding: ProblemBinding,
 ) -> TracedCase:
-    layout = binding.report_layout(scenario)
-    return TracedCase(
-        outcome=outcome,
-        columns=columns,
-        plots=layout.traced,
-        c_delta=layout.c_delta,
-        reason=reason,
-    )
+    return TracedCase(outcome=outcome, columns=columns, scenario=scenario, reason=reason)
 
 
 def worst(outcomes: Sequence[ScenarioOutcome], requirement_id: str) -> ScenarioOutcome | None:

@@ -12,7 +12,7 @@ from typing import Any
 from lbsc_fmi.binding.model import CheckKind, ProblemBinding
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.schema import dump, load, read_toml, spec
-from lbsc_fmi.verification.envelope import check_kinds
+from lbsc_fmi.verification.requirements.envelope import check_kinds
 
 __all__ = ["Assumption", "Catalogue", "Requirement", "catalogue_from_dict", "load_catalogue"]
 
@@ -39,7 +39,7 @@ def _presence(
 @dataclass(frozen=True)
 class Assumption:
     """An operating-envelope assumption: a registered check (see
-    :func:`lbsc_fmi.verification.envelope.check_kinds`) and its typed parameters, given in the
+    :func:`lbsc_fmi.verification.requirements.envelope.check_kinds`) and its typed parameters, given in the
     file as the assumption's other keys."""
 
     id: str
@@ -135,7 +135,7 @@ class Requirement:
     jump_max: float | None = spec(None, gt=0.0, doc="largest single-step input change, input unit")
 
     def problems(self) -> list[str]:
-        from lbsc_fmi.verification.monitors import MONITORS
+        from lbsc_fmi.verification.requirements.monitors import MONITORS
 
         if self.monitor not in MONITORS:
             close = difflib.get_close_matches(self.monitor, MONITORS, n=1)

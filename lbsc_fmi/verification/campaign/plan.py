@@ -26,10 +26,10 @@ from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.schema import dump
 from lbsc_fmi.settings import Engine, RunSettings
-from lbsc_fmi.verification.catalogue import Catalogue, load_catalogue
-from lbsc_fmi.verification.kept import KEPT_DIR
-from lbsc_fmi.verification.options import CampaignOptions, Mode, load_campaign
-from lbsc_fmi.verification.tasks import EvaluationTask, SearchTask, catalogue_id, data_key
+from lbsc_fmi.verification.campaign.options import CampaignOptions, Mode, load_campaign
+from lbsc_fmi.verification.campaign.tasks import EvaluationTask, SearchTask, catalogue_id, data_key
+from lbsc_fmi.verification.requirements.catalogue import Catalogue, load_catalogue
+from lbsc_fmi.verification.results.kept import KEPT_DIR
 
 __all__ = [
     "DEFAULT_DATABASE",

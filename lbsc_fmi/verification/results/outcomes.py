@@ -4,9 +4,11 @@ engine, the report writers (HTML, summary.json, JUnit XML) and the replay comman
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from lbsc_fmi.binding.layout import PlotSpec, ReportLayout
+if TYPE_CHECKING:
+    from lbsc_fmi.binding.model import ProblemBinding
+    from lbsc_fmi.scenario.base import ScenarioBase
 
 __all__ = [
     "VERDICT_RULE",
@@ -95,9 +97,8 @@ class TracedCase:
     """A scenario re-run for its plots: the outcome and the recorded trajectory columns."""
 
     outcome: ScenarioOutcome
-    columns: dict[str, list[float]]  # see verification.tracing.trace_columns
-    plots: tuple[PlotSpec, ...]  # what to plot, with the bounds of this case's scenario
-    c_delta: float  # the GP band's width in sigmas
+    columns: dict[str, list[float]]  # see verification.campaign.tracing.trace_arrays
+    scenario: ScenarioBase | None  # the case's scenario (its plots' bounds); None: unknown
     reason: str  # "counterexample (shrunk)", "worst margin of SAF-H1", ...
 
 
@@ -135,9 +136,10 @@ class CampaignReport:
     comparison: tuple[ControllerComparison, ...] = ()
     provenance: dict[str, Any] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
-    layout: ReportLayout | None = None  # the problem's plots, for the base scenario
+    binding: ProblemBinding | None = None  # the problem (what the report plots, and how)
+    base: ScenarioBase | None = None  # the campaign's base scenario (the plots' bounds)
     coupling: str = "gauss-seidel"  # the master's coupling of every run in the campaign
-    engine: str = "native"  # what ran every episode (options.CAMPAIGN_ENGINES)
+    engine: str = "native"  # what ran every episode (lbsc_fmi.settings.ENGINE_NAMES)
     emulation: str | None = None  # with the native master: the engine it emulated
     gate: Gate = Gate()  # how the exit code reads the verdicts
 

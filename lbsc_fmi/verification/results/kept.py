@@ -24,9 +24,9 @@ import numpy as np
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.master.cosim import RunResult
 from lbsc_fmi.master.truth import true_barrier_columns
-from lbsc_fmi.verification.catalogue import Catalogue
-from lbsc_fmi.verification.comparison import SAFETY_MONITORS
-from lbsc_fmi.verification.results import ScenarioOutcome
+from lbsc_fmi.verification.requirements.catalogue import Catalogue
+from lbsc_fmi.verification.results.comparison import SAFETY_MONITORS
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
 
 __all__ = [
     "KEPT_DIR",

@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 from collections.abc import Mapping, Sequence
 
-from lbsc_fmi.verification.catalogue import Catalogue
-from lbsc_fmi.verification.results import ControllerComparison, ScenarioOutcome
+from lbsc_fmi.verification.requirements.catalogue import Catalogue
+from lbsc_fmi.verification.results.outcomes import ControllerComparison, ScenarioOutcome
 
 __all__ = ["SAFETY_MONITORS", "controller_comparison"]
 

@@ -1,10 +1,11 @@
 """Verification campaigns: statistical (i.i.d. scenarios) and search (hypothesis-driven).
 
 :func:`run_campaign` resolves the options into a :class:`.plan.CampaignPlan`, runs its work
-(:mod:`.dispatch`) storing every finished scenario durably as it completes (:mod:`.store`; a
-restarted campaign skips what is stored), and assembles the :class:`CampaignReport`
-(:mod:`.assemble`): a verdict per requirement, counterexamples with replay files, worst
-cases drawn from the trajectories kept from the evaluation (:mod:`.kept`: no episode is run
+(:mod:`.dispatch`) storing every finished scenario durably as it completes
+(:mod:`~lbsc_fmi.verification.results.store`; a restarted campaign skips what is stored), and
+assembles the :class:`CampaignReport` (:mod:`.assemble`): a verdict per requirement,
+counterexamples with replay files, worst cases drawn from the trajectories kept from the
+evaluation (:mod:`~lbsc_fmi.verification.results.kept`: no episode is run
 twice), a comparison of the controllers on the same scenarios, provenance.
 """
 
@@ -12,31 +13,21 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lbsc_fmi.verification.assemble import build_report
-from lbsc_fmi.verification.dispatch import comparison_tasks, evaluate_all, search, statistical_tasks
-from lbsc_fmi.verification.executors import make_executor
-from lbsc_fmi.verification.kept import Keeper
-from lbsc_fmi.verification.options import (
-    CampaignDefinition,
-    CampaignOptions,
-    load_campaign,
+from lbsc_fmi.verification.campaign.assemble import build_report
+from lbsc_fmi.verification.campaign.dispatch import (
+    comparison_tasks,
+    evaluate_all,
+    search,
+    statistical_tasks,
 )
-from lbsc_fmi.verification.plan import CampaignPlan, resolve_plan
-from lbsc_fmi.verification.replay import load_replay
-from lbsc_fmi.verification.results import CampaignReport, ScenarioOutcome
-from lbsc_fmi.verification.store import ResultStore
-from lbsc_fmi.verification.tracing import trace
+from lbsc_fmi.verification.campaign.executors import make_executor
+from lbsc_fmi.verification.campaign.options import CampaignOptions
+from lbsc_fmi.verification.campaign.plan import CampaignPlan, resolve_plan
+from lbsc_fmi.verification.results.kept import Keeper
+from lbsc_fmi.verification.results.outcomes import CampaignReport, ScenarioOutcome
+from lbsc_fmi.verification.results.store import ResultStore
 
-__all__ = [
-    "CampaignDefinition",
-    "CampaignOptions",
-    "CampaignPlan",
-    "load_campaign",
-    "load_replay",
-    "resolve_plan",
-    "run_campaign",
-    "trace",
-]
+__all__ = ["run_campaign"]
 
 
 def run_campaign(options: CampaignOptions) -> CampaignReport:

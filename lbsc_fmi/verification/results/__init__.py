@@ -1,0 +1,27 @@
+"""What a campaign found: the outcomes and the report (:mod:`.outcomes`), stored durably
+(:mod:`.store`), judged (:mod:`.stats`, :mod:`.verdicts`), compared across controllers
+(:mod:`.comparison`), with provenance, kept traces and replay files."""
+
+from __future__ import annotations
+
+from lbsc_fmi.verification.results.outcomes import (
+    VERDICT_RULE,
+    CampaignReport,
+    ControllerComparison,
+    Gate,
+    RequirementResult,
+    ScenarioOutcome,
+    TracedCase,
+    Verdict,
+)
+
+__all__ = [
+    "VERDICT_RULE",
+    "CampaignReport",
+    "ControllerComparison",
+    "Gate",
+    "RequirementResult",
+    "ScenarioOutcome",
+    "TracedCase",
+    "Verdict",
+]
