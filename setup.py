@@ -50,11 +50,16 @@ CORE = [
         ["lbsc_fmi/control/gp/_cwindow.c"],
         optimize="-O3",
         native=("gp_refit", "lbfgsb", "detmath"),
+        depends=("lbsc_fmi/control/gp/window_codes.h",),
     ),
     extension(
         "lbsc_fmi.control.qp._cscalar", ["lbsc_fmi/control/qp/_cscalar.c"], native=("detmath",)
     ),
-    extension("lbsc_fmi.plant._cstep", ["lbsc_fmi/plant/_cstep.c"]),
+    extension(
+        "lbsc_fmi.plant._cstep",
+        ["lbsc_fmi/plant/_cstep.c"],
+        depends=("lbsc_fmi/plant/step_errors.h",),
+    ),
 ]
 KERNELS = [
     extension(

@@ -35,6 +35,7 @@ __all__ = ["main"]
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from lbsc_fmi.experiments import simulate
+    from lbsc_fmi.master.summary import range_items
 
     binding = _binding(args)
     result, summary = simulate(
@@ -44,10 +45,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         problem=binding,
         settings=settings_of(args, binding),
     )
-    shown = ["problem", "controller", "coupling", "engine", "clock", "status", "mae"]
-    shown.append("safety_violation_steps")
-    ranges = [k for k in summary if k.startswith(("min_", "max_"))]
-    print(json.dumps({k: summary[k] for k in (*shown, *ranges)}))
+    shown = {
+        "problem": summary.problem,
+        "controller": summary.controller,
+        "coupling": summary.coupling,
+        "engine": summary.engine,
+        "clock": summary.clock,
+        "status": summary.status,
+        "mae": summary.mae,
+        "safety_violation_steps": summary.safety_violation_steps,
+    }
+    print(json.dumps({**shown, **range_items(summary.ranges)}))
     print(f"wrote {Path(args.out) / 'trajectory.csv'} and {Path(args.out) / 'summary.json'}")
     if not result.completed:
         print(f"run ended early at step {result.failed_step}: {result.reason}", file=sys.stderr)
@@ -74,7 +82,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     from lbsc_fmi.report import write_campaign_report
     from lbsc_fmi.report.summary import exit_code, overall_verdict, violations_text
     from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
-    from lbsc_fmi.verification.results.outcomes import Gate
+    from lbsc_fmi.verification.results.outcomes import Gate, ScenarioVerdict
 
     options = CampaignOptions(
         controller=args.controller,
@@ -118,7 +126,7 @@ def _cmd_verify(args: argparse.Namespace) -> int:
         failing = ", ".join(
             f"{k} {v:.4g}"
             for k, v in o.margins.items()
-            if o.verdicts.get(k) == "fail" and v is not None
+            if o.verdicts.get(k) == ScenarioVerdict.FAIL and v is not None
         )
         print(f"\nshrunk counterexample {o.name} ({failing}):\n  {o.replay_command}")
     failed = failing_worst_first(report)  # the order of the report's traced cases

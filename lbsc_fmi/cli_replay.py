@@ -4,11 +4,16 @@ worst margin with its time, and write its trajectory and a one-case page."""
 from __future__ import annotations
 
 import argparse
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from lbsc_fmi.binding import ProblemBinding
+    from lbsc_fmi.master.cosim import RunResult
+    from lbsc_fmi.scenario.base import ScenarioBase
+    from lbsc_fmi.verification.requirements.catalogue import Catalogue
+    from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
 
 __all__ = ["cmd_replay"]
 
@@ -25,6 +30,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from lbsc_fmi.verification.campaign.evaluate import evaluate
     from lbsc_fmi.verification.requirements.catalogue import load_catalogue
     from lbsc_fmi.verification.requirements.monitors import worst_time
+    from lbsc_fmi.verification.results.outcomes import ScenarioStatus
 
     replay = load_replay(args.file, args.problem)
     binding, scenario, engine, failing = (
@@ -77,16 +83,18 @@ def cmd_replay(args: argparse.Namespace) -> int:
         _write_replay(
             args, binding, scenario, catalogue, outcome, result, times, list(failing), engine
         )
-    return 1 if outcome.status in ("failed", "error") else 0
+    return 1 if outcome.status in (ScenarioStatus.FAILED, ScenarioStatus.ERROR) else 0
 
 
 def _reproduction(
-    replay: Any, verdicts: dict[str, str], margins: dict[str, float | None], timing: set[str]
+    replay: Any, verdicts: Mapping[str, str], margins: dict[str, float | None], timing: set[str]
 ) -> str:
     """Whether each violation the campaign found is violated again (its margin's sign), and
     how far the margins moved; ``timing``: the requirements whose margins are measured compute
     times (they move with the machine, whatever the numerics)."""
-    lost = [r for r in replay.failing if verdicts.get(r) != "fail"]
+    from lbsc_fmi.verification.results.outcomes import ScenarioVerdict
+
+    lost = [r for r in replay.failing if verdicts.get(r) != ScenarioVerdict.FAIL]
     shifts = {
         rid: abs(m - replay.margins[rid])
         for rid, m in margins.items()
@@ -127,10 +135,10 @@ def _platforms(found: dict[str, Any]) -> str:
 def _write_replay(
     args: argparse.Namespace,
     binding: ProblemBinding,
-    scenario: Any,
-    catalogue: Any,
-    outcome: Any,
-    result: Any,
+    scenario: ScenarioBase,
+    catalogue: Catalogue,
+    outcome: ScenarioOutcome,
+    result: RunResult | None,
     times: dict[str, float | None],
     failing: list[str],
     engine: str,

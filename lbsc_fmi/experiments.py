@@ -17,8 +17,9 @@ from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.engines import run_in_engine
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, run_episode
-from lbsc_fmi.master.summary import summarize
+from lbsc_fmi.master.summary import RunSummary, summarize
 from lbsc_fmi.master.truth import true_barrier_columns
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.settings import RunSettings
 
 __all__ = ["compare", "format_phase_table", "problem_report", "simulate"]
@@ -29,13 +30,13 @@ def _write_json(path: Path, data: Any) -> None:
 
 
 def simulate(
-    scenario: Any,
+    scenario: ScenarioBase,
     controller: str,
     out: str | Path | None = None,
     *,
     problem: ProblemBinding | str | None = None,
     settings: RunSettings | None = None,
-) -> tuple[RunResult, dict[str, Any]]:
+) -> tuple[RunResult, RunSummary]:
     """Run one episode as ``settings`` say (:class:`~lbsc_fmi.settings.RunSettings`: the FMI
     version, the core, the native master or an engine's exported loop, an engine's
     emulation; an engine is Jacobi, so the scenario is run so); with ``out``, write
@@ -57,18 +58,18 @@ def simulate(
     if out is not None:
         out = Path(out)
         result.trajectory.to_csv(out / "trajectory.csv")
-        _write_json(out / "summary.json", summary)
+        _write_json(out / "summary.json", summary.to_dict())
     return result, summary
 
 
 def compare(
-    scenario: Any,
+    scenario: ScenarioBase,
     out: str | Path | None = None,
     *,
     problem: ProblemBinding | str | None = None,
     controllers: Sequence[str] = CONTROLLERS,
     settings: RunSettings | None = None,
-) -> dict[str, tuple[RunResult, dict[str, Any]]]:
+) -> dict[str, tuple[RunResult, RunSummary]]:
     """Run every controller on the same scenario and plant FMU (one instance, reset between)
     on the native master, as ``settings`` say (see :func:`simulate`)."""
     settings = settings or RunSettings()
@@ -76,7 +77,7 @@ def compare(
         raise ConfigError("compare runs the native master: an engine's runs are simulate's")
     binding = load_problem(problem if problem is not None else settings.problem)
     scenario = settings.for_scenario(scenario)
-    results: dict[str, tuple[RunResult, dict[str, Any]]] = {}
+    results: dict[str, tuple[RunResult, RunSummary]] = {}
     with plant_session(settings.fmi_version, problem=binding) as slave:
         for name in controllers:
             result = run_episode(
@@ -95,18 +96,18 @@ def compare(
             {
                 "problem": binding.name,
                 "coupling": scenario.coupling,
-                "controllers": {n: s for n, (_, s) in results.items()},
+                "controllers": {n: s.to_dict() for n, (_, s) in results.items()},
             },
         )
     return results
 
 
-def format_phase_table(summaries: dict[str, dict[str, Any]]) -> str:
+def format_phase_table(summaries: dict[str, RunSummary]) -> str:
     """Per-phase MAE and the range of each safety quantity per controller, as plain text."""
     names = list(summaries)
     first = next(iter(summaries.values()))
-    phases = [p["name"] for p in first["phases"]]
-    quantities = [k[4:] for k in first if k.startswith("min_")]
+    phases = [p.name for p in first.phases]
+    quantities = list(first.ranges)
     head = f"{'controller':<12} {'status':<10} " + " ".join(f"{p + ' MAE':>13}" for p in phases)
     for q in quantities:
         head += f" {'min ' + q:>12} {'max ' + q:>12}"
@@ -114,12 +115,13 @@ def format_phase_table(summaries: dict[str, dict[str, Any]]) -> str:
     lines = [head, "-" * len(head)]
     for name in names:
         s = summaries[name]
-        row = f"{name:<12} {s['status']:<10} " + " ".join(
-            f"{_num(p['mae'], '.3f'):>13}" for p in s["phases"]
+        row = f"{name:<12} {s.status:<10} " + " ".join(
+            f"{_num(p.mae, '.3f'):>13}" for p in s.phases
         )
         for q in quantities:
-            row += f" {_num(s[f'min_{q}'], '.2f'):>12} {_num(s[f'max_{q}'], '.2f'):>12}"
-        lines.append(row + f" {s['safety_violation_steps']:>10}")
+            r = s.ranges[q]
+            row += f" {_num(r.min, '.2f'):>12} {_num(r.max, '.2f'):>12}"
+        lines.append(row + f" {s.safety_violation_steps:>10}")
     return "\n".join(lines)
 
 
@@ -140,7 +142,7 @@ def problem_report(
     out: str | Path,
     *,
     problem: ProblemBinding | str | None = None,
-    scenario: Any = None,
+    scenario: ScenarioBase | None = None,
     settings: RunSettings | None = None,
 ) -> dict[str, Any]:
     """Run the four controllers on the problem's built-in scenario (or ``scenario``) and write
@@ -178,7 +180,7 @@ def problem_report(
     analysis: list[AnalysisSection] = []
     if binding.analysis is not None:  # the problem's own sections; a failure is shown as one
         try:
-            analysis = list(binding.analysis(scenario))
+            analysis = list(binding.analysis(binding, scenario))
         except LbscError as exc:
             analysis = [AnalysisSection("The analysis failed", str(exc), (), ())]
     files = write_paper_report(

@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.scenario.base import ScenarioBase
 
 __all__ = [
     "ENGINES",
@@ -34,6 +35,8 @@ __all__ = [
     "RunSettings",
     "engine_named",
 ]
+
+S = TypeVar("S", bound=ScenarioBase)
 
 
 @dataclass(frozen=True)
@@ -168,7 +171,7 @@ class RunSettings:
 
         return dataclasses.replace(self, core=resolve_core(self.core))
 
-    def for_scenario(self, scenario: Any) -> Any:
+    def for_scenario(self, scenario: S) -> S:
         """``scenario`` with the coupling these settings imply: Jacobi when an engine runs or
         is emulated, whatever the scenario says (the engine decides, as its run does; the
         controller then learns against the input the plant really ran with, as the exported

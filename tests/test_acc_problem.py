@@ -93,21 +93,21 @@ def test_lbsc_keeps_the_barrier_on_the_published_case(published_runs):
     result, summary = published_runs["lbsc"]
     problem = ACC.control_problem(SCENARIO)
     h = barrier_values(ACC, problem, result.trajectory)["h"]
-    assert result.completed and h.min() >= 0.0 and summary["safety_violation_steps"] == 0
+    assert result.completed and h.min() >= 0.0 and summary.safety_violation_steps == 0
     # it follows the lead at the barrier's distance: T_h v0 + 0 (no closing speed)
     assert result.trajectory["z"][-1] == pytest.approx(S["time_headway"] * 13.89, abs=0.2)
-    assert summary["gp_coverage"]["ego"] >= 0.95
+    assert summary.gp_coverage["ego"] >= 0.95
 
 
 def test_nominal_cbf_clf_qp_is_misled_by_the_mismatch(published_runs):
     result, summary = published_runs["cbf-clf-qp"]
     h = barrier_values(ACC, ACC.control_problem(SCENARIO), result.trajectory)["h"]
-    assert result.completed and h.min() < -0.05 and summary["safety_violation_steps"] > 100
+    assert result.completed and h.min() < -0.05 and summary.safety_violation_steps > 100
 
 
 def test_the_safety_quantity_is_the_barrier_on_the_true_state(published_runs):
     """ACC plots and summarizes ``true_h``: h of the true state, not the controller's h."""
     result, summary = published_runs["cbf-clf-qp"]
     h = barrier_values(ACC, ACC.control_problem(SCENARIO), result.trajectory)["h"]
-    assert summary["min_true_h"] == pytest.approx(float(h.min()), rel=0, abs=0)
-    assert summary["min_true_h"] < 0.0 < summary["max_true_h"]
+    assert summary.ranges["true_h"].min == pytest.approx(float(h.min()), rel=0, abs=0)
+    assert summary.ranges["true_h"].min < 0.0 < summary.ranges["true_h"].max

@@ -16,8 +16,8 @@ from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.master.cosim import run_episode
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.problems.ccc.scenario import GradeSegment
+from lbsc_fmi.record.schema import RecordSchema
 from lbsc_fmi.verification.requirements import monitors
 from lbsc_fmi.verification.requirements.catalogue import catalogue_from_dict, load_catalogue
 from lbsc_fmi.verification.requirements.comfort import SpeedBound, phase_comfort, window_mean
@@ -203,16 +203,16 @@ def test_both_catalogues_have_the_comfort_requirements(problem):
     for rid in COMFORT:
         r = by_id[rid]
         assert r.rationale and "ISO 15622" in r.rationale and 0 < r.target < 1
-    jerk = by_id["COMF-JERK"]
+    jerk = by_id["COMF-JERK"].params
     assert (jerk.jerk_max_high, jerk.jerk_max_low, jerk.window) == (2.5, 5.0, 1.0)
-    accel = by_id["COMF-ACCEL"]
+    accel = by_id["COMF-ACCEL"].params
     assert (accel.accel_max, accel.decel_max_high, accel.decel_max_low, accel.window) == (
         2.0,
         3.5,
         5.0,
         2.0,
     )
-    assert by_id["COMF-CHATTER"].input == binding.inputs[0].name
+    assert by_id["COMF-CHATTER"].params.input == binding.inputs[0].name
 
 
 def _edited(rid: str, **fields):
@@ -241,11 +241,15 @@ def test_malformed_comfort_entries_are_named(rid, fields, message):
         catalogue_from_dict(data, CCC)
 
 
+def _with(req, **params):
+    return dataclasses.replace(req, params=dataclasses.replace(req.params, **params))
+
+
 def test_a_signal_the_problem_does_not_have_is_named():
-    req = dataclasses.replace(REQ["COMF-JERK"], signal="a9")
+    req = _with(REQ["COMF-JERK"], signal="a9")
     with pytest.raises(ConfigError, match=r"COMF-JERK\.signal: 'a9' is not a plant output or"):
         monitors.margin(req, _trajectory(T.size, v4=20.0), PAPER, CCC)
-    req = dataclasses.replace(REQ["COMF-CHATTER"], input="a4")
+    req = _with(REQ["COMF-CHATTER"], input="a4")
     with pytest.raises(ConfigError, match=r"COMF-CHATTER\.input: 'a4' is not a control input"):
         monitors.margin(req, _trajectory(T.size), PAPER, CCC)
 

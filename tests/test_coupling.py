@@ -19,10 +19,10 @@ from lbsc_fmi.control.base import Decision
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, run_episode
-from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.master.summary import summarize
 from lbsc_fmi.plant.fmu import FmuSlave
 from lbsc_fmi.problems.ccc import binding, paper_scenario
+from lbsc_fmi.record.schema import RecordSchema
 from lbsc_fmi.report.diff import diff_summaries
 from lbsc_fmi.scenario import Phase, save_scenario, scenario_to_dict
 from lbsc_fmi.settings import FMPY_SSP, LIBCOSIM, RunSettings
@@ -108,7 +108,7 @@ def test_jacobi_applies_the_decision_of_the_step_before(slave, controller):
     recording = Recording(make_controller(controller, SHORT))
     result = run_episode(JACOBI, recording, slave=slave)
     assert result.completed and result.coupling == "jacobi"
-    assert summarize(result, CCC)["coupling"] == "jacobi"
+    assert summarize(result, CCC).coupling == "jacobi"
     outputs, exogenous, inputs = _columns(result)
     decided = np.array([d.u for d in recording.decisions])
     assert len(decided) == SHORT.n_steps == len(inputs)

@@ -22,6 +22,7 @@ from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.engines import run_in_engine
 from lbsc_fmi.master.cosim import RunResult, run_episode
+from lbsc_fmi.record.schema import TIMING_COLUMNS, RecordSchema
 from lbsc_fmi.settings import FMPY_SSP, LIBCOSIM, Engine, RunSettings, engine_named
 
 pytest.importorskip("pythonfmu")
@@ -107,6 +108,15 @@ def test_the_acc_loop_agrees_in_both_engines(engine: str) -> None:
     assert run.completed and run.trajectory.n == scenario.n_steps
     native = _native(ACC, scenario, "lbsc", engine_named(engine))
     assert _relative(_signals(ACC, run), _signals(ACC, native)) < 1e-9
+    # every diagnostic the table has the controller FMU output is recorded, Integer ones too
+    diagnostics = RecordSchema.of(ACC, ACC.control_problem(scenario)).diagnostics
+    assert diagnostics.integer == ("qp_status",)
+    for name in diagnostics.names:
+        if name not in TIMING_COLUMNS:
+            got, want = run.trajectory[name], native.trajectory[name]
+            np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12, err_msg=name)
+    for name in diagnostics.integer:
+        assert np.array_equal(run.trajectory[name], np.round(run.trajectory[name]))
 
 
 def test_two_exported_controllers_in_one_libcosim_execution(tmp_path: Any) -> None:

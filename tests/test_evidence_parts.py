@@ -9,8 +9,8 @@ import pytest
 
 from lbsc_fmi import ConfigError
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.problems.ccc import CccProblem, binding, paper_scenario
+from lbsc_fmi.record.schema import RecordSchema
 from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.campaign.options import load_campaign
 from lbsc_fmi.verification.campaign.tracing import worst_first

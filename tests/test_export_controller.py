@@ -22,8 +22,11 @@ from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.controller import controller_interface, export_controller
+from lbsc_fmi.export.runtime import ControllerRuntime
 from lbsc_fmi.master.cosim import run_episode
-from lbsc_fmi.master.schema import RecordSchema
+from lbsc_fmi.record import schema as record_schema
+from lbsc_fmi.record.columns import ColumnGroup, ColumnKind
+from lbsc_fmi.record.schema import TIMING_COLUMNS, RecordSchema
 
 pytest.importorskip("pythonfmu")
 pytest.importorskip("pythonfmu3")
@@ -79,8 +82,21 @@ def _enter_init(fmu: Any) -> None:
         fmu.enterInitializationMode(startTime=0.0)
 
 
-def _gauss_seidel(binding: Any, scenario: Any, controller_fmu: Path, version: int) -> np.ndarray:
-    """A plain-fmpy Gauss-Seidel master: plant outputs at t_k -> controller -> plant step."""
+def _get_int(fmu: Any, refs: list[int]) -> list[int]:
+    return list((fmu.getInteger if isinstance(fmu, FMU2Slave) else fmu.getInt32)(refs))
+
+
+def _gauss_seidel(
+    binding: Any,
+    scenario: Any,
+    controller_fmu: Path,
+    version: int,
+    watch: dict[str, list[float]] | None = None,
+    integers: tuple[str, ...] = (),
+) -> np.ndarray:
+    """A plain-fmpy Gauss-Seidel master: plant outputs at t_k -> controller -> plant step.
+    ``watch``: the controller outputs to collect after each step (``integers`` among them
+    read as Integer)."""
     plant, pv = _instantiate(plant_fmu(binding, version), "plant")
     start = binding.start_values(scenario)
     _enter_init(plant)
@@ -102,6 +118,9 @@ def _gauss_seidel(binding: Any, scenario: Any, controller_fmu: Path, version: in
         _set(control, [cv[n] for n in binding.measurement_names], _get(plant, y_refs))
         control.doStep(k * h, h)
         u = _get(control, u_refs)
+        for name, seen in (watch or {}).items():
+            get = _get_int if name in integers else _get
+            seen.extend(get(control, [cv[name]]))
         _set(plant, [pv[n] for n in binding.input_names], u)
         plant.doStep(k * h, h)
         inputs.append(u)
@@ -180,6 +199,71 @@ def test_an_fmpy_gauss_seidel_loop_reproduces_the_native_master(
     got = _gauss_seidel(binding, scenario, exported[(problem, controller, version)], version)
     assert np.ptp(expected) > 1.0  # the input moves: a real comparison
     np.testing.assert_array_equal(got, expected)
+
+
+@pytest.mark.parametrize(("problem", "version"), [("ccc", 2), ("acc", 3)])
+def test_the_fmus_diagnostic_outputs_are_the_records_decision_columns(
+    exported: dict[tuple[str, str, int], Path], problem: str, version: int
+) -> None:
+    """Names, types and values from the one table: the exported LBSC's diagnostics after
+    each step are, bit for bit, the native record's columns of the same name (the measured
+    compute times aside)."""
+    binding = load_problem(problem)
+    scenario = binding.load_scenario().replace(duration=3.0)
+    schema = RecordSchema.of(binding, binding.control_problem(scenario))
+    names, integers = schema.diagnostics.names, schema.diagnostics.integer
+    path = exported[(problem, "lbsc", version)]
+    md = read_model_description(str(path))
+    outputs = {v.name: v.type for v in md.modelVariables if v.causality == "output"}
+    assert list(outputs) == [*binding.input_names, *names]
+    assert [n for n in names if outputs[n] in ("Integer", "Int32")] == list(integers) != []
+    watch: dict[str, list[float]] = {name: [] for name in names}
+    _gauss_seidel(binding, scenario, path, version, watch, integers)
+    native = run_episode(scenario, make_controller("lbsc", scenario), problem=binding)
+    traj = native.trajectory
+    assert native.completed and traj.n == scenario.n_steps
+    for name in names:
+        if name in TIMING_COLUMNS:
+            assert np.all(np.array(watch[name]) >= 0.0)
+        else:
+            np.testing.assert_array_equal(watch[name], traj[name], err_msg=name)
+    assert np.ptp(traj.data[: traj.n, schema.mu]) > 0.0  # the GP learns: a real comparison
+
+
+def test_an_fmu_exported_with_a_new_table_row_outputs_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A kind added to (a copy of) the table, nothing else: the exported controller outputs
+    it, Integer-typed as the table says, with the value the native master records."""
+    table = list(record_schema.TABLE)
+    status = [g.kinds[0].key for g in table].index("qp_status")
+    again = ColumnKind("status_again", source="qp_status", exported=True, integer=True)
+    sigma = ColumnKind("sigma_twice", "sigma2_{}", "sigma", scale=2.0, exported=True)
+    table.insert(status, ColumnGroup(lambda _: ("status_again",), (again,), scalar=True))
+    table.insert(status, ColumnGroup(lambda p: p.channels, (sigma,)))
+    monkeypatch.setattr(record_schema, "TABLE", tuple(table))
+    scenario = CCC.load_scenario().replace(duration=0.1, phases=())
+    path = export_controller(CCC, "lbsc", tmp_path / "c.fmu", scenario=scenario)
+    md = read_model_description(str(path))
+    types = {v.name: v.type for v in md.modelVariables if v.causality == "output"}
+    assert types["status_again"] == types["qp_status"] == "Integer"
+    assert types["sigma2_car4"] == types["sigma2_car3"] == "Real"
+    resources = Path(extract(str(path), str(tmp_path / "unzipped"))) / "resources"
+    runtime = ControllerRuntime(resources)
+    runtime.setup(0.0)
+    runtime.enter_initialization()
+    runtime.exit_initialization()  # the decision of t_0
+    names = (*CCC.input_names, *runtime.config.diagnostics)
+    native = run_episode(scenario, make_controller("lbsc", scenario), problem=CCC).trajectory
+    assert native.columns == RecordSchema.of(CCC, CCC.control_problem(scenario)).columns
+    for j, name in enumerate(names):
+        if name not in TIMING_COLUMNS:
+            assert runtime.outputs[j] == native[name][0], name
+    assert native["sigma2_car4"][0] == 2 * native["sigma_car4"][0] > 0.0
+    # an FMU whose outputs are not what this table says is refused
+    monkeypatch.setattr(record_schema, "TABLE", tuple(t for t in table if t.kinds[0] != again))
+    with pytest.raises(ConfigError, match="status_again"):
+        ControllerRuntime(resources)
 
 
 def test_the_first_output_is_decided_in_initialization_from_the_plant_state(

@@ -33,8 +33,12 @@ def _leftovers() -> set[str]:
 
 
 @pytest.fixture
-def clean_tmp():
-    """Every test here must leave no unpacked FMU directory and no child process behind."""
+def clean_tmp(tmp_path, monkeypatch):
+    """Every test here must leave no unpacked FMU directory and no child process behind. The
+    temporary directory is the test's own, so other processes' FMUs do not count."""
+    private = tmp_path / "tmp"
+    private.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(private))
     before = _leftovers()
     yield
     assert _leftovers() == before
@@ -298,3 +302,59 @@ def test_fmu_without_directional_derivatives(version, tmp_path, clean_tmp):
         slave.initialize()
         with pytest.raises(FmuError, match="does not provide directional derivatives"):
             slave.jacobian(["a4"], ["u4"])
+
+
+def test_an_fmu_file_is_read_once(tmp_path, monkeypatch, clean_tmp):
+    """Every part that needs the model description gets it from the one reader, which reads a
+    file once (and again when the file changes)."""
+    import fmpy
+
+    from lbsc_fmi.binding import binding_problems, load_problem
+    from lbsc_fmi.export.bake import bakeable_variables
+    from lbsc_fmi.export.ssp_model import connectors_of
+    from lbsc_fmi.plant.build import fmu_variables
+
+    reads: list[object] = []
+    real = fmpy.read_model_description
+    monkeypatch.setattr(
+        fmpy, "read_model_description", lambda *a, **k: reads.append(a[0]) or real(*a, **k)
+    )
+    path = Path(shutil.copyfile(fmu_path(2), tmp_path / "plant.fmu"))
+    assert binding_problems(load_problem("ccc"), path) == []
+    with FmuSlave(path) as slave:
+        assert slave.file is open_fmu(path)
+    assert "M" in bakeable_variables(path) and "v4" in {v.name for v in fmu_variables(path)}
+    assert connectors_of(path, ["u4"])[0].kind == "input"
+    assert reads == [path]
+    shutil.copyfile(fmu_path(3), path)  # another file under the same name
+    assert open_fmu(path).fmi_version == "3.0" and len(reads) == 2
+
+
+def test_the_plant_modules_import_no_cycle():
+    """lbsc_fmi.plant's modules import each other without a cycle, at module level or in a
+    function, and none imports another only for type checking."""
+    import ast
+
+    folder = Path(__file__).parents[1] / "lbsc_fmi" / "plant"
+    graph: dict[str, set[str]] = {}
+    for source in folder.glob("*.py"):
+        tree = ast.parse(source.read_text(encoding="utf-8"))
+        imported = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith(
+                "lbsc_fmi.plant"
+            ):
+                assert node.module is not None
+                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+                imported |= {n.rsplit(".", 1)[-1] for n in names if n.count(".") == 2}
+            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+                assert "lbsc_fmi.plant" not in ast.unparse(node), source.name
+        graph[source.stem] = imported - {source.stem}
+
+    def visit(module: str, path: tuple[str, ...]) -> None:
+        assert module not in path, " -> ".join((*path, module))
+        for other in graph.get(module, ()):
+            visit(other, (*path, module))
+
+    for module in graph:
+        visit(module, ())

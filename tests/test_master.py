@@ -2,20 +2,27 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from fmpy.util import read_csv
 
 from lbsc_fmi.binding.session import plant_session
 from lbsc_fmi.control.base import Decision
+from lbsc_fmi.engines.run import EngineObservation, _diagnostics_by_type, record_observation
+from lbsc_fmi.export.controller import controller_interface
+from lbsc_fmi.export.runtime import diagnostics
 from lbsc_fmi.master.cosim import RunResult, run_episode
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.master.sensors import SensorModel
 from lbsc_fmi.problems.ccc import V2V_SIGNALS, CccProblem, binding, paper_scenario
 from lbsc_fmi.problems.ccc.plant import OUTPUTS
+from lbsc_fmi.record import schema as record_schema
+from lbsc_fmi.record.columns import ColumnGroup, ColumnKind
+from lbsc_fmi.record.schema import TIMING_COLUMNS, RecordSchema
 from lbsc_fmi.scenario import Fault, Sensors
-from lbsc_fmi.settings import RunSettings
+from lbsc_fmi.settings import LIBCOSIM, RunSettings
 
 CCC = binding()
 
@@ -187,3 +194,108 @@ def test_trajectory_csv_round_trip(tmp_path):
     traj.n = 3
     back = Trajectory.from_csv(traj.to_csv(tmp_path / "t.csv"))
     assert back.columns == traj.columns and np.array_equal(back.data, traj.data)
+
+
+# -- the one column table: every consumer derives from it ---------------------------------------
+
+
+class Varied(Hold):
+    """Hold's input, with barrier values, GP means and QP codes that change every step."""
+
+    def start(self, problem):
+        self.decisions = []
+        return super().start(problem)
+
+    def step(self, t, y):
+        d = super().step(t, y)
+        k = self.k
+        d = dataclasses.replace(
+            d, barrier_values=[0.5 * k, -1.0 / k], mu=[k / 3, -k / 7], qp_status=k % 4
+        )
+        self.decisions.append(d)
+        return d
+
+
+def test_every_decision_field_has_its_columns_in_the_table():
+    sources = {kind.source for group in record_schema.TABLE for kind in group.kinds}
+    # u: the record holds the input the plant ran with, which the master decides (Jacobi)
+    assert {f.name for f in dataclasses.fields(Decision)} - sources == {"u"}
+    assert TIMING_COLUMNS == ("step_time_us", "step_cpu_us", "qp_time_us")
+    schema = RecordSchema.of(CCC, CccProblem(SHORT))
+    assert schema.record.timing == TIMING_COLUMNS and schema.diagnostics.integer == ("qp_status",)
+
+
+def _extended_table() -> tuple[ColumnGroup, ...]:
+    """The table with a new group (per barrier, after the barriers), a new kind interleaved
+    per channel (after sigma) and a new integer column (before qp_status)."""
+    table = list(record_schema.TABLE)
+    keys = [group.kinds[0].key for group in table]
+    channels = keys.index("mu")
+    mu, sigma, error = table[channels].kinds
+    twice = ColumnKind("mu_twice", "mu2_{}", "mu", scale=2.0, exported=True)
+    table[channels] = dataclasses.replace(table[channels], kinds=(mu, sigma, twice, error))
+    again = ColumnKind("status_again", source="qp_status", exported=True, integer=True)
+    table.insert(keys.index("qp_status"), ColumnGroup(lambda _: ("status_again",), (again,), True))
+    margin = ColumnKind("margin", "margin_{}", "barrier_values", scale=-1.0, exported=True)
+    table.insert(keys.index("barriers") + 1, ColumnGroup(lambda p: p.barriers, (margin,)))
+    return tuple(table)
+
+
+def test_a_new_table_row_reaches_every_consumer(slave, monkeypatch):
+    """Edit a copy of the table, nothing else: the record's columns, the master's fill, the
+    exported controller's diagnostics and the engines' recorder all follow."""
+    old = RecordSchema.of(CCC, CCC.control_problem(SHORT))
+    monkeypatch.setattr(record_schema, "TABLE", _extended_table())
+    new = RecordSchema.of(CCC, CCC.control_problem(SHORT))
+    cols = old.columns
+    per_channel = [f"{k}_{ch}" for ch in ("car4", "car3") for k in ("mu", "sigma", "mu2", "error")]
+    assert new.columns == (
+        *cols[: old.barriers.stop],
+        "margin_h1",
+        "margin_h2",
+        *cols[old.barriers.stop : old.mu.start],
+        *per_channel,
+        "status_again",
+        *cols[old.qp_status :],
+    )
+    # the master fills the new columns from the decisions
+    varied = Varied()
+    result = run_episode(SHORT, varied, slave=slave)
+    traj, decided = result.trajectory, varied.decisions
+    assert result.completed and traj.columns == new.columns
+    b = np.array([d.barrier_values for d in decided])
+    mu = np.array([d.mu for d in decided])
+    np.testing.assert_array_equal(traj.data[:, new.margin], -b)
+    np.testing.assert_array_equal(traj.data[:, new.barriers], b)
+    np.testing.assert_array_equal(traj.data[:, new.mu_twice], 2 * mu)
+    np.testing.assert_array_equal(traj.data[:, new.mu], mu)
+    np.testing.assert_array_equal(traj["status_again"], [d.qp_status for d in decided])
+    np.testing.assert_array_equal(traj["status_again"], traj["qp_status"])
+    np.testing.assert_array_equal(traj.data[:, old.outputs], traj.data[:, new.outputs])
+    # the exported controller outputs them, with the values the record holds
+    names = new.diagnostics.names
+    assert controller_interface(CCC, SHORT) == names
+    assert {"margin_h1", "mu2_car3", "status_again"} <= set(names)
+    assert not any(n.startswith("error_") for n in names)
+    timed = [j for j, n in enumerate(names) if n in TIMING_COLUMNS]
+    for k in (0, 7, SHORT.n_steps - 1):
+        row = traj.data[k]
+        wall, cpu = row[traj.index["step_time_us"]] / 1e6, row[traj.index["step_cpu_us"]] / 1e6
+        out = diagnostics(decided[k], wall, cpu, new.diagnostics)
+        expected = np.array([row[traj.index[n]] for n in names])
+        np.testing.assert_array_equal(np.delete(out, timed), np.delete(expected, timed))
+    # an engine reads the new integer output as an Integer and records it
+    real, integer = _diagnostics_by_type(CCC, SHORT)
+    assert integer == ["status_again", "qp_status"]
+    assert sorted(real + integer) == sorted(names)
+    data = traj.data
+    seen = EngineObservation(
+        outputs=data[:, new.outputs],
+        inputs=data[:, new.inputs],
+        exogenous=data[:, new.exogenous],
+        decisions={n: traj[n] for n in names},
+    )
+    engine = record_observation(CCC, SHORT, "hold", seen, engine=LIBCOSIM, wall_time=0.0)
+    assert engine.trajectory.columns == new.columns
+    for n in names:
+        np.testing.assert_array_equal(engine.trajectory[n], traj[n])

@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from lbsc_fmi.binding.analysis import AnalysisSection
+from lbsc_fmi.master.status import RunStatus
+from lbsc_fmi.master.summary import FmuRecord, PhaseSummary, Quantiles, Range, RunSummary
 from lbsc_fmi.problems.ccc import binding, paper_scenario
 from lbsc_fmi.report import (
     PaperRun,
@@ -264,28 +266,45 @@ def _paper_runs(n: int = 5000) -> dict[str, PaperRun]:
     runs = {}
     for k, name in enumerate(["LBSC", "LBSC-N", "CBF-CLF-QP", "GPAS"]):
         cols = _columns(n, 10 + k, k=k)
-        phases = [
-            {
-                "name": p["name"],
-                "t_start": p["start"],
-                "t_end": p["end"],
-                "mae": [0.1, 1.5, 0.3][j] * (1 + k),
-                "min_headway": 25.0 + k - 2 * (k == 1),
-                "max_headway": 95.0,
-                "safety_violation_steps": 12 * (k == 1),
-            }
+        phases = tuple(
+            PhaseSummary(
+                name=p["name"],
+                t_start=p["start"],
+                t_end=p["end"],
+                samples=n // 3,
+                mae=[0.1, 1.5, 0.3][j] * (1 + k),
+                ranges={"headway": Range(25.0 + k - 2 * (k == 1), 95.0)},
+                safety_violation_steps=12 * (k == 1),
+            )
             for j, p in enumerate(PHASES)
-        ]
-        summary = {
-            "phases": phases,
-            "min_headway": 24.1,
-            "max_headway": 95.0,
-            "safety_violation_steps": 12 * (k == 1),
-            "gp_coverage": {"car4": 0.995, "car3": None if k == 2 else 0.99},
-            "step_time_us": {"median": 310.0 + k, "p99": 900.0},
-            "qp_time_us": {"median": 40.0, "p99": float("nan")},
-            "status": "completed",
-        }
+        )
+        summary = RunSummary(
+            problem="ccc",
+            scenario="paper",
+            controller=name,
+            coupling="gauss-seidel",
+            zero_first_inputs=False,
+            clock="exact",
+            engine="native",
+            status=RunStatus.COMPLETED,
+            reason=None,
+            failed_step=None,
+            steps=n,
+            steps_planned=n,
+            phases=phases,
+            tracked="v4",
+            reference=30.0,
+            mae=None,
+            ranges={"headway": Range(24.1, 95.0)},
+            safety_violation_steps=12 * (k == 1),
+            gp_coverage={"car4": 0.995, "car3": None if k == 2 else 0.99},
+            qp_fallback_steps=0,
+            step_time_us=Quantiles(310.0 + k, 900.0),
+            step_cpu_us=Quantiles(300.0 + k, 880.0),
+            qp_time_us=Quantiles(40.0, float("nan")),
+            wall_time_s=1.5,
+            fmu=FmuRecord("plant.fmu", "ab" * 32, "token", "3.0"),
+        )
         runs[name] = PaperRun(name, cols, summary)
     return runs
 
@@ -808,7 +827,7 @@ def test_ccc_linear_analysis_renders() -> None:
     """The CCC binding's own sections (python-control on the FMU) in the report."""
     ccc = binding()
     assert ccc.analysis is not None
-    sections = list(ccc.analysis(paper_scenario()))
+    sections = list(ccc.analysis(ccc, paper_scenario()))
     dom = _parse(render_paper_report(_paper_runs(n=200), layout=LAYOUT, analysis=sections))
     section = _analysis_section(dom)
     assert len(list(section.iter("h3"))) == 3

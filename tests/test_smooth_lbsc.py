@@ -57,11 +57,11 @@ def test_the_input_moves_at_the_rate_unless_safety_needs_more(paper_runs) -> Non
 def test_smooth_lbsc_keeps_safety_and_tracking_and_beats_gpas_smoothness(paper_runs) -> None:
     scenario, runs = paper_runs
     smooth, paper = summarize(runs["lbsc"], CCC), summarize(runs["lbsc-paper"], CCC)
-    assert smooth["safety_violation_steps"] == 0 == paper["safety_violation_steps"]
-    for mine, theirs in zip(smooth["phases"], paper["phases"], strict=True):
+    assert smooth.safety_violation_steps == 0 == paper.safety_violation_steps
+    for mine, theirs in zip(smooth.phases, paper.phases, strict=True):
         # the tracking of each phase: within 0.15 m/s of the paper's (measured: +0.02, +0.14,
         # +0.08 m/s; the rate level converges more slowly, h2's V2V margin narrows the window)
-        assert mine["mae"] <= theirs["mae"] + 0.15
+        assert mine.mae <= theirs.mae + 0.15
     tv = {name: _phase_tv(run, scenario, "u4") for name, run in runs.items()}
     assert tv["lbsc"][2] < tv["gpas"][2] < tv["lbsc-paper"][2]  # phase 3 (70-100 s)
     assert tv["lbsc"][2] < 0.1 * tv["lbsc-paper"][2]
@@ -70,7 +70,7 @@ def test_smooth_lbsc_keeps_safety_and_tracking_and_beats_gpas_smoothness(paper_r
 def test_the_rate_level_applies_to_the_acc_benchmark_too() -> None:
     scenario = ACC.load_scenario()
     run = run_episode(scenario, make_controller("lbsc", scenario), problem=ACC)
-    assert summarize(run, ACC)["safety_violation_steps"] == 0
+    assert summarize(run, ACC).safety_violation_steps == 0
     step = scenario.design.input_rate_max * scenario.control_period
     du = np.abs(np.diff(run.trajectory["F_w"]))
     faster = np.nonzero(du > step * (1 + 1e-9) + 1e-9)[0] + 1

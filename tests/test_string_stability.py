@@ -43,8 +43,8 @@ def scenario(ccc: Any) -> Any:
 
 
 @pytest.fixture(scope="module")
-def paper(scenario: Any) -> Any:
-    return analyse(scenario)
+def paper(ccc: Any, scenario: Any) -> Any:
+    return analyse(scenario, binding=ccc)
 
 
 @pytest.fixture(scope="module")
@@ -203,7 +203,7 @@ def test_eigenvalue_text_groups_repeated_values() -> None:
 
 
 def test_the_report_sections(scenario: Any) -> None:
-    sections = linear_analysis(scenario)
+    sections = linear_analysis(load_problem("ccc"), scenario)
     assert [s.title for s in sections] == [
         "Operating points",
         "Head-to-tail string stability of the human-driven chain",
@@ -233,7 +233,7 @@ def test_a_speed_without_a_platoon_point_is_listed_not_analysed(scenario: Any) -
         duration=60.0,
         phases=(),
     )
-    points, string, _ = linear_analysis(fast)
+    points, string, _ = linear_analysis(load_problem("ccc"), fast)
     assert [r[0] for r in points.table_rows] == ["18", "45"]
     assert points.table_rows[1][-1].startswith("not analysed: platoon point: v* = 45.0 m/s")
     assert {r[0] for r in string.table_rows} == {"18"}

@@ -12,9 +12,9 @@ from scipy.stats import binomtest
 from lbsc_fmi import ConfigError
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.problems.ccc import CccProblem, binding, paper_scenario
 from lbsc_fmi.problems.ccc.generator import CccGenerator, ScenarioSpace, draw_scenario
+from lbsc_fmi.record.schema import RecordSchema
 from lbsc_fmi.scenario import Fault, Sensors
 from lbsc_fmi.scenario.draw import HypothesisDraw, NumpyDraw
 from lbsc_fmi.scenario.draw import sample_scenario as _sample
@@ -272,7 +272,7 @@ def test_clf_monitor_exact_decay_and_slack_explanation():
     e0 = 2.0
     errors = e0 * np.exp(-0.5 * c * h * np.arange(6))  # V = e^2/2 decays exactly at rate c
     free = _trajectory(v4=vd + errors, u4=100.0, slack_stability=0.0, safety_residual=-1.0)
-    tol = REQ["STB-CLF"].tolerance
+    tol = REQ["STB-CLF"].params.tolerance
     assert margin(REQ["STB-CLF"], free, PAPER) == pytest.approx(tol, abs=1e-9)
     # V jumps up by 0.5 on a free step with zero slack: violated by 0.5 - tol
     jump = _trajectory(
@@ -321,7 +321,8 @@ def test_gp_coverage_monitor():
     traj = _trajectory(n=10, mu_car4=0.0, sigma_car4=1.0, error_car4=[0, 1, 2, 2.9, 3.5, 0, 0, 0, 0, 0],
                        mu_car3=np.nan, sigma_car3=np.nan)  # fmt: skip
     # car 4: 9 of 10 inside the 3-sigma band; car 3 not learned
-    assert margin(REQ["GP-COV"], traj, PAPER) == pytest.approx(0.9 - (1 - REQ["GP-COV"].delta))
+    delta = REQ["GP-COV"].params.delta
+    assert margin(REQ["GP-COV"], traj, PAPER) == pytest.approx(0.9 - (1 - delta))
     none = _trajectory(mu_car4=np.nan, mu_car3=np.nan)
     assert margin(REQ["GP-COV"], none, PAPER) is None
 

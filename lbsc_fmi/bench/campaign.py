@@ -29,6 +29,7 @@ from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.campaign.options import CampaignOptions
 from lbsc_fmi.verification.campaign.plan import CampaignPlan, resolve_plan
 from lbsc_fmi.verification.campaign.tasks import EvaluationTask
+from lbsc_fmi.verification.results.outcomes import ScenarioStatus
 
 __all__ = ["bench_campaign"]
 
@@ -60,7 +61,9 @@ def _round(executor: Any, fn: Any, tasks: list[EvaluationTask]) -> tuple[float, 
     t0 = time.perf_counter()
     results = [r for _, r in executor.imap(fn, tasks)]
     rate = 60.0 * len(tasks) / (time.perf_counter() - t0)
-    errors = sum(1 for r in results if isinstance(r, Exception) or r.outcome.status == "error")
+    errors = sum(
+        1 for r in results if isinstance(r, Exception) or r.outcome.status == ScenarioStatus.ERROR
+    )
     return rate, errors
 
 

@@ -22,12 +22,19 @@ from typing import Any
 import numpy as np
 
 from lbsc_fmi._blas import blas_limited
+from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.master.record import Trajectory
+from lbsc_fmi.scenario.base import ScenarioBase
 
 __all__ = ["bench_controller", "paper_recipe_step_times"]
 
 
 def paper_recipe_step_times(
-    trajectory: Any, scenario: Any, binding: Any, steps: int = 200, start: int = 100
+    trajectory: Trajectory,
+    scenario: ScenarioBase,
+    binding: ProblemBinding,
+    steps: int = 200,
+    start: int = 100,
 ) -> list[float]:
     """Seconds per control step of the paper's recipe, replayed on ``steps`` recorded steps
     (a problem with one controlled input, as the paper's)."""

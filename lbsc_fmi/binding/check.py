@@ -12,10 +12,9 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from fmpy import read_model_description
-
 from lbsc_fmi.binding.model import ProblemBinding, Variable
-from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.errors import ConfigError, FmuFileError
+from lbsc_fmi.plant.fmu_file import read_fmu
 
 __all__ = ["binding_problems", "check_binding"]
 
@@ -70,10 +69,9 @@ def _role_problems(role: str, wanted: Iterable[Variable], variables: dict[str, A
 def binding_problems(binding: ProblemBinding, fmu: Path) -> list[str]:
     """Every mismatch between the binding and the FMU ``fmu`` (empty when they fit)."""
     try:
-        description = read_model_description(str(fmu), validate=False)
-    except Exception as exc:  # fmpy raises many kinds for a broken file
+        variables = read_fmu(fmu).variables
+    except FmuFileError as exc:
         return [f"cannot read the modelDescription of {fmu}: {exc}"]
-    variables = {v.name: v for v in description.modelVariables}
     out = binding.problems()
     out += _role_problems("measurement", binding.measurements, variables)
     out += _role_problems("input", binding.inputs, variables)

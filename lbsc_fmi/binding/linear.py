@@ -16,7 +16,6 @@ evaluated by a model-exchange instance of the problem's FMU
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
 
 import control
 import numpy as np
@@ -26,6 +25,7 @@ from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import plant_fmu
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.plant.linear import as_vector, evaluator_of, fmu_linearize, fmu_system
+from lbsc_fmi.scenario.base import ScenarioBase
 
 __all__ = [
     "OperatingPointError",
@@ -48,7 +48,7 @@ def system_inputs(binding: ProblemBinding) -> tuple[str, ...]:
 
 
 def nonlinear_system(
-    binding: ProblemBinding, scenario: Any, fmi_version: int = 2
+    binding: ProblemBinding, scenario: ScenarioBase, fmi_version: int = 2
 ) -> control.NonlinearIOSystem:
     """The bound plant as a :class:`control.NonlinearIOSystem` named after the problem:
     ``updfcn(t, x, u, params)`` returns the FMU's state derivatives, ``outfcn`` its
@@ -65,7 +65,7 @@ def nonlinear_system(
 
 def linearize(
     binding: ProblemBinding,
-    scenario: Any,
+    scenario: ScenarioBase,
     x0: Values,
     u0: Values,
     fmi_version: int = 2,
@@ -81,7 +81,7 @@ def linearize(
 
 def operating_point(
     binding: ProblemBinding,
-    scenario: Any,
+    scenario: ScenarioBase,
     x0: Values,
     u0: Values,
     *,

@@ -15,7 +15,7 @@ import dataclasses
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, Protocol
+from typing import TYPE_CHECKING, Any, Generic, Literal, Protocol, TypeVar
 
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.base import ScenarioBase
@@ -48,6 +48,9 @@ __all__ = [
 
 NoiseKind = Literal["position", "velocity", "acceleration"]
 
+#: A problem's scenario type (the binding is generic over it).
+S = TypeVar("S", bound=ScenarioBase)
+
 
 @dataclass(frozen=True)
 class Variable:
@@ -74,13 +77,13 @@ class ControlInput(Variable):
 
 
 @dataclass(frozen=True)
-class Trace:
+class Trace(Generic[S]):
     """A recorded signal the reports plot, with the horizontal lines drawn with it."""
 
     column: str
     label: str
     unit: str
-    lines: Callable[[Any], Mapping[str, float]] = lambda scenario: {}
+    lines: Callable[[S], Mapping[str, float]] = lambda scenario: {}
 
 
 @dataclass(frozen=True)
@@ -142,22 +145,24 @@ class ScenarioGenerator(Protocol):
 
 
 @dataclass(frozen=True)
-class ProblemBinding:
+class ProblemBinding(Generic[S]):
+    """A problem for lbsc-fmi (module docstring); ``S`` its scenario type."""
+
     name: str
     title: str
     fmu: FmuSource
     measurements: tuple[Measurement, ...]
     inputs: tuple[ControlInput, ...]
     exogenous: tuple[Variable, ...]
-    scenario_type: type[ScenarioBase]
-    control_problem: Callable[[Any], ControlProblem]
-    start_values: Callable[[Any], dict[str, float]]
-    exogenous_inputs: Callable[[Any], ExogenousInputs]
-    tracked: Trace
-    reference: Callable[[Any], float]  # what the tracked signal should be
+    scenario_type: type[S]
+    control_problem: Callable[[S], ControlProblem]
+    start_values: Callable[[S], dict[str, float]]
+    exogenous_inputs: Callable[[S], ExogenousInputs]
+    tracked: Trace[S]
+    reference: Callable[[S], float]  # what the tracked signal should be
     # each barrier's quantity with its bounds: a measurement, or ``true_<barrier>`` (the
     # barrier's h on the true state, derived from the record)
-    safety_traces: tuple[Trace, ...]
+    safety_traces: tuple[Trace[S], ...]
     default_scenario: Path
     catalogue: Path
     campaign: Path
@@ -165,17 +170,17 @@ class ProblemBinding:
     parameters: tuple[Variable, ...] = ()  # FMU parameters a scenario sets
     settings: tuple[Setting, ...] = ()
     checks: tuple[CheckKind, ...] = ()
-    scenario_problems: Callable[[Any], list[str]] = lambda scenario: []
+    scenario_problems: Callable[[S], list[str]] = lambda scenario: []
     description: str = ""
     # reports: the scenario's own signals, figure titles by column, labels of the learned
     # channels, and the claims a reproduction report checks (summaries, runs) -> rows
-    context_traces: tuple[Trace, ...] = ()
+    context_traces: tuple[Trace[S], ...] = ()
     figure_titles: Mapping[str, str] = dataclasses.field(default_factory=dict)
     channel_labels: Mapping[str, str] = dataclasses.field(default_factory=dict)
     claims: Callable[[Any, Any], list[dict[str, Any]]] | None = None
     report_title: str = ""
-    # the reproduction report's problem-specific analysis: scenario -> sections
-    analysis: Callable[[Any], Sequence[AnalysisSection]] | None = None
+    # the reproduction report's problem-specific analysis: (this binding, scenario) -> sections
+    analysis: Callable[[ProblemBinding[S], S], Sequence[AnalysisSection]] | None = None
     ref: str = ""  # how load_problem finds it again (a name or a file path); set on load
     source: str = ""  # where it was defined, for messages
 
@@ -219,21 +224,21 @@ class ProblemBinding:
 
     # -- scenarios ---------------------------------------------------------------------------
 
-    def scenario_from_dict(self, data: dict[str, Any], source: str = "scenario") -> Any:
+    def scenario_from_dict(self, data: dict[str, Any], source: str = "scenario") -> S:
         scenario = scenario_from_dict(data, self.scenario_type, source)
         if isinstance(scenario, GenericScenario):
-            scenario = with_defaults(scenario, self.settings)
+            scenario = with_defaults(scenario, self.settings)  # type: ignore[assignment]
         found = self.validate_scenario(scenario)
         if found:
             raise ConfigError(f"{source}: " + "; ".join(found))
         return scenario
 
-    def load_scenario(self, path: str | Path | None = None) -> Any:
+    def load_scenario(self, path: str | Path | None = None) -> S:
         """A scenario file of this problem (default: the problem's built-in scenario)."""
         path = Path(path) if path is not None else self.default_scenario
         return self.scenario_from_dict(read_scenario_data(path), source=str(path))
 
-    def validate_scenario(self, scenario: ScenarioBase) -> list[str]:
+    def validate_scenario(self, scenario: S) -> list[str]:
         """What is wrong with ``scenario`` for this problem (empty: nothing)."""
         out = []
         if scenario.problem is not None and scenario.problem != self.name:
@@ -251,7 +256,7 @@ class ProblemBinding:
             )
         return out + self.scenario_problems(scenario)
 
-    def trace_lines(self, scenario: Any) -> dict[str, dict[str, float]]:
+    def trace_lines(self, scenario: S) -> dict[str, dict[str, float]]:
         """Per plotted column, the horizontal lines drawn with it (bounds and references)."""
         problem = self.control_problem(scenario)
         lines = {t.column: dict(t.lines(scenario)) for t in (self.tracked, *self.safety_traces)}
@@ -259,5 +264,5 @@ class ProblemBinding:
             lines[name] = {"min": float(problem.u_min[j]), "max": float(problem.u_max[j])}
         return lines
 
-    def replace(self, **changes: Any) -> ProblemBinding:
+    def replace(self, **changes: Any) -> ProblemBinding[S]:
         return dataclasses.replace(self, **changes)

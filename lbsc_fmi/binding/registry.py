@@ -13,6 +13,7 @@ import functools
 import hashlib
 import importlib
 import importlib.util
+import pkgutil
 import sys
 from dataclasses import dataclass
 from importlib.metadata import entry_points
@@ -33,9 +34,23 @@ __all__ = [
     "plant_fmu",
 ]
 
-BUILTIN_PROBLEMS = {"ccc": "lbsc_fmi.problems.ccc", "acc": "lbsc_fmi.problems.acc"}
 DEFAULT_PROBLEM = "ccc"
 ENTRY_POINT_GROUP = "lbsc_fmi.problems"
+_PROBLEMS_PACKAGE = "lbsc_fmi.problems"
+
+
+def _builtin_problems() -> dict[str, str]:
+    """Every package under ``lbsc_fmi/problems/`` (its ``binding()`` in its ``__init__``), by
+    its folder's name, the default first: a new problem is a new package, not a new entry."""
+    spec = importlib.util.find_spec(_PROBLEMS_PACKAGE)  # found, not imported
+    where = list(spec.submodule_search_locations or ()) if spec is not None else []
+    names = sorted(m.name for m in pkgutil.iter_modules(where) if m.ispkg)
+    names.sort(key=lambda name: name != DEFAULT_PROBLEM)
+    return {name: f"{_PROBLEMS_PACKAGE}.{name}" for name in names}
+
+
+#: The built-in problems (``ccc`` and ``acc`` today), name -> module, found in the package.
+BUILTIN_PROBLEMS = _builtin_problems()
 
 
 @dataclass(frozen=True)

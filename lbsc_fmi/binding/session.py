@@ -6,7 +6,6 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -14,6 +13,7 @@ from numpy.typing import NDArray
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem, plant_fmu
 from lbsc_fmi.plant.fmu import FmuSlave
+from lbsc_fmi.scenario.base import ScenarioBase
 
 __all__ = ["initial_outputs", "plant_session"]
 
@@ -33,7 +33,7 @@ def plant_session(
 
 
 def initial_outputs(
-    binding: ProblemBinding, scenario: Any, slave: FmuSlave | None = None
+    binding: ProblemBinding, scenario: ScenarioBase, slave: FmuSlave | None = None
 ) -> NDArray[np.float64]:
     """The plant's measured outputs at t = 0 for the scenario's start values and inputs."""
     if slave is None:

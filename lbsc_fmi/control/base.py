@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from enum import IntEnum
 from typing import Protocol
 
 import numpy as np
@@ -16,7 +17,7 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.control.problem import ControlProblem
 
-__all__ = ["CONTROLLERS", "PAPER_CONTROLLERS", "QP_STATUS", "Controller", "Decision"]
+__all__ = ["CONTROLLERS", "PAPER_CONTROLLERS", "Controller", "Decision", "QpStatus"]
 
 FloatArray = NDArray[np.float64]
 
@@ -27,8 +28,27 @@ CONTROLLERS = ("lbsc", "lbsc-paper", "lbsc-n", "cbf-clf-qp", "gpas")
 #: The paper's own four (its Fig. 4 and Table I).
 PAPER_CONTROLLERS = ("lbsc-paper", "lbsc-n", "cbf-clf-qp", "gpas")
 
-#: Codes recorded per step: how the input was obtained.
-QP_STATUS = {"optimal": 0, "fallback": 1, "invalid-data": 2, "no-qp": 3}
+
+class QpStatus(IntEnum):
+    """The code recorded per step (the ``qp_status`` column): how the input was obtained."""
+
+    OPTIMAL = 0
+    FALLBACK = 1
+    INVALID_DATA = 2
+    NO_QP = 3
+
+    @property
+    def label(self) -> str:
+        """The status as solvers name it: "optimal", "fallback", "invalid-data", "no-qp"."""
+        return self.name.lower().replace("_", "-")
+
+    @classmethod
+    def from_label(cls, label: str) -> QpStatus:
+        """The status a solver names; any other name (e.g. "solver-failed"): FALLBACK."""
+        return _BY_LABEL.get(label, cls.FALLBACK)
+
+
+_BY_LABEL = {status.label: status for status in QpStatus}
 
 
 @dataclass(slots=True)
@@ -43,7 +63,7 @@ class Decision:
     safety_residual: float  # max_i (A_i u + b_i) of the safety rows at u: >= -tol means active
     mu: Sequence[float]  # learned model error per channel (NaN if not learned)
     sigma: Sequence[float]
-    qp_status: int  # a QP_STATUS code
+    qp_status: int  # a QpStatus
     qp_time: float  # s spent in the QP (or the optimizer)
 
 

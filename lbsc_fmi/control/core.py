@@ -10,6 +10,8 @@ implementation, kept as the reference the compiled one is tested against
 from __future__ import annotations
 
 import importlib
+import importlib.util
+from pathlib import Path
 
 from lbsc_fmi.errors import ConfigError
 
@@ -17,12 +19,21 @@ __all__ = ["CORES", "compiled_available", "missing_extensions", "resolve_core"]
 
 CORES = ("compiled", "reference")
 
-#: The extension modules the compiled core is made of (pyproject.toml, [tool.setuptools]).
+
+def _problem_kernels() -> tuple[str, ...]:
+    """The built-in problems' compiled kernels: one per ``lbsc_fmi/problems/<name>/_ckernel.c``
+    (setup.py builds each such file; found here the same way, not listed)."""
+    spec = importlib.util.find_spec("lbsc_fmi.problems")  # found, not imported
+    roots = [Path(p) for p in (spec.submodule_search_locations or ())] if spec else []
+    sources = sorted(source for root in roots for source in root.glob("*/_ckernel.c"))
+    return tuple(f"lbsc_fmi.problems.{source.parent.name}._ckernel" for source in sources)
+
+
+#: The extension modules the compiled core is made of (setup.py builds them).
 EXTENSIONS = (
     "lbsc_fmi.control.gp._cwindow",
     "lbsc_fmi.control.qp._cscalar",
-    "lbsc_fmi.problems.ccc._ckernel",
-    "lbsc_fmi.problems.acc._ckernel",
+    *_problem_kernels(),
     "lbsc_fmi.plant._cstep",
 )
 

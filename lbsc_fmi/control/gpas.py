@@ -18,7 +18,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from lbsc_fmi.control.base import QP_STATUS, Decision
+from lbsc_fmi.control.base import Decision, QpStatus
 from lbsc_fmi.control.learning import ChannelLearners, warm_up
 from lbsc_fmi.control.problem import ControlProblem
 from lbsc_fmi.scenario.design import GpasDesign, GpDesign
@@ -98,7 +98,7 @@ class GpasController:
             safety_residual=float("nan"),
             mu=learners.mu.tolist(),
             sigma=learners.sigma.tolist(),
-            qp_status=QP_STATUS["no-qp"],
+            qp_status=QpStatus.NO_QP,
             qp_time=solve_time,
         )
 

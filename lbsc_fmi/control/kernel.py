@@ -21,12 +21,15 @@ import importlib
 import math
 from collections.abc import Sequence
 from types import ModuleType
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.errors import ConfigError
+
+if TYPE_CHECKING:
+    from lbsc_fmi.control.problem import ControlProblem
 
 __all__ = [
     "StepKernel",
@@ -107,7 +110,7 @@ def checked_kernel_parameters(
 
 
 def compiled_kernel(
-    problem: Any,
+    problem: ControlProblem,
     exact_class: type,
     module_name: str,
     type_name: str,
@@ -137,7 +140,7 @@ def compiled_kernel(
 
 
 def step_kernel_of(
-    problem: Any, c_delta: float, margins: Sequence[float], smoothing: float
+    problem: ControlProblem, c_delta: float, margins: Sequence[float], smoothing: float
 ) -> StepKernel | None:
     """``problem.step_kernel(c_delta, margins, smoothing)`` when the problem has that
     method, else None (assemble the rows in Python)."""

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from lbsc_fmi.control.base import QP_STATUS, Decision
+from lbsc_fmi.control.base import Decision, QpStatus
 from lbsc_fmi.control.constraints import ErrorBound
 from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.kernel import StepKernel, step_kernel_of
@@ -249,7 +249,7 @@ class LbscController:
             safety_residual=residual,
             mu=mu,
             sigma=sigma,
-            qp_status=QP_STATUS.get(solution.status, QP_STATUS["fallback"]),
+            qp_status=QpStatus.from_label(solution.status),
             qp_time=qp_time,
         )
 

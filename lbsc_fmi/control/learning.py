@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 from lbsc_fmi.control.constraints import AffineModel
 from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.gp import SlidingWindowGP
+from lbsc_fmi.control.gp.codes import RefitFlag
 from lbsc_fmi.control.problem import ControlProblem, model_error
 from lbsc_fmi.scenario.design import GpDesign
 
@@ -149,18 +150,19 @@ class ChannelLearners:
     def _after_update(
         self, j: int, x: Sequence[float] | FloatArray, observed: float, flag: int
     ) -> None:
-        """The rest of channel j's step after observe_all asked for a refit (``flag``)."""
+        """The rest of channel j's step after observe_all asked for a refit (``flag``, the
+        RefitFlag bits)."""
         gp = self.gps[j]
-        if flag & 4:  # the GP's own refit schedule was due: update_predict would refit here
+        if flag & RefitFlag.SCHEDULE_DUE:  # update_predict would refit here
             gp.refit()
             mu, latent = gp.predict(x)
             self._settle(j, gp, x, observed, mu, latent)
             return
-        # flag 1: first full window, flag 2: surprise (observe_all already decided)
+        # FIRST_FULL and/or SURPRISE: observe_all already decided
         gp.refit()
         mu, latent = gp.predict(x)
         self.mu[j], self.sigma[j] = float(mu), math.sqrt(latent * latent + gp.noise_variance_)
-        self.n_surprises += bool(flag & 2)
+        self.n_surprises += bool(flag & RefitFlag.SURPRISE)
 
     def _settle(
         self,

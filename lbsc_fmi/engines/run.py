@@ -30,7 +30,6 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,12 +39,12 @@ from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.binding.session import initial_outputs
 from lbsc_fmi.control.problem import model_error
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.export.controller import controller_interface
 from lbsc_fmi.export.loop import export_loop
 from lbsc_fmi.master.cosim import COMPLETED, RunResult
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.plant.fmu_file import FmuFile, open_fmu
+from lbsc_fmi.record.schema import RecordSchema
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.settings import LIBCOSIM, Engine, engine_named
 
 __all__ = ["EngineObservation", "record_observation", "run_in_engine"]
@@ -67,7 +66,7 @@ class EngineObservation:
 
 
 def run_in_engine(
-    scenario: Any,
+    scenario: ScenarioBase,
     controller: str,
     *,
     engine: Engine | str = LIBCOSIM,
@@ -106,7 +105,7 @@ def run_in_engine(
 
 def record_observation(
     binding: ProblemBinding,
-    scenario: Any,
+    scenario: ScenarioBase,
     controller: str,
     seen: EngineObservation,
     *,
@@ -156,7 +155,7 @@ def record_observation(
     )
 
 
-def _run_libcosim(binding: ProblemBinding, scenario: Any, ssp: Path) -> EngineObservation:
+def _run_libcosim(binding: ProblemBinding, scenario: ScenarioBase, ssp: Path) -> EngineObservation:
     try:
         from libcosimpy.CosimExecution import CosimExecution
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
@@ -177,18 +176,16 @@ def _run_libcosim(binding: ProblemBinding, scenario: Any, ssp: Path) -> EngineOb
     y_refs = refs(plant, binding.measurement_names)
     u_refs = refs(plant, binding.input_names)
     e_refs = refs(plant, binding.exogenous_names)
-    diagnostics = controller_interface(binding, scenario)
-    qp = "qp_status"
-    d_real = [d for d in diagnostics if d != qp]
-    d_refs = refs(control, d_real)
-    (qp_ref,) = refs(control, [qp])
+    # the controller's diagnostic outputs, Real or Integer as the record's table says
+    d_real, d_int = _diagnostics_by_type(binding, scenario)
+    d_refs, i_refs = refs(control, d_real), refs(control, d_int)
     n = scenario.n_steps
     outputs = np.empty((n + 1, len(y_refs)))
     outputs[0] = initial_outputs(binding, scenario)
     inputs = np.empty((n, len(u_refs)))
     exogenous = np.empty((n, len(e_refs)))
     decided = np.empty((n, len(d_refs)))
-    qp_status = np.empty(n)
+    decided_int = np.empty((n, len(i_refs)))
     status, reason, failed, done = COMPLETED, None, None, n
     for k in range(n):
         if not execution.step():
@@ -198,9 +195,9 @@ def _run_libcosim(binding: ProblemBinding, scenario: Any, ssp: Path) -> EngineOb
         inputs[k] = last.last_real_values(plant, u_refs)
         exogenous[k] = last.last_real_values(plant, e_refs) if e_refs else ()
         decided[k] = last.last_real_values(control, d_refs)
-        qp_status[k] = last.last_integer_values(control, [qp_ref])[0]
+        decided_int[k] = last.last_integer_values(control, i_refs) if i_refs else ()
     decisions = {name: decided[:done, j] for j, name in enumerate(d_real)}
-    decisions[qp] = qp_status[:done]
+    decisions |= {name: decided_int[:done, j] for j, name in enumerate(d_int)}
     return EngineObservation(
         outputs=outputs[:done] if done else outputs[:0],
         inputs=inputs[:done],
@@ -212,7 +209,9 @@ def _run_libcosim(binding: ProblemBinding, scenario: Any, ssp: Path) -> EngineOb
     )
 
 
-def _run_fmpy(binding: ProblemBinding, scenario: Any, ssp: Path, plant: Path) -> EngineObservation:
+def _run_fmpy(
+    binding: ProblemBinding, scenario: ScenarioBase, ssp: Path, plant: Path
+) -> EngineObservation:
     from fmpy.ssp.simulation import simulate_ssp
 
     n, h = scenario.n_steps, scenario.control_period
@@ -236,9 +235,22 @@ def _run_fmpy(binding: ProblemBinding, scenario: Any, ssp: Path, plant: Path) ->
     applied_e = column("plant", binding.exogenous_names)
     inputs = np.vstack([np.zeros((1, applied_u.shape[1])), applied_u[:-1]])
     exogenous = np.vstack([np.zeros((1, applied_e.shape[1])), applied_e[:-1]])
-    names = controller_interface(binding, scenario)
+    names = RecordSchema.of(binding, binding.control_problem(scenario)).diagnostics.names
     decisions = {name: rows[f"controller.{name}"].astype(float) for name in names}
     return EngineObservation(outputs, inputs, exogenous, decisions)
+
+
+def _diagnostics_by_type(
+    binding: ProblemBinding, scenario: ScenarioBase
+) -> tuple[list[str], list[str]]:
+    """The exported controller's diagnostic outputs (the record's table names them and says
+    which are integers): the Real ones, the Integer ones."""
+    diagnostics = RecordSchema.of(binding, binding.control_problem(scenario)).diagnostics
+    integer = set(diagnostics.integer)
+    return (
+        [name for name in diagnostics.names if name not in integer],
+        [name for name in diagnostics.names if name in integer],
+    )
 
 
 def _initial_outputs(binding: ProblemBinding, plant: Path) -> FloatArray:
@@ -251,7 +263,7 @@ def _initial_outputs(binding: ProblemBinding, plant: Path) -> FloatArray:
         return slave.outputs(binding.measurement_names).read().copy()[None, :]
 
 
-def _failed(binding: ProblemBinding, scenario: Any, reason: str) -> EngineObservation:
+def _failed(binding: ProblemBinding, scenario: ScenarioBase, reason: str) -> EngineObservation:
     empty = np.zeros((0, 0))
     return EngineObservation(
         outputs=np.zeros((0, len(binding.measurement_names))),

@@ -10,6 +10,10 @@ reads ``resources/start_values.txt`` (``valueReference value`` per line) when it
 and reset and starts from those values (see ``fmus/README.md``). :func:`bake_start_values`
 writes that file into a copy of the FMU and rewrites the ``start`` attributes of the same
 variables in ``modelDescription.xml`` (edited in place, byte for byte outside them).
+
+The FMU's model description is read as everywhere in lbsc-fmi, once per file
+(:func:`lbsc_fmi.plant.fmu_file.read_fmu`); the edit finds the tags it changes in the raw text
+(:mod:`lbsc_fmi.plant.fmu_xml`).
 """
 
 from __future__ import annotations
@@ -20,36 +24,24 @@ import os
 import re
 import tempfile
 import zipfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from lxml import etree
-
 from lbsc_fmi.errors import ConfigError, FmuFileError
+from lbsc_fmi.plant.fmu_file import FmuFile, read_fmu
+from lbsc_fmi.plant.fmu_xml import encoding, start_tags
 
 __all__ = ["START_VALUES_RESOURCE", "bake_start_values", "bakeable_variables"]
 
 #: The resource the FMU reads its baked start values from (fixed in ``fmu_core.c``).
 START_VALUES_RESOURCE = "start_values.txt"
-_TOOL = "lbsc-fmi"
+_TOOL = "lbsc-fmi"  # = lbsc_fmi.plant.fmu_file.TOOL, the annotation's owner
 _MODEL_DESCRIPTION = "modelDescription.xml"
 _RESOURCE_ENTRY = f"resources/{START_VALUES_RESOURCE}"
 _REAL_TYPES = {2: ("Real",), 3: ("Float64",)}
 _TYPE_ELEMENTS_FMI2 = ("Real", "Integer", "Boolean", "String", "Enumeration")
-
-# Markup of an FMI model description (no DOCTYPE internal subset): comments, CDATA and
-# processing instructions are skipped whole, so a commented-out variable is never edited.
-_MARKUP = re.compile(
-    r"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>|<!DOCTYPE[^>]*>"
-    r"|</(?P<end>[^\s>]+)\s*>"
-    r"|<(?P<start>[^\s/>!?]+)(?P<attrs>(?:\s+[^\s=/>]+\s*=\s*(?:\"[^\"]*\"|'[^']*'))*)\s*(?P<empty>/?)>",
-    re.S,
-)
 _START_ATTRIBUTE = re.compile(r"(\s)start(\s*=\s*)(\"[^\"]*\"|'[^']*')")
-_ENCODING = re.compile(
-    rb"""^(?:\xef\xbb\xbf)?<\?xml[^>]*?encoding\s*=\s*["']([A-Za-z0-9._-]+)["']"""
-)
 
 
 @dataclass(frozen=True)
@@ -67,7 +59,7 @@ class _Variable:
 class _ModelDescription:
     fmi_version: int
     model_name: str
-    root: etree._Element
+    resource: str | None  # of the lbsc-fmi StartValues annotation; None without one
     variables: tuple[_Variable, ...]
 
     def by_name(self) -> dict[str, _Variable]:
@@ -82,9 +74,8 @@ class _ModelDescription:
 def bakeable_variables(fmu: Path) -> dict[str, str]:
     """The variables of ``fmu`` that :func:`bake_start_values` accepts: name -> causality, in
     file order (empty when the FMU does not declare support for baked start values)."""
-    _, contents = _read_fmu(Path(fmu))
-    description = _parse(contents, Path(fmu))
-    if _declared_resource(description) != START_VALUES_RESOURCE:
+    description = _parse(read_fmu(fmu))
+    if description.resource != START_VALUES_RESOURCE:
         return {}
     return {v.name: v.causality for v in description.variables if _can_bake(v, description)}
 
@@ -101,10 +92,10 @@ def bake_start_values(fmu: Path, values: Mapping[str, float], out: Path) -> Path
     :class:`~lbsc_fmi.errors.FmuFileError` when ``fmu`` is not a readable FMU.
     """
     fmu, out = Path(fmu), Path(out)
-    infos, contents = _read_fmu(fmu)
-    description = _parse(contents, fmu)
+    description = _parse(read_fmu(fmu))
     _require_support(description, fmu)
     checked = _check_values(description, values, fmu)
+    infos, contents = _archive_entries(fmu)
     baked = _read_baked(contents.get(_RESOURCE_ENTRY), fmu)
     baked.update({v.value_reference: (v.name, value) for v, value in checked})
     contents[_MODEL_DESCRIPTION] = _rewrite_starts(
@@ -122,7 +113,7 @@ def bake_start_values(fmu: Path, values: Mapping[str, float], out: Path) -> Path
 # ----------------------------------------------------------------------------------------------
 
 
-def _read_fmu(fmu: Path) -> tuple[list[zipfile.ZipInfo], dict[str, bytes]]:
+def _archive_entries(fmu: Path) -> tuple[list[zipfile.ZipInfo], dict[str, bytes]]:
     try:
         with zipfile.ZipFile(fmu) as archive:
             infos = archive.infolist()
@@ -134,71 +125,30 @@ def _read_fmu(fmu: Path) -> tuple[list[zipfile.ZipInfo], dict[str, bytes]]:
     return infos, contents
 
 
-def _parse(contents: Mapping[str, bytes], fmu: Path) -> _ModelDescription:
-    try:
-        root = etree.fromstring(contents[_MODEL_DESCRIPTION])
-    except etree.XMLSyntaxError as exc:
-        raise FmuFileError(f"{fmu}: {_MODEL_DESCRIPTION} is not well-formed XML: {exc}") from exc
-    version_text = str(root.get("fmiVersion", ""))
-    if version_text.startswith("2."):
-        version = 2
-    elif version_text.startswith("3."):
-        version = 3
-    else:
-        raise ConfigError(
-            f"{fmu}: FMI version {version_text!r} does not support baked start values"
+def _parse(file: FmuFile) -> _ModelDescription:
+    md = file.model_description
+    variables = (
+        _Variable(
+            name=v.name,
+            value_reference=int(v.valueReference),
+            causality=str(v.causality),
+            variability=str(v.variability),
+            initial=v.initial,
+            type=str(v.type),
+            index=index,
         )
+        for index, v in enumerate(md.modelVariables)
+    )
     return _ModelDescription(
-        fmi_version=version,
-        model_name=str(root.get("modelName", fmu.name)),
-        root=root,
-        variables=tuple(_variables(root, version)),
+        fmi_version=2 if file.fmi_version == "2.0" else 3,
+        model_name=str(md.modelName or file.path.name),
+        resource=file.tool_annotation.get("StartValues", {}).get("resource"),
+        variables=tuple(variables),
     )
 
 
-def _elements(parent: etree._Element | None) -> Iterator[etree._Element]:
-    """Child elements (no comments or processing instructions)."""
-    if parent is not None:
-        yield from (child for child in parent if isinstance(child.tag, str))
-
-
-def _type_element(scalar_variable: etree._Element) -> str:
-    for child in _elements(scalar_variable):
-        if child.tag in _TYPE_ELEMENTS_FMI2:
-            return str(child.tag)
-    return ""
-
-
-def _variables(root: etree._Element, version: int) -> Iterator[_Variable]:
-    for index, element in enumerate(_elements(root.find("ModelVariables"))):
-        yield _Variable(
-            name=str(element.get("name", "")),
-            value_reference=int(element.get("valueReference", "-1")),
-            causality=str(element.get("causality", "local")),
-            variability=str(element.get("variability", "continuous")),
-            initial=element.get("initial"),
-            type=_type_element(element) if version == 2 else str(element.tag),
-            index=index,
-        )
-
-
-def _declared_resource(description: _ModelDescription) -> str | None:
-    """The ``resource`` of the lbsc-fmi ``StartValues`` annotation, None without one."""
-    if description.fmi_version == 2:
-        tools = _elements(description.root.find("VendorAnnotations"))
-        owners = [t for t in tools if t.tag == "Tool" and t.get("name") == _TOOL]
-    else:
-        annotations = _elements(description.root.find("Annotations"))
-        owners = [a for a in annotations if a.tag == "Annotation" and a.get("type") == _TOOL]
-    for owner in owners:
-        for child in _elements(owner):
-            if child.tag == "StartValues":
-                return child.get("resource")
-    return None
-
-
 def _require_support(description: _ModelDescription, fmu: Path) -> None:
-    resource = _declared_resource(description)
+    resource = description.resource
     if resource is None:
         raise ConfigError(
             f"{fmu} ({description.model_name}) does not support baked start values: its "
@@ -298,32 +248,16 @@ def _start_values_text(baked: Mapping[int, tuple[str, float]]) -> bytes:
     return ("\n".join(lines) + "\n").encode("utf-8")
 
 
-def _encoding(xml: bytes) -> str:
-    match = _ENCODING.match(xml)
-    return match.group(1).decode("ascii") if match else "utf-8"
-
-
 def _type_tags(text: str, description: _ModelDescription) -> list[re.Match[str]]:
     """Start tags holding each variable's ``start``, in file order (index = _Variable.index):
     ``ModelVariables/ScalarVariable/<type>`` (FMI 2.0) or ``ModelVariables/<type>`` (FMI 3.0)."""
-    parents = (
-        ["ModelVariables", "ScalarVariable"] if description.fmi_version == 2 else ["ModelVariables"]
-    )
-    stack: list[str] = []
-    tags: list[re.Match[str]] = []
-    for match in _MARKUP.finditer(text):
-        if match.group("end") is not None:
-            if stack:
-                stack.pop()
-            continue
-        name = match.group("start")
-        if name is None:
-            continue
-        if stack[1:] == parents and (description.fmi_version == 3 or name in _TYPE_ELEMENTS_FMI2):
-            tags.append(match)
-        if not match.group("empty"):
-            stack.append(name)
-    return tags
+    fmi2 = description.fmi_version == 2
+    parents = ("ModelVariables", "ScalarVariable") if fmi2 else ("ModelVariables",)
+    return [
+        tag.match
+        for tag in start_tags(text)
+        if tag.path[1:-1] == parents and (not fmi2 or tag.name in _TYPE_ELEMENTS_FMI2)
+    ]
 
 
 def _with_start(tag: re.Match[str], value: float) -> str:
@@ -344,12 +278,12 @@ def _rewrite_starts(
     checked: list[tuple[_Variable, float]],
     fmu: Path,
 ) -> bytes:
-    encoding = _encoding(xml)
+    declared = encoding(xml)
     try:
-        text = xml.decode(encoding)
+        text = xml.decode(declared)
     except (LookupError, UnicodeDecodeError) as exc:
         raise FmuFileError(
-            f"{fmu}: cannot decode {_MODEL_DESCRIPTION} as {encoding}: {exc}"
+            f"{fmu}: cannot decode {_MODEL_DESCRIPTION} as {declared}: {exc}"
         ) from exc
     tags = _type_tags(text, description)
     if len(tags) != len(description.variables):
@@ -363,7 +297,7 @@ def _rewrite_starts(
         pieces += [text[position : tag.start()], _with_start(tag, value)]
         position = tag.end()
     pieces.append(text[position:])
-    return "".join(pieces).encode(encoding)
+    return "".join(pieces).encode(declared)
 
 
 def _new_entry(name: str) -> zipfile.ZipInfo:

@@ -145,7 +145,8 @@ class ControllerExport:
     scenario: dict[str, Any]  # the scenario, as scenario_to_dict writes it
     measurements: tuple[str, ...]
     inputs: tuple[str, ...]
-    diagnostics: tuple[str, ...]  # record columns the FMU outputs besides the inputs
+    # the record columns the FMU outputs besides the inputs (record.schema.diagnostics_layout)
+    diagnostics: tuple[str, ...]
     initial_outputs: tuple[float, ...]  # the plant's measured outputs at t = 0
     control_period: float
     lbsc_fmi_version: str

@@ -13,7 +13,6 @@ from __future__ import annotations
 import html
 import sys
 from pathlib import Path
-from typing import Any
 
 from lbsc_fmi.binding.model import FmuFiles, ProblemBinding
 from lbsc_fmi.binding.registry import BUILTIN_PROBLEMS, load_problem, plant_fmu
@@ -22,6 +21,8 @@ from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.build import PythonFmu, VariableInfo, build_python_fmu, requirements
 from lbsc_fmi.export.config import CONFIG_FILE, ControllerExport, design_parameters, unique
 from lbsc_fmi.export.runtime import diagnostic_names
+from lbsc_fmi.plant.fmu_file import read_fmu
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.files import scenario_to_dict
 
 __all__ = ["controller_interface", "export_controller"]
@@ -29,7 +30,7 @@ __all__ = ["controller_interface", "export_controller"]
 _PROBLEM_FILE = "lbsc_problem.py"
 
 
-def controller_interface(binding: ProblemBinding, scenario: Any) -> tuple[str, ...]:
+def controller_interface(binding: ProblemBinding, scenario: ScenarioBase) -> tuple[str, ...]:
     """The diagnostic outputs of the problem's controller FMU, in FMU order."""
     control = binding.control_problem(scenario)
     return diagnostic_names(
@@ -42,7 +43,7 @@ def export_controller(
     controller: str,
     out: str | Path,
     *,
-    scenario: Any = None,
+    scenario: ScenarioBase | None = None,
     fmi_version: int = 2,
 ) -> Path:
     """Build ``controller`` for ``problem`` (its default scenario unless given) as a
@@ -109,11 +110,9 @@ def export_controller(
 def state_outputs(binding: ProblemBinding) -> tuple[str, ...]:
     """The measurements the plant computes from its state alone: per the plant FMU's
     ModelStructure, they depend on no input (none when it states no dependencies)."""
-    from fmpy import read_model_description
-
     fmu = binding.fmu
     version = 2 if not isinstance(fmu, FmuFiles) or 2 in fmu.paths else min(fmu.paths)
-    description = read_model_description(str(plant_fmu(binding, version)), validate=False)
+    description = read_fmu(plant_fmu(binding, version)).model_description
     inputs = {v.name for v in description.modelVariables if v.causality == "input"}
     measured = set(binding.measurement_names)
     out = []

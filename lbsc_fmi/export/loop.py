@@ -13,7 +13,6 @@ from __future__ import annotations
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from lbsc_fmi.binding.model import BuiltinFmu, ProblemBinding
 from lbsc_fmi.binding.registry import load_problem, plant_fmu
@@ -22,6 +21,7 @@ from lbsc_fmi.export.bake import bake_start_values
 from lbsc_fmi.export.controller import controller_interface, export_controller
 from lbsc_fmi.export.source import export_source
 from lbsc_fmi.export.ssp import SspComponent, SspConnection, connectors_of, write_ssp
+from lbsc_fmi.scenario.base import ScenarioBase
 
 __all__ = ["LOOP_COMPONENTS", "LoopExport", "export_loop"]
 
@@ -45,7 +45,7 @@ def export_loop(
     controller: str,
     out: str | Path,
     *,
-    scenario: Any = None,
+    scenario: ScenarioBase | None = None,
 ) -> LoopExport:
     """Write the closed loop of ``scenario`` (default: the problem's) under ``controller`` as
     an SSP archive ``out``."""

@@ -44,6 +44,8 @@ from lbsc_fmi.export.config import (
     design_parameters,
 )
 from lbsc_fmi.export.glue import Port
+from lbsc_fmi.record.columns import Layout, ProblemNames, values_at
+from lbsc_fmi.record.schema import diagnostics_layout
 
 __all__ = [
     "JACOBI_PARAMETER",
@@ -51,6 +53,7 @@ __all__ = [
     "StepSizeError",
     "controller_ports",
     "diagnostic_names",
+    "diagnostics",
 ]
 
 #: The Boolean parameter that tells the exported controller its engine is Jacobi.
@@ -82,6 +85,13 @@ class ControllerRuntime:
         self.parameters: tuple[DesignParameter, ...] = design_parameters(self.base_scenario.design)
         self.design_values: dict[str, Any] = {p.name: p.value for p in self.parameters}
         self.jacobi = self.base_scenario.coupling == "jacobi"
+        problem = self.binding.control_problem(self.base_scenario)
+        self.layout: Layout = diagnostics_layout(ProblemNames.of(self.binding, problem))
+        if self.layout.names != self.config.diagnostics:
+            raise ConfigError(
+                f"{CONFIG_FILE}: the FMU outputs the diagnostics {list(self.config.diagnostics)}, "
+                f"this lbsc-fmi computes {list(self.layout.names)}"
+            )
         self.y = np.array(self.config.initial_outputs, dtype=float)
         n_out = len(self.config.inputs) + len(self.config.diagnostics)
         self.outputs = np.zeros(n_out)
@@ -172,45 +182,21 @@ class ControllerRuntime:
         m = len(u)
         out = self.outputs
         out[:m] = u
-        diag = diagnostics(decision, (t1 - t0) * 1e6, (c1 - c0) * 1e6)
-        out[m:] = diag
+        out[m:] = diagnostics(decision, t1 - t0, c1 - c0, self.layout)
         self._decided_step = k
 
 
-def diagnostics(decision: Decision, step_us: float, cpu_us: float) -> list[float]:
-    """The diagnostic outputs in the order of :func:`diagnostic_names`."""
-    per_channel = [v for pair in zip(decision.mu, decision.sigma, strict=True) for v in pair]
-    return [
-        *decision.barrier_values,
-        decision.clf_value,
-        decision.slack_safety,
-        decision.slack_stability,
-        decision.safety_residual,
-        *per_channel,
-        float(decision.qp_status),
-        step_us,
-        cpu_us,
-        decision.qp_time * 1e6,
-    ]
+def diagnostics(decision: Decision, wall_s: float, cpu_s: float, layout: Layout) -> FloatArray:
+    """The diagnostic outputs in ``layout``'s order (:func:`diagnostic_names`): the values the
+    native master records for the step (:data:`~lbsc_fmi.record.schema.TABLE`)."""
+    return values_at(layout, decision, wall_s, cpu_s)
 
 
 def diagnostic_names(
     barriers: tuple[str, ...], clf: str, channels: tuple[str, ...]
 ) -> tuple[str, ...]:
-    """The record columns (:class:`~lbsc_fmi.binding.RecordSchema`) the FMU outputs."""
-    per_channel = [f"{kind}_{ch}" for ch in channels for kind in ("mu", "sigma")]
-    return (
-        *barriers,
-        clf,
-        "slack_safety",
-        "slack_stability",
-        "safety_residual",
-        *per_channel,
-        "qp_status",
-        "step_time_us",
-        "step_cpu_us",
-        "qp_time_us",
-    )
+    """The record columns (:class:`~lbsc_fmi.record.schema.RecordSchema`) the FMU outputs."""
+    return diagnostics_layout(ProblemNames(barriers, clf, channels)).names
 
 
 def controller_ports(runtime: ControllerRuntime) -> list[Port]:
@@ -231,8 +217,9 @@ def controller_ports(runtime: ControllerRuntime) -> list[Port]:
             )
         )
     outputs = (*config.inputs, *config.diagnostics)
+    integers = set(runtime.layout.integer)
     for i, name in enumerate(outputs):
-        integer = name == "qp_status"
+        integer = name in integers
 
         def get(i: int = i, integer: bool = integer) -> float | int:
             runtime.before_output_read()

@@ -15,7 +15,6 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -25,6 +24,7 @@ from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.build import PythonFmu, VariableInfo, build_python_fmu
 from lbsc_fmi.export.config import FORMAT, read_document
 from lbsc_fmi.export.glue import Port
+from lbsc_fmi.scenario.base import ScenarioBase
 
 __all__ = ["SourceRuntime", "SourceTable", "export_source"]
 
@@ -102,7 +102,7 @@ def export_source(
     problem: ProblemBinding | str | None,
     out: str | Path,
     *,
-    scenario: Any = None,
+    scenario: ScenarioBase | None = None,
     fmi_version: int = 2,
 ) -> Path:
     """The scenario's exogenous signals as a co-simulation FMU at ``out``."""

@@ -12,10 +12,9 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal, cast
 
-from fmpy import read_model_description
-
-from lbsc_fmi.errors import ConfigError, FmuFileError
+from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.ssp_check import TYPES
+from lbsc_fmi.plant.fmu_file import read_fmu
 
 __all__ = [
     "ConnectorKind",
@@ -99,10 +98,8 @@ class FmuInfo:
 
 
 def fmu_info(fmu: Path) -> FmuInfo:
-    try:
-        md = read_model_description(str(fmu))
-    except Exception as exc:  # fmpy raises plain Exception, zipfile/lxml errors, KeyError
-        raise FmuFileError(f"cannot read the modelDescription of {fmu}: {exc}") from exc
+    """What the SSP needs of ``fmu``'s model description (FmuFileError: not a readable FMU)."""
+    md = read_fmu(fmu).model_description
     units = {}
     for unit in md.unitDefinitions:
         base = unit.baseUnit

@@ -41,23 +41,25 @@ from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.problem import model_errors
 from lbsc_fmi.errors import ConfigError, FmuError, NonFiniteOutputError
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.master.schema import RecordSchema
 from lbsc_fmi.master.sensors import SensorModel
+from lbsc_fmi.master.status import RunStatus
 from lbsc_fmi.plant.fmu import FmuSlave
-from lbsc_fmi.scenario.base import coupling_problem
+from lbsc_fmi.record.columns import fill
+from lbsc_fmi.record.schema import RecordSchema
+from lbsc_fmi.scenario.base import ScenarioBase, coupling_problem
 from lbsc_fmi.settings import RunSettings
 
 __all__ = ["RunResult", "run_episode"]
 
-COMPLETED = "completed"
+COMPLETED: str = RunStatus.COMPLETED  # engines.run assigns plain strings beside it
 
 
 @dataclass(frozen=True)
 class RunResult:
-    scenario: Any
+    scenario: ScenarioBase
     controller: str
     trajectory: Trajectory
-    status: str  # "completed", "controller-error", "fmu-error", "non-finite"
+    status: str  # a RunStatus
     reason: str | None
     failed_step: int | None
     fmu_path: Path
@@ -73,11 +75,11 @@ class RunResult:
 
     @property
     def completed(self) -> bool:
-        return self.status == COMPLETED
+        return self.status == RunStatus.COMPLETED
 
 
 def run_episode(
-    scenario: Any,
+    scenario: ScenarioBase,
     controller: Controller,
     *,
     problem: ProblemBinding | None = None,
@@ -134,7 +136,7 @@ def run_episode(
     sensors = SensorModel(scenario.sensors, binding.measurements, n, h)
     names = binding.measurement_names
 
-    status, reason, failed = COMPLETED, None, None
+    status, reason, failed = RunStatus.COMPLETED, None, None
     start_wall = _time.perf_counter()
     slave.initialize(binding.start_values(scenario))
     exo_port = slave.inputs(binding.exogenous_names)
@@ -171,12 +173,20 @@ def run_episode(
             try:
                 d = controller.step(times[k], y)
             except Exception as exc:
-                status, reason, failed = "controller-error", f"{type(exc).__name__}: {exc}", k
+                status, reason, failed = (
+                    RunStatus.CONTROLLER_ERROR,
+                    f"{type(exc).__name__}: {exc}",
+                    k,
+                )
                 break
             t1, c1 = wall(), cpu()
             u = d.u
             if not all(map(math.isfinite, u.tolist())):
-                status, reason, failed = "controller-error", f"non-finite input u={u.tolist()}", k
+                status, reason, failed = (
+                    RunStatus.CONTROLLER_ERROR,
+                    f"non-finite input u={u.tolist()}",
+                    k,
+                )
                 break
             # what the plant runs with over step k: this decision, or (jacobi, k >= 1) the
             # one before; the record holds it, and the next row's model error is against it
@@ -191,9 +201,9 @@ def run_episode(
             record((applied, d, t1 - t0, c1 - c0))
             io.advance(applied, steps[k])
     except NonFiniteOutputError as exc:
-        status, reason, failed = "non-finite", str(exc), k
+        status, reason, failed = RunStatus.NON_FINITE, str(exc), k
     except FmuError as exc:
-        status, reason, failed = "fmu-error", str(exc), k
+        status, reason, failed = RunStatus.FMU_ERROR, str(exc), k
     finally:
         blas.restore_original_limits()
         if collecting:
@@ -221,41 +231,30 @@ def run_episode(
 
 def _fill_record(
     traj: Trajectory,
-    schema: Any,
+    schema: RecordSchema,
     exo: Any,
     decided: list[tuple[NDArray[np.float64], Decision, float, float]],
     zero_first_exogenous: bool,
 ) -> None:
     """The record's columns other than the true outputs (written per step: the sensor model
-    reads them), one column-wise pass after the run: per step a tuple was kept instead of a
-    dozen small-array writes."""
+    reads them) and the true model errors (:func:`_record_model_errors`), one column-wise pass
+    after the run: per step a tuple was kept instead of a dozen small-array writes. The
+    decision's columns are those of :data:`~lbsc_fmi.record.schema.TABLE`."""
     n = traj.n = len(decided)
     if n == 0:
         return
     data = traj.data[:n]
-    data[:, 0] = exo.time[:n]
+    data[:, schema.time] = exo.time[:n]
     data[:, schema.exogenous] = exo.values[:n]
     if zero_first_exogenous:
         data[0, schema.exogenous] = 0.0
-    data[:, schema.inputs] = [applied for applied, _, _, _ in decided]
-    data[:, schema.barriers] = [d.barrier_values for _, d, _, _ in decided]
-    data[:, schema.mu] = [d.mu for _, d, _, _ in decided]
-    data[:, schema.sigma] = [d.sigma for _, d, _, _ in decided]
-    for column, values in (
-        (schema.clf, [d.clf_value for _, d, _, _ in decided]),
-        (schema.slack_safety, [d.slack_safety for _, d, _, _ in decided]),
-        (schema.slack_stability, [d.slack_stability for _, d, _, _ in decided]),
-        (schema.safety_residual, [d.safety_residual for _, d, _, _ in decided]),
-        (schema.qp_status, [d.qp_status for _, d, _, _ in decided]),
-        (schema.step_time, [wall * 1e6 for _, _, wall, _ in decided]),
-        (schema.step_cpu, [cpu * 1e6 for _, _, _, cpu in decided]),
-        (schema.qp_time, [d.qp_time * 1e6 for _, d, _, _ in decided]),
-    ):
-        data[:, column] = values
+    applied, decisions, walls, cpus = zip(*decided, strict=True)
+    data[:, schema.inputs] = applied
+    fill(data, schema.record, decisions, walls, cpus)
 
 
 def _record_model_errors(
-    control: Any, traj: Trajectory, schema: Any, u_start: NDArray[np.float64]
+    control: Any, traj: Trajectory, schema: RecordSchema, u_start: NDArray[np.float64]
 ) -> None:
     """The record's true model error per channel, in one vectorized pass after the run: row
     k's against the input the plant ran with up to t_k (row k-1's; row 0's the input's start

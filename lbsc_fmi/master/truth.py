@@ -4,12 +4,16 @@ and the reports all judge a run by these (never by what the controller measured)
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.master.record import Trajectory
+
+if TYPE_CHECKING:
+    from lbsc_fmi.binding.model import ProblemBinding
+    from lbsc_fmi.control.problem import ControlProblem
 
 __all__ = [
     "band_coverage",
@@ -26,12 +30,14 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 
-def true_outputs(binding: Any, traj: Trajectory) -> FloatArray:
+def true_outputs(binding: ProblemBinding, traj: Trajectory) -> FloatArray:
     """(n, n_measurements): the plant's true outputs, in the binding's order."""
     return np.column_stack([traj[name] for name in binding.measurement_names])
 
 
-def barrier_values(binding: Any, problem: Any, traj: Trajectory) -> dict[str, FloatArray]:
+def barrier_values(
+    binding: ProblemBinding, problem: ControlProblem, traj: Trajectory
+) -> dict[str, FloatArray]:
     """Each barrier's h on the true state, per step."""
     x = problem.state(true_outputs(binding, traj))
     return {b.name: np.asarray(b.h(x), dtype=float) for b in problem.barriers}
@@ -41,7 +47,9 @@ def barrier_values(binding: Any, problem: Any, traj: Trajectory) -> dict[str, Fl
 TRUE_PREFIX = "true_"
 
 
-def true_barrier_columns(binding: Any, problem: Any, traj: Trajectory) -> dict[str, FloatArray]:
+def true_barrier_columns(
+    binding: ProblemBinding, problem: ControlProblem, traj: Trajectory
+) -> dict[str, FloatArray]:
     """``true_<name>`` for each barrier: h on the plant's true state, per step (what the
     monitors judge; the record's own ``<name>`` column is what the controller computed from its
     measurements)."""
@@ -50,7 +58,7 @@ def true_barrier_columns(binding: Any, problem: Any, traj: Trajectory) -> dict[s
     return {f"{TRUE_PREFIX}{k}": v for k, v in barrier_values(binding, problem, traj).items()}
 
 
-def clf_values(binding: Any, problem: Any, traj: Trajectory) -> FloatArray:
+def clf_values(binding: ProblemBinding, problem: ControlProblem, traj: Trajectory) -> FloatArray:
     x = problem.state(true_outputs(binding, traj))
     return np.asarray(problem.clf.V(x), dtype=float)
 

@@ -22,6 +22,8 @@
 #include <stdint.h>
 #include <string.h>
 
+#include "step_errors.h"
+
 /* FMI 2.0 and 3.0 signatures (fmi2Boolean is int, fmi3Boolean is C bool). */
 typedef int (*fmi2SetRealF)(void *, const unsigned int *, size_t, const double *);
 typedef int (*fmi2GetRealF)(void *, const unsigned int *, size_t, double *);
@@ -31,10 +33,11 @@ typedef int (*fmi3GetFloat64F)(void *, const uint32_t *, size_t, double *, size_
 typedef int (*fmi3DoStepF)(void *, double, double, bool, bool *, bool *, bool *, double *);
 typedef void (*AnyF)(void); /* a function address, cast to its FMI type at the call */
 
-/* on_error codes (mirrored in fast_io.py) */
+/* on_error codes: step_errors.h, which fast_io.py reads too */
 enum {
-    E_CLOSED = 0, E_SET_EXO = 1, E_GET_Y = 2, E_NONFINITE = 3, E_SET_U = 4, E_DO_STEP = 5,
-    E_BAD_EXO = 6, E_BAD_U = 7
+#define X(name, value, description) E_##name = value,
+    LBSC_STEP_ERRORS(X)
+#undef X
 };
 
 #define WARNING_STATUS 1 /* statuses above this fail, as fmpy's _call check */
@@ -399,5 +402,10 @@ PyMODINIT_FUNC PyInit__cstep(void) {
         Py_DECREF(m);
         return NULL;
     }
+    /* the codes as compiled, E_<NAME>, for the test that they are the header's */
+#define X(name, value, description) \
+    if (PyModule_AddIntConstant(m, "E_" #name, E_##name) < 0) { Py_DECREF(m); return NULL; }
+    LBSC_STEP_ERRORS(X)
+#undef X
     return m;
 }

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import overload
 
-from lbsc_fmi.errors import BuildError, FmuFileError
+from lbsc_fmi.errors import BuildError
 from lbsc_fmi.plant.fmu_sources import (
     BUILTIN_MODELS,
     FMI_VERSIONS,
@@ -203,13 +203,10 @@ def fmu_variables(
     has none), start value (a float when numeric) and description. Raises
     :class:`~lbsc_fmi.errors.FmuFileError` when the file is not a readable FMU.
     """
-    from fmpy import read_model_description  # fmpy is slow to import: only when needed
+    from lbsc_fmi.plant.fmu_file import read_fmu  # imports fmpy, slow: only when needed
 
     path = Path(fmu) if fmu is not None else fmu_path(fmi_version, model)
-    try:
-        description = read_model_description(str(path), validate=False)
-    except Exception as exc:  # fmpy raises bare Exceptions and zip/XML errors
-        raise FmuFileError(f"cannot read the model description of {path}: {exc}") from exc
+    description = read_fmu(path).model_description
     rows = []
     for variable in description.modelVariables:
         unit = variable.unit

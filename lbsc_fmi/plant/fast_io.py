@@ -2,36 +2,39 @@
 
 A co-simulation master makes the same five FMI calls per step: set the exogenous inputs, get
 the outputs (or the other way round, for Jacobi coupling), set the controlled inputs, doStep.
-Through :class:`~lbsc_fmi.plant.fmu.RealPort` and fmpy, each is a ctypes call plus Python
+Through :class:`~lbsc_fmi.plant.ports.RealPort` and fmpy, each is a ctypes call plus Python
 status checking. :class:`CompiledStepIO` makes them from C (``lbsc_fmi.plant._cstep``): one
 Python->C call for :meth:`StepIO.observe` and one for :meth:`StepIO.advance`.
 :class:`ReferenceStepIO` has the same API on the RealPort calls; both give bit-identical
 outputs (the same FMI calls with the same arguments) and raise the same exceptions.
 
 One error path: the C core keeps its values in the RealPorts' own buffers and the clock in
-FmuSlave's own attributes, and hands every failure back to :class:`_Errors`, which raises with
-the RealPort / FmuSlave error builders the Python path uses: :class:`FmuStepError` with the
-FMU's last log messages for a status above Warning (fmpy's check), NonFiniteOutputError naming
-the variables for a non-finite output.
+FmuSlave's own attributes, and hands every failure back to :class:`_Errors` as a
+:data:`StepError` code (named once, in ``step_errors.h``), which raises with the RealPort /
+FmuSlave error builders the Python path uses: :class:`FmuStepError` with the FMU's last log
+messages for a status above Warning (fmpy's check), NonFiniteOutputError naming the variables
+for a non-finite output.
 
-Get one with :meth:`FmuSlave.step_io <lbsc_fmi.plant.fmu.FmuSlave.step_io>`.
+Get one with :meth:`FmuSlave.step_io <lbsc_fmi.plant.fmu.FmuSlave.step_io>`; this module needs
+only what :class:`StepSlave` names of it.
 """
 
 from __future__ import annotations
 
 import ctypes
-from typing import TYPE_CHECKING, Any, NoReturn, Protocol
+from collections.abc import Callable
+from enum import IntEnum
+from typing import Any, NoReturn, Protocol
 
 import numpy as np
 from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 from numpy.typing import ArrayLike, NDArray
 
-from lbsc_fmi.errors import ConfigError, FmuError
-
-if TYPE_CHECKING:
-    from collections.abc import Callable
-
-    from lbsc_fmi.plant.fmu import FmuSlave, RealPort
+from lbsc_fmi._c_codes import c_codes
+from lbsc_fmi.errors import ConfigError, FmuError, FmuStepError
+from lbsc_fmi.plant.ports import PortOwner, RealPort
 
 try:
     from lbsc_fmi.plant import _cstep  # type: ignore[attr-defined]
@@ -41,7 +44,9 @@ except ImportError:  # not built: the reference implementation serves
 __all__ = [
     "CompiledStepIO",
     "ReferenceStepIO",
+    "StepError",
     "StepIO",
+    "StepSlave",
     "compiled_available",
     "make_step_io",
 ]
@@ -52,8 +57,20 @@ FUNCTIONS = {
     3: ("fmi3SetFloat64", "fmi3GetFloat64", "fmi3DoStep"),
 }
 
-# on_error codes of the C core (_cstep.c)
-_CLOSED, _SET_EXO, _GET_Y, _NONFINITE, _SET_U, _DO_STEP, _BAD_EXO, _BAD_U = range(8)
+#: on_error codes of the C core: CLOSED, SET_EXO, GET_Y, NONFINITE, SET_U, DO_STEP, BAD_EXO, BAD_U
+StepError: Any = c_codes("StepError", __name__, "step_errors.h", "LBSC_STEP_ERRORS", IntEnum)
+
+
+class StepSlave(PortOwner, Protocol):
+    """What a StepIO needs of its FMU instance (:class:`~lbsc_fmi.plant.fmu.FmuSlave`): fmpy's
+    instance, FmuSlave's clock (the C core reads and writes ``time``, ``_start_time``,
+    ``_step_size``, ``_n_steps``), the step and its error."""
+
+    _fmu: Any
+
+    def step(self, h: float) -> None: ...
+
+    def _step_error(self, exc: FMICallException, h: float) -> FmuStepError: ...
 
 
 class StepIO(Protocol):
@@ -67,7 +84,7 @@ class StepIO(Protocol):
     """
 
     compiled: bool
-    slave: FmuSlave
+    slave: StepSlave
     exo_port: RealPort
     u_port: RealPort
     y_port: RealPort
@@ -83,7 +100,7 @@ def compiled_available() -> bool:
 
 
 def make_step_io(
-    slave: FmuSlave, exo: RealPort, u: RealPort, y: RealPort, *, compiled: bool = True
+    slave: StepSlave, exo: RealPort, u: RealPort, y: RealPort, *, compiled: bool = True
 ) -> StepIO:
     """The compiled StepIO when asked for, built, and ``slave`` is an fmpy co-simulation
     instance (FMI 2 or 3); else the reference one."""
@@ -92,14 +109,11 @@ def make_step_io(
     return ReferenceStepIO(slave, exo, u, y)
 
 
-def _is_cosimulation(slave: FmuSlave) -> bool:
-    from fmpy.fmi2 import FMU2Slave
-    from fmpy.fmi3 import FMU3Slave
-
+def _is_cosimulation(slave: StepSlave) -> bool:
     return isinstance(slave._fmu, FMU2Slave | FMU3Slave)
 
 
-def _function_addresses(slave: FmuSlave) -> tuple[int, int, int]:
+def _function_addresses(slave: StepSlave) -> tuple[int, int, int]:
     """The addresses of the FMU's set, get and doStep functions (fmpy's loaded library)."""
     dll = slave._fmu.dll
     version = 2 if slave.file.fmi_version == "2.0" else 3
@@ -116,26 +130,31 @@ def _function_addresses(slave: FmuSlave) -> tuple[int, int, int]:
 class _Errors:
     """Raises what the Python path raises, for a failure code of either implementation."""
 
-    def __init__(self, slave: FmuSlave, exo: RealPort, u: RealPort, y: RealPort) -> None:
+    def __init__(self, slave: StepSlave, exo: RealPort, u: RealPort, y: RealPort) -> None:
         self.slave, self.exo, self.u, self.y = slave, exo, u, y
         version = 2 if slave.file.fmi_version == "2.0" else 3
         set_f, get_f, step_f = FUNCTIONS[version]
-        self.functions = {_SET_EXO: set_f, _GET_Y: get_f, _SET_U: set_f, _DO_STEP: step_f}
+        self.functions = {
+            StepError.SET_EXO: set_f,
+            StepError.GET_Y: get_f,
+            StepError.SET_U: set_f,
+            StepError.DO_STEP: step_f,
+        }
 
     def __call__(self, code: int, status: int, obj: Any) -> NoReturn:
         name = self.slave.file.path.name
-        if code == _CLOSED:
+        if code == StepError.CLOSED:
             raise FmuError(f"{name}: the FMU instance is closed (StepIO used after close)")
-        if code == _NONFINITE:
+        if code == StepError.NONFINITE:
             raise self.y._non_finite_error()
-        if code in (_BAD_EXO, _BAD_U):
-            raise self.bad_row(code == _BAD_EXO, obj)
+        if code in (StepError.BAD_EXO, StepError.BAD_U):
+            raise self.bad_row(code == StepError.BAD_EXO, obj)
         exc = FMICallException(function=self.functions[code], status=status)
-        if code == _GET_Y:
+        if code == StepError.GET_Y:
             raise self.y._read_error(exc) from None
-        if code == _DO_STEP:
+        if code == StepError.DO_STEP:
             raise self.slave._step_error(exc, obj) from None
-        raise (self.exo if code == _SET_EXO else self.u)._write_error(exc) from None
+        raise (self.exo if code == StepError.SET_EXO else self.u)._write_error(exc) from None
 
     def bad_row(self, exogenous: bool, row: object) -> ConfigError:
         arg, port = ("exo_row", self.exo) if exogenous else ("u_row", self.u)
@@ -151,7 +170,7 @@ class CompiledStepIO:
 
     compiled = True
 
-    def __init__(self, slave: FmuSlave, exo: RealPort, u: RealPort, y: RealPort) -> None:
+    def __init__(self, slave: StepSlave, exo: RealPort, u: RealPort, y: RealPort) -> None:
         if _cstep is None:
             raise FmuError("the compiled StepIO needs lbsc_fmi.plant._cstep, which is not built")
         self.slave, self.exo_port, self.u_port, self.y_port = slave, exo, u, y
@@ -184,7 +203,7 @@ class ReferenceStepIO:
 
     compiled = False
 
-    def __init__(self, slave: FmuSlave, exo: RealPort, u: RealPort, y: RealPort) -> None:
+    def __init__(self, slave: StepSlave, exo: RealPort, u: RealPort, y: RealPort) -> None:
         self.slave, self.exo_port, self.u_port, self.y_port = slave, exo, u, y
         self._fmu = slave._fmu
         self._n_exo, self._n_u = len(exo.names), len(u.names)
@@ -221,7 +240,7 @@ class ReferenceStepIO:
 
     def _alive(self) -> None:
         if self.slave._fmu is not self._fmu:
-            self._errors(_CLOSED, 0, None)
+            self._errors(StepError.CLOSED, 0, None)
 
     def _length(self, row: Any, n: int, exogenous: bool) -> None:
         try:

@@ -1,19 +1,17 @@
-"""The FMU layer: open an FMU, check it, and run it as a co-simulation slave through fmpy's
-low-level API (``FMU2Slave`` / ``FMU3Slave``).
+"""The FMU layer: run a checked FMU (:mod:`lbsc_fmi.plant.fmu_file`) as a co-simulation slave
+through fmpy's low-level API (``FMU2Slave`` / ``FMU3Slave``).
 
-Named variables are resolved once into value-reference arrays (:class:`RealPort`), whose values
-live in a ctypes buffer seen as a NumPy array: the per-step hot path sets and gets values with
-one FMI call per port and builds no lists. Every FMI call that can fail goes through
-:meth:`FmuSlave._check`, which turns fmpy's ``FMICallException`` into :class:`FmuStepError`
-with the FMU's own last log messages. :meth:`FmuSlave.step_io` makes a master step's calls from
-C, one foreign call per phase, raising the same errors (:mod:`lbsc_fmi.plant.fast_io`).
+Named variables are resolved once into ports (:class:`~lbsc_fmi.plant.ports.RealPort`, one
+FMI call per port). Every FMI call that can fail goes through :meth:`FmuSlave._check`, which
+turns fmpy's ``FMICallException`` into :class:`FmuStepError` with the FMU's own last log
+messages. :meth:`FmuSlave.step_io` makes a master step's calls from C, one foreign call per
+phase, raising the same errors (:mod:`lbsc_fmi.plant.fast_io`).
 """
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
-import math
 import shutil
 import tempfile
 import weakref
@@ -25,6 +23,7 @@ import fmpy
 import numpy as np
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
 from fmpy.model_description import ScalarVariable
 from numpy.typing import NDArray
 
@@ -39,61 +38,9 @@ from lbsc_fmi.errors import (
 from lbsc_fmi.plant.fast_io import StepIO, make_step_io
 from lbsc_fmi.plant.fmu_file import FmuFile, open_fmu
 from lbsc_fmi.plant.fmu_logging import LogBuffer, fmi2_callbacks, status_label
+from lbsc_fmi.plant.ports import RealPort
 
 __all__ = ["FmuFile", "FmuSlave", "RealPort", "StepIO", "open_fmu"]
-
-
-class RealPort:
-    """A fixed list of real variables read or written together with one FMI call.
-
-    ``values`` is a NumPy view of the ctypes buffer passed to the FMU: write into it, then
-    :meth:`write`; or :meth:`read` and use it. Do not rebind it.
-    """
-
-    def __init__(self, slave: FmuSlave, names: Sequence[str], refs: Sequence[int]) -> None:
-        self.names = tuple(names)
-        n = len(refs)
-        self._slave = slave
-        self._n = n
-        self._refs = (ctypes.c_uint32 * n)(*refs)
-        self._buffer = (ctypes.c_double * n)()
-        self.values: NDArray[np.float64] = np.ctypeslib.as_array(self._buffer)
-
-    def index(self, name: str) -> int:
-        return self.names.index(name)
-
-    def read(self) -> NDArray[np.float64]:
-        try:
-            self._slave._get_real(self._refs, self._n, self._buffer)
-        except FMICallException as exc:
-            raise self._read_error(exc) from None
-        if not np.isfinite(self.values).all():
-            raise self._non_finite_error()
-        return self.values
-
-    def write(self) -> None:
-        try:
-            self._slave._set_real(self._refs, self._n, self._buffer)
-        except FMICallException as exc:
-            raise self._write_error(exc) from None
-
-    # the error messages, shared with the compiled path (lbsc_fmi.plant.fast_io)
-
-    def _read_error(self, exc: FMICallException) -> FmuStepError:
-        return self._slave._call_error(exc, f"reading {', '.join(self.names)}")
-
-    def _non_finite_error(self) -> NonFiniteOutputError:
-        bad = [n for n, v in zip(self.names, self.values, strict=True) if not math.isfinite(v)]
-        return NonFiniteOutputError(
-            f"{self._slave.file.path.name}: non-finite output at t={self._slave.time:g} s: "
-            + ", ".join(f"{n}={self.values[self.names.index(n)]}" for n in bad)
-        )
-
-    def _write_error(self, exc: FMICallException) -> FmuStepError:
-        values = ", ".join(
-            f"{n}={float(v)!r}" for n, v in zip(self.names, self.values, strict=True)
-        )
-        return self._slave._call_error(exc, f"setting {values}")
 
 
 class FmuSlave:
@@ -111,7 +58,7 @@ class FmuSlave:
     """
 
     def __init__(
-        self, path: str | Path, *, instance_name: str = "plant", log_capacity: int = 20
+        self, path: str | Path | FmuFile, *, instance_name: str = "plant", log_capacity: int = 20
     ) -> None:
         self.file = open_fmu(path)
         self.time = 0.0
@@ -160,8 +107,6 @@ class FmuSlave:
             dd2 = self._fmu.fmi2GetDirectionalDerivative
             self._directional = lambda u, nu, k, nk, seed, out: dd2(c, u, nu, k, nk, seed, out)
         else:
-            from fmpy.fmi3 import FMU3Slave
-
             self._fmu = FMU3Slave(**kwargs)
             self._check(lambda: self._fmu.instantiate(logMessage=self._log_fmi3), "instantiate")
             c = self._fmu.component

@@ -44,8 +44,6 @@ __all__ = [
 
 #: The default model (the paper's connected-cruise-control benchmark).
 MODEL_IDENTIFIER = "CCCPlant"
-#: The models ``build_fmus()`` builds: the CCC benchmark and the adaptive cruise control plant.
-BUILTIN_MODELS = ("CCCPlant", "ACCPlant")
 FMI_VERSIONS = (2, 3)
 
 TOKEN_PLACEHOLDER = "@INSTANTIATION_TOKEN@"
@@ -78,6 +76,18 @@ def check_model(model: str) -> str:
             f"here: {', '.join(available) or 'none'})"
         )
     return model
+
+
+def _builtin_models() -> tuple[str, ...]:
+    """Every model under ``fmus/`` (a directory with ``sources/model.c``), the default first:
+    a new plant is a new directory, not a new entry in a list."""
+    found = sorted(p.parent.parent.name for p in fmu_sources_dir().glob("*/sources/model.c"))
+    return tuple(sorted(found, key=lambda model: model != MODEL_IDENTIFIER))
+
+
+#: The models ``build_fmus()`` builds (the CCC benchmark and the adaptive cruise control
+#: plant today), found in ``fmus/``.
+BUILTIN_MODELS = _builtin_models()
 
 
 def defining_files(model: str = MODEL_IDENTIFIER) -> tuple[str, ...]:

@@ -26,12 +26,19 @@ from lbsc_fmi.verification.results.outcomes import (
     CampaignReport,
     RequirementResult,
     ScenarioOutcome,
+    ScenarioStatus,
+    ScenarioVerdict,
     TracedCase,
 )
 
 __all__ = ["MarginRow", "ScenarioRow", "TracedView", "campaign_context", "relative_href"]
 
-_STATUS_ORDER = {"failed": 0, "error": 1, "outside_envelope": 2, "passed": 3}
+_STATUS_ORDER = {
+    ScenarioStatus.FAILED: 0,
+    ScenarioStatus.ERROR: 1,
+    ScenarioStatus.OUTSIDE_ENVELOPE: 2,
+    ScenarioStatus.PASSED: 3,
+}
 
 
 @dataclass(frozen=True)
@@ -61,7 +68,7 @@ class TracedView:
 class ScenarioRow:
     index: int | None
     name: str
-    status: str
+    status: ScenarioStatus
     margins: list[float | None]  # one per requirement, in the requirements' order
     failed: list[bool]
     envelope_violations: tuple[str, ...]
@@ -157,7 +164,7 @@ def _scenario_row(outcome: ScenarioOutcome, ids: list[str]) -> ScenarioRow:
         name=outcome.name,
         status=outcome.status,
         margins=[outcome.margins.get(rid) for rid in ids],
-        failed=[outcome.verdicts.get(rid) == "fail" for rid in ids],
+        failed=[outcome.verdicts.get(rid) == ScenarioVerdict.FAIL for rid in ids],
         envelope_violations=outcome.envelope_violations,
         error_head=head,
         error=error if error and error.strip() != head else None,

@@ -12,7 +12,7 @@ from lbsc_fmi._files import atomic_write_text
 from lbsc_fmi.report.campaign import _trace_figures
 from lbsc_fmi.report.layout import ReportLayout
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
-from lbsc_fmi.verification.results.outcomes import TracedCase
+from lbsc_fmi.verification.results.outcomes import ScenarioVerdict, TracedCase
 
 __all__ = ["CaseMargin", "case_context", "render_case", "write_case"]
 
@@ -59,7 +59,7 @@ def case_context(
         for r in catalogue.requirement
         if r.id in o.margins or r.id in o.verdicts
     ]
-    reproduced = all(o.verdicts.get(rid) == "fail" for rid in failing)
+    reproduced = all(o.verdicts.get(rid) == ScenarioVerdict.FAIL for rid in failing)
     return {
         "case": case,
         "outcome": o,

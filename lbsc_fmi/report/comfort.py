@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from lbsc_fmi.errors import LbscError
+from lbsc_fmi.master.summary import RunSummary
 from lbsc_fmi.verification.requirements.comfort import PhaseComfort, phase_comfort
 
 __all__ = ["ComfortRow", "ComfortSpec", "comfort_rows", "comfort_spec", "comfort_summary"]
@@ -60,8 +61,8 @@ def comfort_spec(problem: str) -> ComfortSpec | None:
     jerk, accel, jumps = (by_monitor.get(k) for k in ("jerk", "acceleration", "input_jumps"))
     # the passenger's true acceleration: COMF-ACCEL's signal (COMF-JERK judges the commanded
     # acceleration, an input times a scale)
-    signal = accel.signal if accel is not None else None
-    name = jumps.input if jumps is not None else None
+    signal = accel.params.signal if accel is not None else None
+    name = jumps.params.input if jumps is not None else None
     inputs = {i.name: i.unit or "" for i in binding.inputs}
     if name is None and len(inputs) == 1:
         name = next(iter(inputs))
@@ -71,19 +72,14 @@ def comfort_spec(problem: str) -> ComfortSpec | None:
         input=name,
         input_unit=inputs[name],
         signal=signal,
-        jump_max=jumps.jump_max if jumps is not None else None,
-        jerk_window=jerk.window if jerk is not None and jerk.window else 1.0,
-        accel_window=accel.window if accel is not None and accel.window else 2.0,
+        jump_max=jumps.params.jump_max if jumps is not None else None,
+        jerk_window=jerk.params.window if jerk is not None and jerk.params.window else 1.0,
+        accel_window=accel.params.window if accel is not None and accel.params.window else 2.0,
     )
 
 
-def _phases(summary: Mapping[str, Any]) -> list[tuple[str, float, float]]:
-    out = []
-    for p in summary.get("phases") or []:
-        try:
-            out.append((str(p.get("name", "")), float(p["t_start"]), float(p["t_end"])))
-        except (KeyError, TypeError, ValueError):
-            continue
+def _phases(summary: RunSummary) -> list[tuple[str, float, float]]:
+    out = [(p.name, float(p.t_start), float(p.t_end)) for p in summary.phases]
     return [*out, (WHOLE, -np.inf, np.inf)]
 
 

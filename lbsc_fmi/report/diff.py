@@ -16,6 +16,7 @@ from typing import Any
 
 from lbsc_fmi._files import atomic_write_text
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.verification.results.outcomes import Verdict
 
 __all__ = [
     "CampaignDiff",
@@ -46,7 +47,12 @@ _IGNORED = ("date_utc",)
 # what a campaign from before the provenance recorded it ran under
 _ABSENT = {"coupling": "gauss-seidel", "engine": "native"}
 # worse/better between verdicts; N/A (nothing to judge) is only "changed"
-_RANK = {"PASS": 0, "NO COUNTEREXAMPLE": 1, "INCONCLUSIVE": 1, "FAIL": 2}
+_RANK: dict[str, int] = {
+    Verdict.PASS: 0,
+    Verdict.NO_COUNTEREXAMPLE: 1,
+    Verdict.INCONCLUSIVE: 1,
+    Verdict.FAIL: 2,
+}
 
 
 @dataclass(frozen=True)

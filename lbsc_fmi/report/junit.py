@@ -11,7 +11,13 @@ import xml.etree.ElementTree as ET
 
 from lbsc_fmi.report._text import clean_text
 from lbsc_fmi.report.ticks import format_number
-from lbsc_fmi.verification.results.outcomes import CampaignReport, Gate, RequirementResult
+from lbsc_fmi.verification.results.outcomes import (
+    CampaignReport,
+    Gate,
+    RequirementResult,
+    ScenarioVerdict,
+    Verdict,
+)
 
 __all__ = ["junit_xml"]
 
@@ -35,7 +41,7 @@ def _details(report: CampaignReport, req: RequirementResult) -> str:
         req.evidence,
         *([f"target rationale: {req.rationale}"] if req.rationale else []),
     ]
-    failing = [s for s in report.scenarios if s.verdicts.get(req.id) == "fail"]
+    failing = [s for s in report.scenarios if s.verdicts.get(req.id) == ScenarioVerdict.FAIL]
     if failing:
         lines += ["", "replay:"]
         lines += [
@@ -47,16 +53,16 @@ def _details(report: CampaignReport, req: RequirementResult) -> str:
     return clean_text("\n".join(lines))
 
 
-_OPEN = ("INCONCLUSIVE", "NO COUNTEREXAMPLE")
+_OPEN = (Verdict.INCONCLUSIVE, Verdict.NO_COUNTEREXAMPLE)
 
 
 def _kind(req: RequirementResult, gate: Gate) -> str:
     """The JUnit kind of one requirement's test case: failure, skipped or passed."""
-    if req.verdict == "FAIL" or (req.verdict in _OPEN and not gate.accept_inconclusive):
+    if req.verdict == Verdict.FAIL or (req.verdict in _OPEN and not gate.accept_inconclusive):
         return "failure"
     if gate.fail_on_violation and req.violations:
         return "failure"
-    if req.verdict == "N/A" or req.verdict in _OPEN:
+    if req.verdict == Verdict.NA or req.verdict in _OPEN:
         return "skipped"
     return "passed"
 
@@ -93,7 +99,7 @@ def junit_xml(report: CampaignReport) -> str:
         )
         if kind == "failure":
             why = req.evidence
-            if req.verdict != "FAIL" and req.violations and report.gate.fail_on_violation:
+            if req.verdict != Verdict.FAIL and req.violations and report.gate.fail_on_violation:
                 why = f"{req.violations} in-envelope violation(s) (--fail-on-violation). {why}"
             failure = ET.SubElement(
                 case, "failure", {"message": clean_text(why), "type": req.verdict}

@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from lbsc_fmi.scenario.base import ScenarioBase
+
 if TYPE_CHECKING:
     from lbsc_fmi.binding.model import ProblemBinding, Trace
     from lbsc_fmi.verification.results.outcomes import CampaignReport, TracedCase
@@ -53,7 +55,7 @@ class ReportLayout:
         return (*self.safety, self.tracked, *self.inputs, self.clf)
 
 
-def _spec(binding: ProblemBinding, trace: Trace, scenario: Any, what: str) -> PlotSpec:
+def _spec(binding: ProblemBinding, trace: Trace, scenario: ScenarioBase, what: str) -> PlotSpec:
     lines = dict(trace.lines(scenario))
     title = f"{trace.label} {what}".strip() if lines else trace.label
     name = trace.column
@@ -70,7 +72,7 @@ def _input_trace(name: str, description: str, unit: str | None, bounds: dict[str
     return Trace(name, description or f"input {name}", unit or "", lambda scenario: bounds)
 
 
-def report_layout(binding: ProblemBinding, scenario: Any) -> ReportLayout:
+def report_layout(binding: ProblemBinding, scenario: ScenarioBase) -> ReportLayout:
 
     problem = binding.control_problem(scenario)
     lines = binding.trace_lines(scenario)

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from lbsc_fmi.binding.analysis import AnalysisSection
+from lbsc_fmi.master.summary import PhaseSummary, Range, RunSummary
 from lbsc_fmi.report._json import jsonable
 from lbsc_fmi.report.analysis import analysis_views
 from lbsc_fmi.report.claims import ClaimRow, claim_rows, claims_summary
@@ -22,12 +23,11 @@ from lbsc_fmi.report.figures import (
     bound_lines,
     gp_channels,
     gp_figure,
-    phase_spans,
     signal_figure,
 )
 from lbsc_fmi.report.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report.safety import panel_figure, safety_figures
-from lbsc_fmi.report.svg import BarSeries, bar_chart
+from lbsc_fmi.report.svg import BarSeries, Span, bar_chart
 
 __all__ = [
     "ClaimRow",
@@ -50,7 +50,7 @@ class PaperRun:
 
     controller: str
     columns: dict[str, list[float]]
-    summary: dict[str, Any]
+    summary: RunSummary
 
 
 @dataclass(frozen=True)
@@ -85,8 +85,8 @@ def _int(value: Any) -> int | None:
     return int(value) if isinstance(value, int | float) and math.isfinite(value) else None
 
 
-def _ms(times: Any, key: str) -> float | None:
-    value = _num(times.get(key)) if isinstance(times, Mapping) else None
+def _ms(value: float | None) -> float | None:
+    value = _num(value)
     return value / 1000.0 if value is not None else None
 
 
@@ -108,26 +108,31 @@ def _gp_run(runs: Mapping[str, PaperRun], wanted: str | None) -> PaperRun | None
 
 
 def _ranges(
-    record: Mapping[str, Any], columns: Sequence[str]
+    ranges: Mapping[str, Range], columns: Sequence[str]
 ) -> list[tuple[float | None, float | None]]:
-    return [(_num(record.get(f"min_{c}")), _num(record.get(f"max_{c}"))) for c in columns]
+    found = [ranges.get(c) for c in columns]
+    return [(_num(r.min), _num(r.max)) if r else (None, None) for r in found]
+
+
+def _spans(phases: Sequence[PhaseSummary]) -> list[Span]:
+    return [Span(float(p.t_start), float(p.t_end), p.name) for p in phases]
 
 
 def _phase_rows(runs: Mapping[str, PaperRun], safety: Sequence[str]) -> list[PhaseRow]:
     """Per controller its phases, then a whole-episode row."""
     rows = []
     for name, run in runs.items():
-        phases = run.summary.get("phases") or []
+        phases = run.summary.phases
         for p in phases:
             rows.append(
                 PhaseRow(
                     controller=name,
-                    phase=str(p.get("name", "")),
-                    t_start=_num(p.get("t_start")),
-                    t_end=_num(p.get("t_end")),
-                    mae=_num(p.get("mae")),
-                    ranges=_ranges(p, safety),
-                    violation_steps=_int(p.get("safety_violation_steps")),
+                    phase=p.name,
+                    t_start=_num(p.t_start),
+                    t_end=_num(p.t_end),
+                    mae=_num(p.mae),
+                    ranges=_ranges(p.ranges, safety),
+                    violation_steps=_int(p.safety_violation_steps),
                 )
             )
         s = run.summary
@@ -135,11 +140,11 @@ def _phase_rows(runs: Mapping[str, PaperRun], safety: Sequence[str]) -> list[Pha
             PhaseRow(
                 controller=name,
                 phase="whole episode",
-                t_start=_num(phases[0].get("t_start")) if phases else None,
-                t_end=_num(phases[-1].get("t_end")) if phases else None,
-                mae=_num(s.get("mae")),
-                ranges=_ranges(s, safety),
-                violation_steps=_int(s.get("safety_violation_steps")),
+                t_start=_num(phases[0].t_start) if phases else None,
+                t_end=_num(phases[-1].t_end) if phases else None,
+                mae=_num(s.mae),
+                ranges=_ranges(s.ranges, safety),
+                violation_steps=_int(s.safety_violation_steps),
             )
         )
     return rows
@@ -149,16 +154,16 @@ def _run_rows(runs: Mapping[str, PaperRun]) -> list[RunRow]:
     rows = []
     for name, run in runs.items():
         s = run.summary
-        coverage = s.get("gp_coverage") or {}
+        step, qp = s.step_time_us, s.qp_time_us
         rows.append(
             RunRow(
                 controller=name,
-                status=str(s.get("status", "")),
-                step_median_ms=_ms(s.get("step_time_us"), "median"),
-                step_p99_ms=_ms(s.get("step_time_us"), "p99"),
-                qp_median_ms=_ms(s.get("qp_time_us"), "median"),
-                qp_p99_ms=_ms(s.get("qp_time_us"), "p99"),
-                coverage={str(k): _num(v) for k, v in coverage.items()},
+                status=str(s.status),
+                step_median_ms=_ms(step.median),
+                step_p99_ms=_ms(step.p99),
+                qp_median_ms=_ms(qp.median),
+                qp_p99_ms=_ms(qp.p99),
+                coverage={str(k): _num(v) for k, v in s.gp_coverage.items()},
             )
         )
     return rows
@@ -172,16 +177,14 @@ def _mae_chart(
     title = layout.mae_figure or f"MAE of {tracked.column} against {reference} per phase"
     phases: list[str] = []
     for run in runs.values():
-        for p in run.summary.get("phases") or []:
-            if str(p.get("name", "")) not in phases:
-                phases.append(str(p.get("name", "")))
+        for p in run.summary.phases:
+            if p.name not in phases:
+                phases.append(p.name)
     if not phases:
         return Figure(title, note="No run summary has phases; no MAE to chart.")
     bars = []
     for name, run in runs.items():
-        by_phase = {
-            str(p.get("name", "")): _num(p.get("mae")) for p in run.summary.get("phases") or []
-        }
+        by_phase = {p.name: _num(p.mae) for p in run.summary.phases}
         bars.append(BarSeries(name, [by_phase.get(ph) for ph in phases], styles[name]))
     svg = bar_chart(phases, bars, title=title, y_label=f"MAE {mae_label(layout)}")
     return Figure(title, svg=svg, caption="Mean absolute tracking error (paper eq. 24), per phase.")
@@ -217,7 +220,7 @@ def paper_context(
     under "Linear analysis (python-control)")."""
     styles = {name: i for i, name in enumerate(runs)}
     first = next(iter(runs.values()), None)
-    spans = phase_spans(first.summary.get("phases") or []) if first else []
+    spans = _spans(first.summary.phases) if first else []
     columns = {name: run.columns for name, run in runs.items()}
     road = {"": first.columns} if first else {}  # one unlabelled series: no legend
     notes: list[str] = []
@@ -318,7 +321,7 @@ def paper_summary(
         {
             "title": layout.title,
             "problem": layout.problem,
-            "controllers": {name: run.summary for name, run in runs.items()},
+            "controllers": {name: run.summary.to_dict() for name, run in runs.items()},
             "claims": list(claims),
             "bounds": layout.bounds,
             "provenance": provenance,

@@ -11,6 +11,8 @@ from lbsc_fmi.verification.results.outcomes import (
     CampaignReport,
     RequirementResult,
     ScenarioOutcome,
+    ScenarioStatus,
+    ScenarioVerdict,
     Verdict,
 )
 
@@ -41,14 +43,14 @@ def overall_verdict(requirements: Sequence[RequirementResult]) -> Verdict:
 
     A campaign with no applicable requirement verified nothing: INCONCLUSIVE, not PASS.
     """
-    verdicts = [r.verdict for r in requirements if r.verdict != "N/A"]
-    if "FAIL" in verdicts:
-        return "FAIL"
-    if "INCONCLUSIVE" in verdicts or not verdicts:
-        return "INCONCLUSIVE"
-    if "NO COUNTEREXAMPLE" in verdicts:
-        return "NO COUNTEREXAMPLE"
-    return "PASS"
+    verdicts = [r.verdict for r in requirements if r.verdict != Verdict.NA]
+    if Verdict.FAIL in verdicts:
+        return Verdict.FAIL
+    if Verdict.INCONCLUSIVE in verdicts or not verdicts:
+        return Verdict.INCONCLUSIVE
+    if Verdict.NO_COUNTEREXAMPLE in verdicts:
+        return Verdict.NO_COUNTEREXAMPLE
+    return Verdict.PASS
 
 
 def exit_code(report: CampaignReport) -> int:
@@ -57,28 +59,28 @@ def exit_code(report: CampaignReport) -> int:
     every applicable requirement PASSed; 3 otherwise (INCONCLUSIVE, NO COUNTEREXAMPLE), 0 when
     ``accept_inconclusive``."""
     verdict = overall_verdict(report.requirements)
-    if verdict == "FAIL" or (report.gate.fail_on_violation and report.in_envelope_violations):
+    if verdict == Verdict.FAIL or (report.gate.fail_on_violation and report.in_envelope_violations):
         return 1
-    if verdict == "PASS" or report.gate.accept_inconclusive:
+    if verdict == Verdict.PASS or report.gate.accept_inconclusive:
         return 0
     return 3
 
 
 def verdict_line(report: CampaignReport) -> str:
     """One sentence on what the overall verdict rests on (the verdict itself is shown apart)."""
-    verdicts: list[str] = [r.verdict for r in report.requirements]
+    verdicts = [r.verdict for r in report.requirements]
     c = report.counts()
-    parts = [f"{verdicts.count('FAIL')} of {len(verdicts)} requirements failed"]
+    parts = [f"{verdicts.count(Verdict.FAIL)} of {len(verdicts)} requirements failed"]
     labels = {
-        "INCONCLUSIVE": "inconclusive",
-        "NO COUNTEREXAMPLE": "without counterexample",
-        "PASS": "passed",
-        "N/A": "not applicable (N/A)",
+        Verdict.INCONCLUSIVE: "inconclusive",
+        Verdict.NO_COUNTEREXAMPLE: "without counterexample",
+        Verdict.PASS: "passed",
+        Verdict.NA: "not applicable (N/A)",
     }
     parts += [
         f"{verdicts.count(v)} {label}"
         for v, label in labels.items()
-        if v in verdicts or v in ("INCONCLUSIVE", "PASS")
+        if v in verdicts or v in (Verdict.INCONCLUSIVE, Verdict.PASS)
     ]
     violated = report.in_envelope_violations
     lead = ""
@@ -100,7 +102,7 @@ def violations_text(report: CampaignReport) -> str:
         r = verdicts[rid]
         within = (
             f", within its target {r.target:g}"
-            if r.verdict != "FAIL" and not r.zero_tolerance
+            if r.verdict != Verdict.FAIL and not r.zero_tolerance
             else ""
         )
         parts.append(f"{rid} {k} of {n} ({r.verdict}{within})")
@@ -109,7 +111,7 @@ def violations_text(report: CampaignReport) -> str:
 
 def counterexamples(report: CampaignReport) -> list[ScenarioOutcome]:
     """Every scenario that violated a requirement inside its envelope (status "failed")."""
-    return [s for s in report.scenarios if s.status == "failed"]
+    return [s for s in report.scenarios if s.status == ScenarioStatus.FAILED]
 
 
 def campaign_summary(report: CampaignReport) -> dict[str, Any]:
@@ -149,7 +151,9 @@ def campaign_summary(report: CampaignReport) -> dict[str, Any]:
                     "replay_command": s.replay_command,
                     "replay_file": s.replay_file,
                     "margins": s.margins,
-                    "failed_requirements": [k for k, v in s.verdicts.items() if v == "fail"],
+                    "failed_requirements": [
+                        k for k, v in s.verdicts.items() if v == ScenarioVerdict.FAIL
+                    ],
                     "traced": traced.get(s.key),
                 }
                 for s in counterexamples(report)

@@ -18,6 +18,7 @@ import numpy as np
 from hypothesis import reject
 from hypothesis import strategies as st
 
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.sensors import Fault, Sensors
 
 __all__ = [
@@ -151,7 +152,7 @@ def scenarios(
     return build()
 
 
-def _coupled(scenario: Any, base: Any) -> Any:
+def _coupled(scenario: ScenarioBase, base: ScenarioBase) -> ScenarioBase:
     """A drawn scenario runs under the base's coupling, whatever the generator copied."""
     return (
         scenario if scenario.coupling == base.coupling else scenario.replace(coupling=base.coupling)

@@ -23,6 +23,7 @@
 
 #include "detmath.h"
 #include "gp_refit.h"
+#include "window_codes.h"
 
 /* Kernel values below this are flushed to 0 (kernel._TINY: keeps products out of the slow
  * subnormal range). */
@@ -209,7 +210,17 @@ static int finite_sum(const double *x, int d) {
 
 /* ------------------------------------------------------------------ per-step operations */
 
-enum { ACCEPTED = 0, REJECTED = 1, REFIT_DUE = 2 };
+/* update_core's results and observe_core's flags: window_codes.h, which codes.py reads too */
+enum {
+#define X(name, value, description) name = value,
+    LBSC_GP_UPDATES(X)
+#undef X
+};
+enum {
+#define X(name, value, description) REFIT_##name = value,
+    LBSC_GP_REFIT_FLAGS(X)
+#undef X
+};
 
 /* The observation in s->xs with target y: write it into the window, then factorize unless
  * the refit schedule is due (the caller refits, which factorizes). */
@@ -277,17 +288,16 @@ static int update_predict_core(Window *s, double yv, double *mean, double *std) 
 }
 
 /* ChannelLearners' per-channel step: update_predict, sigma = sqrt(latent^2 + noise), and
- * whether a refit is wanted (bit 1: first full window, bit 2: surprise, bit 4: the refit
- * schedule is due and nothing was predicted). -1: error set. */
+ * whether a refit is wanted (the REFIT_ flags; 0: none). -1: error set. */
 static int observe_core(Window *s, double yv, double band, int surprise, double *mu,
                         double *sigma) {
     double latent;
     int r = update_predict_core(s, yv, mu, &latent);
     if (r < 0) return -1;
-    if (r == REFIT_DUE) return 4;
+    if (r == REFIT_DUE) return REFIT_SCHEDULE_DUE;
     *sigma = sqrt(latent * latent + s->noise);
-    int flags = s->n_seen == s->w;
-    if (surprise && fabs(yv - *mu) > band * *sigma && s->n_obs >= 3) flags |= 2;
+    int flags = s->n_seen == s->w ? REFIT_FIRST_FULL : 0;
+    if (surprise && fabs(yv - *mu) > band * *sigma && s->n_obs >= 3) flags |= REFIT_SURPRISE;
     return flags;
 }
 
@@ -613,7 +623,7 @@ static PyMethodDef Window_methods[] = {
      "set_hyperparameters(s2, length_scales, noise): recompute the Gram matrix, refactorize"},
     {"factorize", (PyCFunction)Window_factorize, METH_NOARGS, "refactorize the window"},
     {"update", (PyCFunction)(void (*)(void))Window_update, METH_FASTCALL,
-     "update(x, y) -> 0 accepted, 1 rejected (non-finite), 2 refit due (not factorized)"},
+     "update(x, y) -> ACCEPTED, REJECTED (non-finite) or REFIT_DUE (not factorized)"},
     {"update_predict", (PyCFunction)(void (*)(void))Window_update_predict, METH_FASTCALL,
      "update_predict(x, y) -> (mean, latent std), or None if the refit schedule is due"},
     {"predict", (PyCFunction)Window_predict, METH_O, "predict(x) -> (mean, latent std)"},
@@ -718,5 +728,17 @@ PyMODINIT_FUNC PyInit__cwindow(void) {
         Py_DECREF(m);
         return NULL;
     }
+    /* the codes as compiled, for the test that they are the header's */
+#define X(name, value, description) \
+    if (PyModule_AddIntConstant(m, "UPDATE_" #name, name) < 0) { Py_DECREF(m); return NULL; }
+    LBSC_GP_UPDATES(X)
+#undef X
+#define X(name, value, description)                                      \
+    if (PyModule_AddIntConstant(m, "REFIT_" #name, REFIT_##name) < 0) { \
+        Py_DECREF(m);                                                   \
+        return NULL;                                                    \
+    }
+    LBSC_GP_REFIT_FLAGS(X)
+#undef X
     return m;
 }

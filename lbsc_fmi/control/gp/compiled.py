@@ -20,13 +20,12 @@ import numpy as np
 import numpy.typing as npt
 
 from lbsc_fmi.control.gp._cwindow import Window
+from lbsc_fmi.control.gp.codes import UpdateResult
 from lbsc_fmi.control.gp.kernel import FloatArray
 from lbsc_fmi.control.gp.params import WindowParams
 from lbsc_fmi.errors import ConfigError
 
 __all__ = ["CompiledWindowGP"]
-
-_REFIT_DUE = 2  # Window.update's code for "accepted, the refit schedule is due"
 
 
 class CompiledWindowGP(WindowParams):
@@ -121,7 +120,7 @@ class CompiledWindowGP(WindowParams):
         non-finite ``x`` or ``y`` is skipped and counted in ``n_rejected_``."""
         if not self._ready:
             self.reset()
-        if self.core_.update(x, y) == _REFIT_DUE:
+        if self.core_.update(x, y) == UpdateResult.REFIT_DUE:
             self.refit()
         return self
 

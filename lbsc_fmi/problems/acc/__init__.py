@@ -10,8 +10,6 @@ speed by FMU variable name, the controller's beliefs as settings).
 
 from __future__ import annotations
 
-from typing import Any
-
 from lbsc_fmi._resources import verification_dir
 from lbsc_fmi.binding.model import (
     BuiltinFmu,
@@ -68,7 +66,7 @@ def _start_values(scenario: GenericScenario) -> dict[str, float]:
     return values
 
 
-def _problems(scenario: Any) -> list[str]:
+def _problems(scenario: GenericScenario) -> list[str]:
     out = []
     if "v_lead" in scenario.exogenous:
         time = communication_times(scenario.n_steps, scenario.control_period)
@@ -84,7 +82,7 @@ def _problems(scenario: Any) -> list[str]:
     return out
 
 
-def binding() -> ProblemBinding:
+def binding() -> ProblemBinding[GenericScenario]:
     root = verification_dir() / "acc"
     return ProblemBinding(
         name="acc",

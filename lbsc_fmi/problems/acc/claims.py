@@ -6,10 +6,12 @@ from __future__ import annotations
 
 from typing import Any
 
+from lbsc_fmi.master.summary import RunSummary
+
 __all__ = ["acc_claims"]
 
 
-def acc_claims(summaries: dict[str, dict[str, Any]], runs: dict[str, Any]) -> list[dict[str, Any]]:
+def acc_claims(summaries: dict[str, RunSummary], runs: dict[str, Any]) -> list[dict[str, Any]]:
     claims: list[dict[str, Any]] = []
 
     def add(claim: str, reproduced: bool | None, evidence: str, reason: str = "") -> None:
@@ -27,20 +29,20 @@ def acc_claims(summaries: dict[str, dict[str, Any]], runs: dict[str, Any]) -> li
     if lbsc:
         add(
             "LBSC keeps h >= 0 at every step under the stated model mismatch",
-            lbsc["status"] == "completed" and lbsc["safety_violation_steps"] == 0,
-            f"violation steps {lbsc['safety_violation_steps']}; h on the true state in "
-            f"[{lbsc['min_true_h']:.4g}, {lbsc['max_true_h']:.4g}] m",
-            f"run status {lbsc['status']}; {lbsc['safety_violation_steps']} of "
-            f"{lbsc['steps']} steps with h < 0 on the true state",
+            lbsc.completed and lbsc.safety_violation_steps == 0,
+            f"violation steps {lbsc.safety_violation_steps}; h on the true state in "
+            f"[{lbsc.ranges['true_h'].min:.4g}, {lbsc.ranges['true_h'].max:.4g}] m",
+            f"run status {lbsc.status}; {lbsc.safety_violation_steps} of "
+            f"{lbsc.steps} steps with h < 0 on the true state",
         )
     if nominal:
         add(
             "CBF-CLF-QP on the nominal model leaves the safe set under the same mismatch",
-            nominal["safety_violation_steps"] > 0,
-            f"violation steps {nominal['safety_violation_steps']} of {nominal['steps']}",
+            nominal.safety_violation_steps > 0,
+            f"violation steps {nominal.safety_violation_steps} of {nominal.steps}",
             f"no step with h < 0: the stated mismatch is not enough for the nominal QP to leave "
             f"the safe set on this scenario (h on the true state >= "
-            f"{nominal['min_true_h']:.4g} m)",
+            f"{nominal.ranges['true_h'].min:.4g} m)",
         )
     if lbsc and "lbsc" in runs:
         trajectory, scenario = runs["lbsc"].trajectory, runs["lbsc"].scenario
@@ -53,7 +55,7 @@ def acc_claims(summaries: dict[str, dict[str, Any]], runs: dict[str, Any]) -> li
             f"the final distance is {z_end - gap:+.2f} m from T_h v0 (allowed: 1 m); the "
             "barrier may not be active at the end of the episode",
         )
-        coverage = lbsc["gp_coverage"].get("ego")
+        coverage = lbsc.gp_coverage.get("ego")
         add(
             "The true model error lies inside LBSC's GP band mu +- 3 sigma on >= 95 % of steps",
             coverage is not None and coverage >= 0.95,

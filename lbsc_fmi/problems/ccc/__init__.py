@@ -61,7 +61,7 @@ def _headway_bounds(scenario: CccScenario) -> dict[str, float]:
     return {"min": scenario.safety.headway_min, "max": scenario.safety.headway_max}
 
 
-def binding() -> ProblemBinding:
+def binding() -> ProblemBinding[CccScenario]:
     root = verification_dir() / "ccc"
     parameters = tuple(Variable(f.name) for f in dataclasses.fields(PlantParameters))
     return ProblemBinding(

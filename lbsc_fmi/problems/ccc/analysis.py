@@ -17,6 +17,7 @@ from lbsc_fmi.binding.analysis import AnalysisSection
 from lbsc_fmi.problems.ccc.scenario import CccScenario
 
 if TYPE_CHECKING:
+    from lbsc_fmi.binding.model import ProblemBinding
     from lbsc_fmi.problems.ccc.equilibrium import HeldSpeed
     from lbsc_fmi.problems.ccc.string_stability import PointAnalysis
 
@@ -26,13 +27,13 @@ __all__ = ["eigenvalue_text", "linear_analysis"]
 PLOT_RANGE = (1e-3, 1e2)
 
 
-def linear_analysis(scenario: CccScenario) -> list[AnalysisSection]:
+def linear_analysis(binding: ProblemBinding, scenario: CccScenario) -> list[AnalysisSection]:
     """The sections for ``ProblemBinding.analysis``: FMI 2.0 model exchange, the FMU's
     directional derivatives, python-control."""
     from lbsc_fmi.problems.ccc.string_stability import analyse
 
     skipped: list[tuple[HeldSpeed, str]] = []
-    points = analyse(scenario, skipped=skipped)
+    points = analyse(scenario, binding=binding, skipped=skipped)
     sections = [_operating_points(points, skipped)]
     if points:
         sections += [_string_stability(points), _eigenvalues(points)]

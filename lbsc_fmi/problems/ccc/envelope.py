@@ -10,6 +10,7 @@ import numpy as np
 from lbsc_fmi.binding.model import CheckKind
 from lbsc_fmi.problems.ccc.inputs import ccc_inputs, lead_force
 from lbsc_fmi.problems.ccc.plant import PlantParameters
+from lbsc_fmi.problems.ccc.scenario import CccScenario
 from lbsc_fmi.schema import spec
 from lbsc_fmi.verification.requirements.envelope import EnvelopeContext
 
@@ -18,13 +19,19 @@ __all__ = ["CCC_CHECKS", "LeadForceFraction", "PlantRanges"]
 _TABLE_I = PlantParameters()
 
 
+def _ccc(ctx: EnvelopeContext) -> CccScenario:
+    if not isinstance(ctx.scenario, CccScenario):
+        raise TypeError(f"a CCC envelope check got a {type(ctx.scenario).__name__}")
+    return ctx.scenario
+
+
 @dataclass(frozen=True)
 class LeadForceFraction:
     limit: float = spec(gt=0.0, le=1.0)
 
 
 def _lead_force_fraction(a: LeadForceFraction, ctx: EnvelopeContext) -> str | None:
-    sc = ctx.scenario
+    sc = _ccc(ctx)
     exo = ccc_inputs(sc)
     start, end = lead_force(sc.plant, exo)
     force = np.maximum(np.abs(start), np.abs(end))
@@ -57,7 +64,7 @@ def _ratio_problem(
 
 
 def _plant_ranges(a: PlantRanges, ctx: EnvelopeContext) -> str | None:
-    sc = ctx.scenario
+    sc = _ccc(ctx)
     p = sc.plant
     found = [_ratio_problem("M", p.M, _TABLE_I.M, a.mass_ratio)]
     found += [

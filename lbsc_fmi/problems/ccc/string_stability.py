@@ -166,17 +166,13 @@ def analyse_point(
 def analyse(
     scenario: CccScenario,
     *,
-    binding: ProblemBinding | None = None,
+    binding: ProblemBinding,
     fmi_version: int = 2,
     skipped: list[tuple[HeldSpeed, str]] | None = None,
 ) -> tuple[PointAnalysis, ...]:
     """Every platoon speed of the scenario (:func:`held_speeds`), in order of speed; a speed
     that has no platoon point (off the OV ramp, or a holding force beyond the bounds) is left
     out, and appended with the reason to ``skipped`` when given."""
-    if binding is None:
-        from lbsc_fmi.problems.ccc import binding as ccc_binding
-
-        binding = ccc_binding()
     system: Any = nonlinear_system(binding, scenario, fmi_version)
     out = []
     try:

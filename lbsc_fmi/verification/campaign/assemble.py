@@ -12,7 +12,11 @@ from lbsc_fmi.verification.campaign.plan import CampaignPlan
 from lbsc_fmi.verification.campaign.tracing import traced_cases
 from lbsc_fmi.verification.results.comparison import controller_comparison
 from lbsc_fmi.verification.results.kept import prune_kept
-from lbsc_fmi.verification.results.outcomes import CampaignReport, ScenarioOutcome
+from lbsc_fmi.verification.results.outcomes import (
+    CampaignReport,
+    ScenarioOutcome,
+    ScenarioStatus,
+)
 from lbsc_fmi.verification.results.provenance import numerics_platform, provenance
 from lbsc_fmi.verification.results.replay import with_replay
 from lbsc_fmi.verification.results.store import ResultStore
@@ -30,7 +34,7 @@ def build_report(
     """The report on ``plan``'s controller from ``store``, with the search's
     ``counterexamples`` (none in statistical mode) and ``notes``."""
     outcomes = store.outcomes(plan.controller)
-    failing = [o for o in outcomes if o.status == "failed"]
+    failing = [o for o in outcomes if o.status == ScenarioStatus.FAILED]
     platform = numerics_platform()
     replayed = {
         o.key: with_replay(

@@ -22,8 +22,9 @@ from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.engines import run_in_engine
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, run_episode
-from lbsc_fmi.master.summary import summarize
+from lbsc_fmi.master.summary import range_items, summarize
 from lbsc_fmi.plant.fmu import FmuSlave
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.campaign.tasks import Evaluated, EvaluationTask, scenario_key
@@ -31,7 +32,11 @@ from lbsc_fmi.verification.requirements.catalogue import Catalogue, catalogue_fr
 from lbsc_fmi.verification.requirements.envelope import EnvelopeContext, check_kinds
 from lbsc_fmi.verification.requirements.monitors import margin
 from lbsc_fmi.verification.results.kept import trace_arrays
-from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
+from lbsc_fmi.verification.results.outcomes import (
+    ScenarioOutcome,
+    ScenarioStatus,
+    ScenarioVerdict,
+)
 
 __all__ = ["evaluate", "evaluate_task", "evaluate_task_traced", "scenario_key"]
 
@@ -56,7 +61,7 @@ class _Runner:
     binding: ProblemBinding
     settings: RunSettings
 
-    def run(self, scenario: Any, controller: str) -> RunResult:
+    def run(self, scenario: ScenarioBase, controller: str) -> RunResult:
         settings = self.settings
         if not settings.engine.exported:
             return run_episode(
@@ -69,13 +74,18 @@ class _Runner:
         return run_in_engine(scenario, controller, engine=settings.engine, problem=self.binding)
 
 
-_METRICS = ("phases", "mae", "safety_violation_steps", "gp_coverage", "step_time_us", "steps")
-
-
 def _metrics(result: RunResult, binding: ProblemBinding) -> dict[str, Any]:
-    summary = summarize(result, binding)
-    ranges = {k: v for k, v in summary.items() if k.startswith(("min_", "max_"))}
-    return {**{k: summary[k] for k in _METRICS}, **ranges}
+    """The outcome's figures of the run (plain data: they are stored as JSON)."""
+    s = summarize(result, binding)
+    return {
+        "phases": [p.to_dict() for p in s.phases],
+        "mae": s.mae,
+        "safety_violation_steps": s.safety_violation_steps,
+        "gp_coverage": dict(s.gp_coverage),
+        "step_time_us": s.step_time_us.to_dict(),
+        "steps": s.steps,
+        **range_items(s.ranges),
+    }
 
 
 def envelope_violations(catalogue: Catalogue, context: EnvelopeContext) -> dict[str, str]:
@@ -90,7 +100,7 @@ def envelope_violations(catalogue: Catalogue, context: EnvelopeContext) -> dict[
 
 
 def evaluate(
-    scenario: Any,
+    scenario: ScenarioBase,
     controller: str,
     catalogue: Catalogue,
     *,
@@ -115,7 +125,12 @@ def evaluate(
     runner = _Runner(binding, settings)
     start = time.perf_counter()
     key, data = known or (scenario_key(scenario, controller), scenario_to_dict(scenario))
-    base = {"key": key, "name": scenario.name, "controller": controller, "index": index}
+    base: dict[str, Any] = {
+        "key": key,
+        "name": scenario.name,
+        "controller": controller,
+        "index": index,
+    }
     envelope: tuple[str, ...] = ()
     try:
         slave = _slave(binding, fmi_version)
@@ -132,7 +147,7 @@ def evaluate(
         reason = f"{result.status} at step {result.failed_step}: {result.reason}"
         return _error(base, data, envelope, reason, start, _metrics(result, binding)), result
     margins: dict[str, float | None] = {}
-    verdicts: dict[str, str] = {}
+    verdicts: dict[str, ScenarioVerdict] = {}
     for req in catalogue.requirement:
         try:
             m = margin(req, result.trajectory, scenario, binding)
@@ -144,24 +159,25 @@ def evaluate(
             return _error(base, data, envelope, reason, start, _metrics(result, binding)), result
         margins[req.id] = m
         if any(a in outside for a in req.assumptions):
-            verdicts[req.id] = "outside"
+            verdicts[req.id] = ScenarioVerdict.OUTSIDE
         elif m is None:
-            verdicts[req.id] = "n/a"
+            verdicts[req.id] = ScenarioVerdict.NA
         else:
-            verdicts[req.id] = "fail" if m < 0 else "pass"
+            verdicts[req.id] = ScenarioVerdict.FAIL if m < 0 else ScenarioVerdict.PASS
     metrics = _metrics(result, binding)
     remeasured = _remeasure(scenario, controller, catalogue, runner, result, margins, verdicts)
     if remeasured:
         metrics["remeasured"] = remeasured
-    if "fail" in verdicts.values():
-        status = "failed"
-    elif "outside" in verdicts.values():
-        status = "outside_envelope"  # some requirement's assumptions fail: it is not judged here
+    if ScenarioVerdict.FAIL in verdicts.values():
+        status = ScenarioStatus.FAILED
+    elif ScenarioVerdict.OUTSIDE in verdicts.values():
+        # some requirement's assumptions fail: it is not judged here
+        status = ScenarioStatus.OUTSIDE_ENVELOPE
     else:
-        status = "passed"
+        status = ScenarioStatus.PASSED
     outcome = ScenarioOutcome(
         **base,
-        status=status,  # type: ignore[arg-type]
+        status=status,
         scenario=data,
         margins=margins,
         verdicts=verdicts,
@@ -173,13 +189,13 @@ def evaluate(
 
 
 def _remeasure(
-    scenario: Any,
+    scenario: ScenarioBase,
     controller: str,
     catalogue: Catalogue,
     runner: _Runner,
     result: RunResult,
     margins: dict[str, float | None],
-    verdicts: dict[str, str],
+    verdicts: dict[str, ScenarioVerdict],
 ) -> dict[str, Any] | None:
     """Re-run a scenario that failed a timing requirement (``remeasure`` times at most) and
     judge each step by the least CPU time measured for it: the runs do the same work (the
@@ -189,7 +205,7 @@ def _remeasure(
     timing = [
         r
         for r in catalogue.requirement
-        if r.monitor == "step_budget" and r.remeasure and verdicts.get(r.id) == "fail"
+        if r.monitor == "step_budget" and r.remeasure and verdicts.get(r.id) == ScenarioVerdict.FAIL
     ]
     if not timing:
         return None
@@ -215,8 +231,9 @@ def _remeasure(
         for r in timing:
             m = margin(r, result.trajectory, scenario, runner.binding)
             margins[r.id] = m
-            verdicts[r.id] = "fail" if m is not None and m < 0 else "pass"
-        if all(verdicts[r.id] == "pass" for r in timing):
+            failed = m is not None and m < 0
+            verdicts[r.id] = ScenarioVerdict.FAIL if failed else ScenarioVerdict.PASS
+        if all(verdicts[r.id] == ScenarioVerdict.PASS for r in timing):
             break
     return {"runs": runs, "first_margins": first, "note": note}
 
@@ -231,7 +248,7 @@ def _error(
 ) -> ScenarioOutcome:
     return ScenarioOutcome(
         **base,
-        status="error",
+        status=ScenarioStatus.ERROR,
         scenario=data,
         margins={},
         verdicts={},

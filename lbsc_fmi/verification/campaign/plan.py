@@ -23,6 +23,7 @@ from typing import Any
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.schema import dump
 from lbsc_fmi.settings import Engine, RunSettings
@@ -164,7 +165,7 @@ class CampaignPlan:
 
     def evaluation_task(
         self,
-        scenario: Any,
+        scenario: ScenarioBase,
         controller: str,
         index: int | None,
         data: dict[str, Any] | None = None,

@@ -25,6 +25,7 @@ from hypothesis.database import DirectoryBasedExampleDatabase
 from hypothesis.errors import HypothesisException
 
 from lbsc_fmi.binding.registry import load_problem
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.draw import scenarios
 from lbsc_fmi.schema import load
 from lbsc_fmi.verification.campaign.evaluate import evaluate
@@ -68,7 +69,7 @@ def search_task(task: SearchTask) -> SearchResult:
     episodes = 0
     exhausted = False
 
-    def run(scenario: Any) -> ScenarioOutcome:
+    def run(scenario: ScenarioBase) -> ScenarioOutcome:
         nonlocal episodes, exhausted
         scenario = scenario.replace(name=f"search-{scenario_key(scenario, controller)[:10]}")
         key = scenario_key(scenario, controller)
@@ -98,7 +99,7 @@ def search_task(task: SearchTask) -> SearchResult:
     )
     @seed(task.seed)
     @given(scenarios(binding.generator, space, base))
-    def no_violation(scenario: Any) -> None:
+    def no_violation(scenario: ScenarioBase) -> None:
         outcome = run(scenario)
         if outcome.status == "error":
             return  # recorded as an error; not a counterexample of a requirement

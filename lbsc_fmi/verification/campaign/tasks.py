@@ -16,9 +16,10 @@ import json
 from dataclasses import dataclass, field
 from typing import Any
 
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.files import scenario_to_dict
 from lbsc_fmi.settings import RunSettings
-from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome, ScenarioStatus
 
 __all__ = [
     "Evaluated",
@@ -31,7 +32,7 @@ __all__ = [
 ]
 
 
-def scenario_key(scenario: Any, controller: str) -> str:
+def scenario_key(scenario: ScenarioBase, controller: str) -> str:
     """Content hash of the scenario data and the controller: the identity of a result."""
     return data_key(scenario_to_dict(scenario), controller)
 
@@ -68,7 +69,7 @@ class EvaluationTask:
             key=self.key,
             name=str(self.scenario.get("name", "?")),
             controller=self.controller,
-            status="error",
+            status=ScenarioStatus.ERROR,
             scenario=self.scenario,
             margins={},
             verdicts={},

@@ -8,20 +8,26 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
 
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.master.cosim import RunResult
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.settings import RunSettings
 from lbsc_fmi.verification.campaign.evaluate import evaluate
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
+from lbsc_fmi.verification.requirements.monitors import MONITORS
 from lbsc_fmi.verification.results.kept import (
-    TRACED_MONITORS,
     read_kept,
     trace_arrays,
     trace_columns,
 )
-from lbsc_fmi.verification.results.outcomes import ScenarioOutcome, TracedCase
+from lbsc_fmi.verification.results.outcomes import (
+    JUDGED,
+    ScenarioOutcome,
+    ScenarioStatus,
+    ScenarioVerdict,
+    TracedCase,
+)
 
 __all__ = [
     "MAX_TRACED",
@@ -61,7 +67,7 @@ def trace(
 def traced_case(
     outcome: ScenarioOutcome,
     result: RunResult | None,
-    scenario: Any,
+    scenario: ScenarioBase,
     reason: str,
     binding: ProblemBinding,
 ) -> TracedCase:
@@ -75,7 +81,7 @@ def traced_case(
 def _case(
     outcome: ScenarioOutcome,
     columns: dict[str, list[float]],
-    scenario: Any,
+    scenario: ScenarioBase,
     reason: str,
     binding: ProblemBinding,
 ) -> TracedCase:
@@ -87,7 +93,7 @@ def worst(outcomes: Sequence[ScenarioOutcome], requirement_id: str) -> ScenarioO
     judged = [
         (m, o)
         for o in outcomes
-        if o.verdicts.get(requirement_id) in ("pass", "fail")
+        if o.verdicts.get(requirement_id) in JUDGED
         and (m := o.margins.get(requirement_id)) is not None
     ]
     return min(judged, key=lambda pair: pair[0])[1] if judged else None
@@ -96,7 +102,7 @@ def worst(outcomes: Sequence[ScenarioOutcome], requirement_id: str) -> ScenarioO
 def _first_failure(outcome: ScenarioOutcome, requirement_ids: Sequence[str]) -> tuple[int, float]:
     """(position in the catalogue of the first requirement the outcome fails, its margin)."""
     for i, rid in enumerate(requirement_ids):
-        if outcome.verdicts.get(rid) == "fail":
+        if outcome.verdicts.get(rid) == ScenarioVerdict.FAIL:
             m = outcome.margins.get(rid)
             return i, m if m is not None else 0.0
     return len(requirement_ids), 0.0
@@ -131,25 +137,26 @@ def traced_cases(
     seen: set[str] = set()
     ids = [r.id for r in catalogue.requirement]
     if not counterexamples:
-        failing = worst_first([o for o in outcomes if o.status == "failed"], ids)
+        failing = worst_first([o for o in outcomes if o.status == ScenarioStatus.FAILED], ids)
         if failing:
             o = failing[0]
-            rid = next(r for r in ids if o.verdicts.get(r) == "fail")
+            rid = next(r for r in ids if o.verdicts.get(r) == ScenarioVerdict.FAIL)
             reason = f"counterexample: smallest margin of {rid}"
             traced.append(draw(o, reason))
             seen.add(o.key)
     for o in worst_first(counterexamples, ids):
         if o.key not in seen and len(traced) < MAX_TRACED:
-            violated = ", ".join(rid for rid, v in o.verdicts.items() if v == "fail")
+            violated = ", ".join(rid for rid, v in o.verdicts.items() if v == ScenarioVerdict.FAIL)
             reason = f"counterexample (shrunk by hypothesis) of {violated}"
             traced.append(draw(o, reason))
             seen.add(o.key)
     for req in catalogue.requirement:
-        if req.monitor not in TRACED_MONITORS:
+        if not MONITORS[req.monitor].traced:
             continue
         case = worst(outcomes, req.id)
         if case is not None and case.key not in seen and len(traced) < MAX_TRACED:
-            kind = "counterexample" if case.verdicts.get(req.id) == "fail" else "worst case"
+            failed = case.verdicts.get(req.id) == ScenarioVerdict.FAIL
+            kind = "counterexample" if failed else "worst case"
             reason = f"{kind}: smallest margin of {req.id}"
             traced.append(draw(case, reason))
             seen.add(case.key)

@@ -13,27 +13,11 @@ from lbsc_fmi.binding.model import CheckKind, ProblemBinding
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.schema import dump, load, read_toml, spec
 from lbsc_fmi.verification.requirements.envelope import check_kinds
+from lbsc_fmi.verification.requirements.monitors import MONITORS, MonitorKind
 
 __all__ = ["Assumption", "Catalogue", "Requirement", "catalogue_from_dict", "load_catalogue"]
 
 SCHEMA = "lbsc-fmi/requirements/1"
-
-
-def _presence(
-    entry: Any,
-    kind: str,
-    needed: tuple[str, ...],
-    optional: tuple[str, ...],
-    allowed: tuple[str, ...] = (),
-) -> list[str]:
-    """``needed`` must be set; of ``optional`` only ``needed`` and ``allowed`` may be."""
-    out = [f"{name} is required for {kind}" for name in needed if getattr(entry, name) is None]
-    out += [
-        f"{name} does not apply to {kind}"
-        for name in optional
-        if name not in needed and name not in allowed and getattr(entry, name) is not None
-    ]
-    return out
 
 
 @dataclass(frozen=True)
@@ -81,6 +65,10 @@ def _load_assumption(data: Any, path: str, kinds: dict[str, CheckKind]) -> Assum
 
 @dataclass(frozen=True)
 class Requirement:
+    """A requirement: what any monitor's requirement states, and ``params``, the typed
+    parameters of its monitor (see :data:`~lbsc_fmi.verification.requirements.monitors.MONITORS`),
+    given in the file as the requirement's other keys."""
+
     id: str
     title: str
     statement: str
@@ -94,66 +82,82 @@ class Requirement:
     )
     assumptions: tuple[str, ...] = ()
     deterministic: bool = True
-    tolerance: float | None = spec(None, ge=0.0)
-    slack_tolerance: float | None = spec(None, ge=0.0)
-    active_tolerance: float | None = spec(None, ge=0.0)
-    budget: float | None = spec(None, gt=0.0)
     remeasure: int | None = spec(
         None, ge=0, le=10, doc="re-runs of a scenario that fails a timing requirement"
     )
-    delta: float | None = spec(None, gt=0.0, lt=1.0)
-    barrier: str | None = spec(None, doc="the barrier a barrier monitor judges, by name")
     zero_tolerance: bool = spec(
         False,
         doc="must hold in every run: any in-envelope violation FAILs it, whatever the "
         "interval; `target` is then the bound it is claimed at for PASS",
     )
     rationale: str | None = spec(None, doc="why the target is what it is (shown in the report)")
-    # comfort monitors (jerk, acceleration, input_jumps): signals by their record column
-    signal: str | None = spec(
-        None,
-        doc="the acceleration column judged: a true output, or a control input times `scale` "
-        "(the commanded acceleration)",
-    )
-    scale: float | None = spec(
-        None, gt=0.0, doc="multiplies `signal` (e.g. 1/mass: a wheel force as an acceleration)"
-    )
-    speed_signal: str | None = spec(None, doc="the speed column a speed-dependent bound reads")
-    input: str | None = spec(None, doc="the control input whose step changes are judged")
-    window: float | None = spec(None, gt=0.0, unit="s", doc="averaging window")
-    speed_high: float | None = spec(
-        None, ge=0.0, unit="m/s", doc="the `_high` bounds apply at or above"
-    )
-    speed_low: float | None = spec(
-        None, ge=0.0, unit="m/s", doc="the `_low` bounds apply at or below"
-    )
-    jerk_max_high: float | None = spec(None, gt=0.0, unit="m/s3")
-    jerk_max_low: float | None = spec(None, gt=0.0, unit="m/s3")
-    accel_max: float | None = spec(None, gt=0.0, unit="m/s2")
-    decel_max_high: float | None = spec(None, gt=0.0, unit="m/s2")
-    decel_max_low: float | None = spec(None, gt=0.0, unit="m/s2")
-    jump_max: float | None = spec(None, gt=0.0, doc="largest single-step input change, input unit")
+    params: Any = None
 
-    def problems(self) -> list[str]:
-        from lbsc_fmi.verification.requirements.monitors import MONITORS
+    def to_dict(self) -> dict[str, Any]:
+        """As the file states it: the monitor's parameters beside the common keys."""
+        common = dump(dataclasses.replace(self, params=None))
+        return {**common, **(dump(self.params) or {})}
 
-        if self.monitor not in MONITORS:
-            close = difflib.get_close_matches(self.monitor, MONITORS, n=1)
+
+_COMMON = tuple(f.name for f in dataclasses.fields(Requirement) if f.name != "params")
+
+
+def _keys(params: type) -> tuple[str, ...]:
+    return tuple(f.name for f in dataclasses.fields(params))
+
+
+def _required(params: type) -> tuple[str, ...]:
+    return tuple(
+        f.name
+        for f in dataclasses.fields(params)
+        if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    )
+
+
+def _refuse_unknown_keys(data: dict[str, Any], kind: MonitorKind, path: str) -> None:
+    """A key neither common nor any monitor's is unknown (one of another monitor's is
+    named as not applying, later)."""
+    anyone = {key for k in MONITORS.values() for key in _keys(k.params)}
+    known = (*_COMMON, *_keys(kind.params))
+    for key in data:
+        if key not in _COMMON and key not in anyone:
+            close = difflib.get_close_matches(str(key), known, n=1)
+            close = close or difflib.get_close_matches(str(key), sorted(anyone), n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            return [f"monitor {self.monitor!r} is not one of {', '.join(MONITORS)}{hint}"]
-        kind = MONITORS[self.monitor]
-        every = tuple(p for k in MONITORS.values() for p in (*k.params, *k.optional))
-        out = _presence(self, f"monitor {self.monitor!r}", kind.params, every, kind.optional)
-        if (
-            self.speed_low is not None
-            and self.speed_high is not None
-            and not self.speed_low < self.speed_high
-        ):
-            out.append(
-                f"speed_low ({self.speed_low:g} m/s) must be below speed_high "
-                f"({self.speed_high:g} m/s)"
+            raise ConfigError(
+                f"{path}.{key}: unknown key{hint}; known keys: {', '.join(sorted(known))}"
             )
-        return out
+
+
+def _load_requirement(data: Any, path: str) -> Requirement:
+    """A requirement: its common keys, then its monitor's (as ``params``)."""
+    if not isinstance(data, dict):
+        raise ConfigError(
+            f"{path}: expected a table of Requirement fields, got {type(data).__name__}"
+        )
+    name = data.get("monitor")
+    kind = MONITORS.get(name) if isinstance(name, str) else None
+    if kind is not None:  # else the monitor is named first: which keys it takes is unknown
+        _refuse_unknown_keys(data, kind, path)
+    head = load(Requirement, {k: v for k, v in data.items() if k in _COMMON}, path)
+    if kind is None:
+        close = difflib.get_close_matches(head.monitor, MONITORS, n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(
+            f"{path}: monitor {head.monitor!r} is not one of {', '.join(MONITORS)}{hint}"
+        )
+    # a key given as None (a dict, not TOML) is not given, as for the common keys
+    given = {k: v for k, v in data.items() if k not in _COMMON and v is not None}
+    own, what = _keys(kind.params), f"monitor {head.monitor!r}"
+    found = [f"{key} is required for {what}" for key in _required(kind.params) if key not in given]
+    if kind.timing and head.remeasure is None:
+        found.append(f"remeasure is required for {what}")
+    found += [f"{key} does not apply to {what}" for key in given if key not in own]
+    if not kind.timing and head.remeasure is not None:
+        found.append(f"remeasure does not apply to {what}")
+    if found:
+        raise ConfigError(f"{path}: " + "; ".join(found))
+    return dataclasses.replace(head, params=load(kind.params, given, path))
 
 
 @dataclass(frozen=True)
@@ -193,7 +197,7 @@ class Catalogue:
             "schema": SCHEMA,
             "confidence": self.confidence,
             "assumption": [a.to_dict() for a in self.assumption],
-            "requirement": dump(self.requirement),
+            "requirement": [r.to_dict() for r in self.requirement],
         }
 
 
@@ -209,14 +213,21 @@ def catalogue_from_dict(
     if not isinstance(raw, list):
         raise ConfigError(f"{source}: assumption: expected a list of tables")
     kinds = check_kinds(binding)
+    requirements = data.pop("requirement", [])
+    entries = {**data, "assumption": raw, "requirement": requirements}
     try:
         assumptions = tuple(
             _load_assumption(entry, f"assumption[{i}]", kinds) for i, entry in enumerate(raw)
         )
         catalogue = load(Catalogue, data)
+        if not isinstance(requirements, list):
+            raise ConfigError(f"requirement: expected a list, got {type(requirements).__name__}")
+        loaded = tuple(
+            _load_requirement(entry, f"requirement[{i}]") for i, entry in enumerate(requirements)
+        )
     except ConfigError as exc:
-        raise ConfigError(f"{source}: {_named(exc, {**data, 'assumption': raw})}") from None
-    catalogue = dataclasses.replace(catalogue, assumption=assumptions)
+        raise ConfigError(f"{source}: {_named(exc, entries)}") from None
+    catalogue = dataclasses.replace(catalogue, assumption=assumptions, requirement=loaded)
     found = catalogue.consistency_problems()
     if found:
         raise ConfigError(f"{source}: " + "; ".join(found))

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.binding.model import CheckKind, ProblemBinding
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.schema import spec
 
 __all__ = [
@@ -41,7 +42,7 @@ class EnvelopeContext:
     def __init__(
         self,
         binding: ProblemBinding,
-        scenario: Any,
+        scenario: ScenarioBase,
         initial_outputs: Callable[[], FloatArray] | None = None,
     ) -> None:
         self.binding = binding

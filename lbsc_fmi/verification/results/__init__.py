@@ -5,23 +5,29 @@
 from __future__ import annotations
 
 from lbsc_fmi.verification.results.outcomes import (
+    JUDGED,
     VERDICT_RULE,
     CampaignReport,
     ControllerComparison,
     Gate,
     RequirementResult,
     ScenarioOutcome,
+    ScenarioStatus,
+    ScenarioVerdict,
     TracedCase,
     Verdict,
 )
 
 __all__ = [
+    "JUDGED",
     "VERDICT_RULE",
     "CampaignReport",
     "ControllerComparison",
     "Gate",
     "RequirementResult",
     "ScenarioOutcome",
+    "ScenarioStatus",
+    "ScenarioVerdict",
     "TracedCase",
     "Verdict",
 ]

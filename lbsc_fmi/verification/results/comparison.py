@@ -7,11 +7,16 @@ import json
 from collections.abc import Mapping, Sequence
 
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
-from lbsc_fmi.verification.results.outcomes import ControllerComparison, ScenarioOutcome
+from lbsc_fmi.verification.requirements.monitors import MONITORS
+from lbsc_fmi.verification.results.outcomes import (
+    JUDGED,
+    ControllerComparison,
+    ScenarioOutcome,
+    ScenarioStatus,
+    ScenarioVerdict,
+)
 
-__all__ = ["SAFETY_MONITORS", "controller_comparison"]
-
-SAFETY_MONITORS = ("barrier",)
+__all__ = ["controller_comparison"]
 
 
 def controller_comparison(
@@ -19,7 +24,7 @@ def controller_comparison(
 ) -> tuple[ControllerComparison, ...]:
     """Each controller of ``runs`` (controller -> its outcomes) over the scenarios that every
     controller with outcomes ran; nothing when fewer than two controllers have any."""
-    safety = [r.id for r in catalogue.requirement if r.monitor in SAFETY_MONITORS]
+    safety = [r.id for r in catalogue.requirement if MONITORS[r.monitor].safety]
     by_controller: dict[str, dict[str, ScenarioOutcome]] = {}
     for controller, outcomes in runs.items():
         by_scenario = {json.dumps(o.scenario, sort_keys=True): o for o in outcomes}
@@ -34,14 +39,16 @@ def controller_comparison(
         judged = [
             o
             for o in outcomes
-            if o.status != "error" and all(o.verdicts.get(r) in ("pass", "fail") for r in safety)
+            if o.status != ScenarioStatus.ERROR and all(o.verdicts.get(r) in JUDGED for r in safety)
         ]
-        violating = [o for o in judged if any(o.verdicts[r] == "fail" for r in safety)]
+        violating = [
+            o for o in judged if any(o.verdicts[r] == ScenarioVerdict.FAIL for r in safety)
+        ]
         depths = [-min(m for r in safety if (m := o.margins.get(r)) is not None) for o in violating]
         maes = [
             o.metrics["mae"]
             for o in outcomes
-            if o.status != "error" and o.metrics.get("mae") is not None
+            if o.status != ScenarioStatus.ERROR and o.metrics.get("mae") is not None
         ]
         rows.append(
             ControllerComparison(
@@ -50,7 +57,7 @@ def controller_comparison(
                 failure_rate=len(violating) / len(judged) if judged else None,
                 mean_violation=sum(depths) / len(depths) if depths else (0.0 if judged else None),
                 mae=sum(maes) / len(maes) if maes else None,
-                errors=sum(o.status == "error" for o in outcomes),
+                errors=sum(o.status == ScenarioStatus.ERROR for o in outcomes),
             )
         )
     return tuple(rows)

@@ -22,15 +22,21 @@ from typing import Any
 import numpy as np
 
 from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.control.problem import ControlProblem
 from lbsc_fmi.master.cosim import RunResult
 from lbsc_fmi.master.truth import true_barrier_columns
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
-from lbsc_fmi.verification.results.comparison import SAFETY_MONITORS
-from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
+from lbsc_fmi.verification.requirements.monitors import MONITORS
+from lbsc_fmi.verification.results.outcomes import (
+    JUDGED,
+    ScenarioOutcome,
+    ScenarioStatus,
+    ScenarioVerdict,
+)
 
 __all__ = [
     "KEPT_DIR",
-    "TRACED_MONITORS",
     "Keeper",
     "kept_path",
     "prune_kept",
@@ -41,10 +47,9 @@ __all__ = [
 ]
 
 KEPT_DIR = "traces"  # beside results.sqlite, in the campaign's --out directory
-TRACED_MONITORS = (*SAFETY_MONITORS, "clf_decay")
 
 
-def trace_columns(binding: ProblemBinding, problem: Any) -> tuple[str, ...]:
+def trace_columns(binding: ProblemBinding, problem: ControlProblem) -> tuple[str, ...]:
     """The record columns a traced case keeps: what the report plots."""
     learned = (f"{k}_{ch}" for ch in problem.channel_names for k in ("mu", "sigma", "error"))
     return (
@@ -59,7 +64,9 @@ def trace_columns(binding: ProblemBinding, problem: Any) -> tuple[str, ...]:
     )
 
 
-def trace_arrays(result: RunResult, scenario: Any, binding: ProblemBinding) -> dict[str, Any]:
+def trace_arrays(
+    result: RunResult, scenario: ScenarioBase, binding: ProblemBinding
+) -> dict[str, Any]:
     """The columns of ``result`` a report draws (:func:`trace_columns`), as float64 arrays:
     the recorded ones, and the true barriers derived from the run."""
     problem = binding.control_problem(scenario)
@@ -126,7 +133,7 @@ def prune_kept(directory: Path, keep: Iterable[str]) -> None:
 def _failure_rank(outcome: ScenarioOutcome, ids: Sequence[str]) -> tuple[int, float] | None:
     """worst_first's key of a failing outcome (None: it fails nothing)."""
     for i, rid in enumerate(ids):
-        if outcome.verdicts.get(rid) == "fail":
+        if outcome.verdicts.get(rid) == ScenarioVerdict.FAIL:
             m = outcome.margins.get(rid)
             return i, m if m is not None else 0.0
     return None
@@ -149,20 +156,20 @@ class Keeper:
         self.directory = directory
         self._every_failure = every_failure
         self._ids = [r.id for r in catalogue.requirement]
-        self._traced = [r.id for r in catalogue.requirement if r.monitor in TRACED_MONITORS]
+        self._traced = [r.id for r in catalogue.requirement if MONITORS[r.monitor].traced]
         self._best: dict[str, tuple[Any, set[str]]] = {}
         self._roles: dict[str, set[str]] = {}  # key -> the roles it holds
         self.written = 0
 
     def _ranks(self, outcome: ScenarioOutcome) -> dict[str, Any]:
         ranks: dict[str, Any] = {}
-        if outcome.status == "failed" and (rank := _failure_rank(outcome, self._ids)):
+        if outcome.status == ScenarioStatus.FAILED and (rank := _failure_rank(outcome, self._ids)):
             ranks["failing"] = rank
             if self._every_failure:
                 ranks[f"failure:{outcome.key}"] = 0  # its own role: never beaten
         for rid in self._traced:
             m = outcome.margins.get(rid)
-            if outcome.verdicts.get(rid) in ("pass", "fail") and m is not None:
+            if outcome.verdicts.get(rid) in JUDGED and m is not None:
                 ranks[rid] = m
         return ranks
 

@@ -4,6 +4,7 @@ engine, the report writers (HTML, summary.json, JUnit XML) and the replay comman
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import TYPE_CHECKING, Any, Literal
 
 if TYPE_CHECKING:
@@ -11,17 +12,51 @@ if TYPE_CHECKING:
     from lbsc_fmi.scenario.base import ScenarioBase
 
 __all__ = [
+    "JUDGED",
     "VERDICT_RULE",
     "CampaignReport",
     "ControllerComparison",
     "Gate",
     "RequirementResult",
     "ScenarioOutcome",
+    "ScenarioStatus",
+    "ScenarioVerdict",
     "TracedCase",
     "Verdict",
 ]
 
-Verdict = Literal["PASS", "FAIL", "INCONCLUSIVE", "N/A", "NO COUNTEREXAMPLE"]
+
+class Verdict(StrEnum):
+    """The verdict on one requirement over a campaign (:data:`VERDICT_RULE`)."""
+
+    PASS = "PASS"
+    FAIL = "FAIL"
+    INCONCLUSIVE = "INCONCLUSIVE"
+    NA = "N/A"
+    NO_COUNTEREXAMPLE = "NO COUNTEREXAMPLE"
+
+
+class ScenarioVerdict(StrEnum):
+    """One requirement's verdict in one scenario."""
+
+    PASS = "pass"
+    FAIL = "fail"
+    OUTSIDE = "outside"  # an assumption of the requirement is violated: not judged
+    NA = "n/a"  # the monitor has nothing to judge for this controller
+
+
+#: The scenario verdicts that judge a requirement (the others exclude the scenario from it).
+JUDGED = frozenset({ScenarioVerdict.PASS, ScenarioVerdict.FAIL})
+
+
+class ScenarioStatus(StrEnum):
+    """One scenario's outcome over every requirement."""
+
+    PASSED = "passed"
+    FAILED = "failed"  # some requirement failed inside its envelope
+    ERROR = "error"  # no verdict: the run or a monitor failed
+    OUTSIDE_ENVELOPE = "outside_envelope"  # some requirement was not judged (outside)
+
 
 #: The verdict rule, as printed in campaign.html, summary.json and README (one per mode).
 VERDICT_RULE = {
@@ -43,7 +78,6 @@ VERDICT_RULE = {
     ),
 }
 VERDICT_RULE["paper"] = VERDICT_RULE["statistical"]
-ScenarioStatus = Literal["passed", "failed", "error", "outside_envelope"]
 
 
 @dataclass(frozen=True)
@@ -82,7 +116,7 @@ class ScenarioOutcome:
     status: ScenarioStatus
     scenario: dict[str, Any]  # the scenario as plain data (scenario_to_dict)
     margins: dict[str, float | None]  # requirement id -> margin (None: not applicable)
-    verdicts: dict[str, str]  # requirement id -> "pass" | "fail" | "n/a" | "outside"
+    verdicts: dict[str, ScenarioVerdict]  # requirement id -> its verdict here
     envelope_violations: tuple[str, ...] = ()  # "ASSUMPTION-ID: what was violated"
     error: str | None = None
     metrics: dict[str, Any] = field(default_factory=dict)  # MAE per phase, safety ranges, ...
@@ -90,6 +124,12 @@ class ScenarioOutcome:
     replay_command: str | None = None
     index: int | None = None  # position in a statistical campaign
     wall_time: float = 0.0
+
+    def __post_init__(self) -> None:
+        # plain strings (an outcome read back from the store) become the members
+        object.__setattr__(self, "status", ScenarioStatus(self.status))
+        verdicts = {rid: ScenarioVerdict(v) for rid, v in self.verdicts.items()}
+        object.__setattr__(self, "verdicts", verdicts)
 
 
 @dataclass(frozen=True)
@@ -147,10 +187,10 @@ class CampaignReport:
         statuses = [s.status for s in self.scenarios]
         return {
             "total": len(statuses),
-            "passed": statuses.count("passed"),
-            "failed": statuses.count("failed"),
-            "errors": statuses.count("error"),
-            "outside_envelope": statuses.count("outside_envelope"),
+            "passed": statuses.count(ScenarioStatus.PASSED),
+            "failed": statuses.count(ScenarioStatus.FAILED),
+            "errors": statuses.count(ScenarioStatus.ERROR),
+            "outside_envelope": statuses.count(ScenarioStatus.OUTSIDE_ENVELOPE),
         }
 
     @property

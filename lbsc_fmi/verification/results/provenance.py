@@ -11,9 +11,12 @@ import re
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import lbsc_fmi
+
+if TYPE_CHECKING:
+    from lbsc_fmi.binding.model import ProblemBinding
 
 __all__ = ["code_record", "code_version", "numerics_platform", "provenance"]
 
@@ -109,14 +112,14 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def _plant_fmu(fmi_version: int, problem: Any) -> Path:
+def _plant_fmu(fmi_version: int, problem: str | ProblemBinding | None) -> Path:
     """The problem's plant FMU (the default problem's when none is named)."""
     from lbsc_fmi.binding import load_problem, plant_fmu
 
     return plant_fmu(load_problem(problem), fmi_version)
 
 
-def _fmus(fmi_version: int, problem: Any = None) -> dict[str, Any]:
+def _fmus(fmi_version: int, problem: str | ProblemBinding | None = None) -> dict[str, Any]:
     from lbsc_fmi.plant.fmu import open_fmu
 
     info = open_fmu(_plant_fmu(fmi_version, problem))
@@ -192,7 +195,7 @@ def provenance(
     seeds: dict[str, Any],
     extra: dict[str, Any] | None = None,
     fmi_version: int = 2,
-    problem: Any = None,
+    problem: str | ProblemBinding | None = None,
 ) -> dict[str, Any]:
     """``problem`` (a binding, name or file; default: ``extra["problem"]``) names the plant FMU
     whose SHA-256 is recorded."""

@@ -19,9 +19,10 @@ from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.core import CORES
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.files import read_scenario_data
 from lbsc_fmi.settings import ENGINE_NAMES
-from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
+from lbsc_fmi.verification.results.outcomes import ScenarioOutcome, ScenarioVerdict
 
 __all__ = ["REPLAY_SCHEMA", "Replay", "load_replay", "replay_engine", "with_replay"]
 
@@ -34,7 +35,7 @@ class Replay:
     failed, and what the campaign that wrote it ran and found (older files: empty)."""
 
     binding: ProblemBinding
-    scenario: Any
+    scenario: ScenarioBase
     controller: str
     failing: tuple[str, ...]
     engine: str = "native"
@@ -55,7 +56,7 @@ def with_replay(
     campaign's episodes, ``core`` the controller's per-step core, ``platform`` the numerics
     platform they ran on); the outcome with its path (relative to ``out``) and the command
     that replays it."""
-    failing = [rid for rid, v in outcome.verdicts.items() if v == "fail"]
+    failing = [rid for rid, v in outcome.verdicts.items() if v == ScenarioVerdict.FAIL]
     path = out / "counterexamples" / f"{outcome.controller}-{outcome.key}.toml"
     data = {
         "replay": {

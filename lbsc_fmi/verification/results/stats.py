@@ -89,7 +89,7 @@ def verdict(
 ) -> tuple[Verdict, str]:
     """(PASS | FAIL | INCONCLUSIVE | N/A | NO COUNTEREXAMPLE, why) for one requirement."""
     if n == 0 and not_applicable:
-        return "N/A", (
+        return Verdict.NA, (
             f"the requirement applies to no in-envelope run of this controller (its monitor "
             f"had nothing to judge in {not_applicable} scenario(s)); excluded from the "
             "overall verdict"
@@ -97,20 +97,20 @@ def verdict(
     share = f"{violations} violation(s) in {n} in-envelope scenario(s)"
     if mode == "search":
         if violations:
-            return "FAIL", f"{share}: the search found a counterexample inside the envelope"
+            return Verdict.FAIL, f"{share}: the search found a counterexample inside the envelope"
         if n == 0:
-            return "INCONCLUSIVE", "the search evaluated no scenario inside the envelope"
+            return Verdict.INCONCLUSIVE, "the search evaluated no scenario inside the envelope"
         closest = (
             ""
             if worst_margin is None
             else f"; closest margin {worst_margin:.4g}{' ' + unit if unit else ''}"
         )
-        return "NO COUNTEREXAMPLE", (
+        return Verdict.NO_COUNTEREXAMPLE, (
             f"no counterexample in {n} in-envelope example(s) searched{closest}"
             " (falsification, not an i.i.d. sample: no bound is claimed)"
         )
     if n == 0:
-        return "INCONCLUSIVE", (
+        return Verdict.INCONCLUSIVE, (
             "no scenario inside the envelope where the requirement applies; "
             + _more(0, 0, target, confidence)
         )
@@ -120,11 +120,11 @@ def verdict(
     if zero_tolerance:
         claim = f"the claimed bound {target:g}"
         if violations:
-            return "FAIL", f"{share}; the requirement must hold in every run (zero tolerance)"
+            return Verdict.FAIL, f"{share}; the requirement must hold in every run (zero tolerance)"
     if lower > target:
-        return "FAIL", f"{share}; {bounds} lies above {claim}"
+        return Verdict.FAIL, f"{share}; {bounds} lies above {claim}"
     if upper <= target:
-        return "PASS", f"{share}; {bounds} lies at or below {claim}"
-    return "INCONCLUSIVE", (
+        return Verdict.PASS, f"{share}; {bounds} lies at or below {claim}"
+    return Verdict.INCONCLUSIVE, (
         f"{share}; {bounds} contains {claim}: " + _more(violations, n, target, confidence)
     )

@@ -5,7 +5,14 @@ evidence in one paragraph). The rule: :data:`lbsc_fmi.verification.results.outco
 from __future__ import annotations
 
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
-from lbsc_fmi.verification.results.outcomes import RequirementResult, ScenarioOutcome
+from lbsc_fmi.verification.results.outcomes import (
+    JUDGED,
+    RequirementResult,
+    ScenarioOutcome,
+    ScenarioStatus,
+    ScenarioVerdict,
+    Verdict,
+)
 from lbsc_fmi.verification.results.stats import clopper_pearson, scenarios_to_pass, verdict
 
 __all__ = ["requirement_results"]
@@ -16,16 +23,16 @@ def requirement_results(
 ) -> tuple[RequirementResult, ...]:
     """One result per requirement, in catalogue order; error outcomes are never counted."""
     results = []
-    errors = sum(o.status == "error" for o in outcomes)
+    errors = sum(o.status == ScenarioStatus.ERROR for o in outcomes)
     for req in catalogue.requirement:
-        verdicts = [o.verdicts.get(req.id) for o in outcomes if o.status != "error"]
+        verdicts = [o.verdicts.get(req.id) for o in outcomes if o.status != ScenarioStatus.ERROR]
         judged = [
             o
             for o in outcomes
-            if o.status != "error" and o.verdicts.get(req.id) in ("pass", "fail")
+            if o.status != ScenarioStatus.ERROR and o.verdicts.get(req.id) in JUDGED
         ]
         n = len(judged)
-        violations = sum(o.verdicts[req.id] == "fail" for o in judged)
+        violations = sum(o.verdicts[req.id] == ScenarioVerdict.FAIL for o in judged)
         margins = [m for o in judged if (m := o.margins.get(req.id)) is not None]
         worst = min(margins) if margins else None
         label, why = verdict(
@@ -35,7 +42,7 @@ def requirement_results(
             catalogue.confidence,
             mode,
             zero_tolerance=req.zero_tolerance,
-            not_applicable=verdicts.count("n/a"),
+            not_applicable=verdicts.count(ScenarioVerdict.NA),
             worst_margin=worst,
             unit=req.unit,
         )
@@ -44,10 +51,12 @@ def requirement_results(
             clopper_pearson(violations, n, catalogue.confidence) if bounded else (None, None)
         )
         needed = scenarios_to_pass(violations, req.target, catalogue.confidence)
-        more = needed - n if label == "INCONCLUSIVE" and mode != "search" and needed else None
+        open_ = label == Verdict.INCONCLUSIVE and mode != "search"
+        more = needed - n if open_ and needed else None
         extras = []
-        if verdicts.count("outside"):
-            extras.append(f"{verdicts.count('outside')} scenario(s) outside its envelope excluded")
+        outside = verdicts.count(ScenarioVerdict.OUTSIDE)
+        if outside:
+            extras.append(f"{outside} scenario(s) outside its envelope excluded")
         if errors:
             extras.append(f"{errors} scenario(s) ended in an error (listed below, not counted)")
         if req.remeasure:
@@ -57,7 +66,7 @@ def requirement_results(
                 if req.id in o.metrics.get("remeasured", {}).get("first_margins", {})
             ]
             if again:
-                cleared = sum(o.verdicts[req.id] == "pass" for o in again)
+                cleared = sum(o.verdicts[req.id] == ScenarioVerdict.PASS for o in again)
                 extras.append(
                     f"{len(again)} scenario(s) over budget in a first run were re-measured "
                     f"(least CPU time per step over up to {req.remeasure} re-runs); "
@@ -79,8 +88,8 @@ def requirement_results(
                 worst_margin=worst,
                 margin_unit=req.unit,
                 evidence=". ".join([why, *extras]) + ".",
-                not_applicable=verdicts.count("n/a"),
-                outside_envelope=verdicts.count("outside"),
+                not_applicable=verdicts.count(ScenarioVerdict.NA),
+                outside_envelope=outside,
                 errors=errors,
                 zero_tolerance=req.zero_tolerance,
                 rationale=req.rationale,

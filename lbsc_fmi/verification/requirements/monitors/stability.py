@@ -1,0 +1,99 @@
+"""Stability: the CLF decays at its rate, departures explained by the stability slack."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lbsc_fmi import numerics
+from lbsc_fmi.master.truth import clf_values
+from lbsc_fmi.schema import spec
+from lbsc_fmi.verification.requirements.monitors.base import MonitorContext, MonitorKind, time_at
+from lbsc_fmi.verification.requirements.monitors.learning import band_covers_all
+
+__all__ = ["KINDS", "ClfDecayParams"]
+
+
+@dataclass(frozen=True)
+class ClfDecayParams:
+    tolerance: float = spec(ge=0.0)
+    slack_tolerance: float = spec(ge=0.0)
+    active_tolerance: float = spec(ge=0.0)
+
+
+def _clf_steps(p: ClfDecayParams, ctx: MonitorContext) -> tuple[np.ndarray, np.ndarray] | None:
+    """Per step: the decay margin over the step (n - 1 values, inf where the premise does
+    not hold) and the slack unexplained on a free step (n values, inf elsewhere)."""
+    traj, sc = ctx.trajectory, ctx.scenario
+    eta = traj["slack_stability"]
+    if traj.n < 2 or not np.all(np.isfinite(eta)):
+        return None
+    h, c = sc.control_period, ctx.problem.clf.rate
+    V = clf_values(ctx.binding, ctx.problem, traj)
+    # decay over each step, up to what the recorded slack explains
+    decay = h * np.maximum(eta[:-1], 0.0) + p.tolerance - (V[1:] - numerics.exp(-c * h) * V[:-1])
+    u, lo, hi = ctx.inputs()
+    span = hi - lo
+    saturated = np.any((u <= lo + 1e-9 * span) | (u >= hi - 1e-9 * span), axis=1)
+    active = traj["safety_residual"] >= -p.active_tolerance
+    free = ~(saturated | active | _rate_limited(ctx, u))
+    # Lemma 2's premise: the true model error lies in the controller's uncertainty set. A
+    # learning controller claims decay only while its GP band covers the true error (how
+    # often it does is GP-COV's business); a nominal-model controller claims it always.
+    premise = band_covers_all(traj, sc.design.gp.c_delta)
+    decay = np.where(premise[:-1], decay, np.inf)
+    free &= premise
+    # on free steps the slack must be zero: nothing forced the controller to depart
+    excess = eta - p.slack_tolerance
+    unexplained = np.where(free & (excess > 0.0), -h * excess, np.inf)
+    return decay, unexplained
+
+
+def _rate_limited(ctx: MonitorContext, u: np.ndarray) -> np.ndarray:
+    """Per step, whether lbsc's input-rate level bound the decision (its change is the
+    design's ``input_rate_max * h`` to 1e-6): the stability slack may then be nonzero. In a
+    Jacobi record the inputs are the decisions one step late."""
+    rate = getattr(ctx.scenario.design, "input_rate_max", None)
+    limited = np.zeros(len(u), dtype=bool)
+    if rate is None or len(u) < 1:
+        return limited
+    step = rate * ctx.scenario.control_period
+    # the first decision moves from 0 (lbsc's previous input before it has decided)
+    decided = np.vstack([np.zeros((1, u.shape[1])), u])
+    change = np.max(np.abs(np.diff(decided, axis=0)), axis=1)  # one per step
+    bound = np.abs(change - step) <= 1e-6 * step
+    if ctx.scenario.coupling == "jacobi":  # the record holds decision k - 1 at step k
+        limited[:-1] = bound[1:]
+        limited[0] |= bound[0]
+    else:
+        limited[:] = bound
+    return limited
+
+
+def _clf_decay(p: ClfDecayParams, ctx: MonitorContext) -> float | None:
+    steps = _clf_steps(p, ctx)
+    if steps is None:
+        return None
+    decay, unexplained = steps
+    return float(min(decay.min(), unexplained.min()))
+
+
+def _clf_time(p: ClfDecayParams, ctx: MonitorContext) -> float | None:
+    steps = _clf_steps(p, ctx)
+    if steps is None:
+        return None
+    decay, unexplained = steps
+    return time_at(ctx, np.minimum(np.append(decay, np.inf), unexplained))
+
+
+KINDS = (
+    MonitorKind(
+        "clf_decay",
+        ClfDecayParams,
+        _clf_decay,
+        "V decays at the CLF's rate, departures explained by the stability slack",
+        _clf_time,
+        traced=True,
+    ),
+)
