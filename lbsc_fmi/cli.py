@@ -352,7 +352,9 @@ def _parser() -> argparse.ArgumentParser:
     add_export_parser(sub, problem_arg, CONTROLLERS)
 
     p = sub.add_parser("bench", help="speed figures (run on demand)")
-    p.add_argument("target", choices=("plant", "controller", "campaign", "qp", "gp", "engines"))
+    p.add_argument(
+        "target", choices=("plant", "controller", "campaign", "qp", "gp", "engines", "stl")
+    )
     problem_arg(p)
     p.add_argument("--json", action="store_true", help="one JSON line")
     p.add_argument("--repeats", type=int, default=5)

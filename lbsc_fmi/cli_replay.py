@@ -153,7 +153,7 @@ def _write_replay(
     if result is not None:
         written.append(result.trajectory.to_csv(out / "trajectory.csv"))
     reason = "replay of " + (f"a counterexample of {', '.join(failing)}" if failing else args.file)
-    case = traced_case(outcome, result, scenario, reason, binding)
+    case = traced_case(outcome, result, scenario, reason, binding, catalogue)
     layout = report_layout(binding, scenario)
     written.append(
         write_case(
@@ -165,6 +165,7 @@ def _write_replay(
             source=args.file,
             layout=layout,
             engine=engine,
+            binding=binding,
         )
     )
     print(f"wrote {', '.join(str(p) for p in written)}")

@@ -5,6 +5,7 @@ follow none of lbsc-fmi's conventions; and bindings that do not fit their FMU.""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -131,7 +132,7 @@ def test_verify_and_replay(tmp_path, problem, capsys):
         assert (out / name).is_file()
     summary = json.loads((out / "summary.json").read_text())
     verdicts = {r["id"]: r["verdict"] for r in summary["requirements"]}
-    assert set(verdicts) == {"SAF-PIER", "STB-CLF", "INP-BOUNDS", "RT-SOLVED", "GP-COV"}
+    assert set(verdicts) == {"SAF-PIER", "STL-PIER", "STB-CLF", "INP-BOUNDS", "RT-SOLVED", "GP-COV"}
     assert set(verdicts.values()) <= {"PASS", "INCONCLUSIVE", "N/A"}
     assert summary["scenarios"]["total"] == 4 and summary["scenarios"]["errors"] == 0
     assert summary["verdict"] in ("PASS", "INCONCLUSIVE")
@@ -151,10 +152,10 @@ def test_verify_and_replay(tmp_path, problem, capsys):
     assert replays
     code, printed, _ = _run(capsys, "replay", str(replays[0]))
     assert code == 1  # a failing scenario
-    assert (
-        "SAF-PIER" in printed
-        and "\nreproduced: SAF-PIER violated again; no margin moved" in printed
-    )
+    # the barrier monitor and its STL twin fail together, by the same margin
+    assert "\nreproduced: SAF-PIER, STL-PIER violated again; no margin moved" in printed
+    margins = dict(re.findall(r"^  (\S+) +fail +margin (\S+) m", printed, re.M))
+    assert margins["SAF-PIER"] == margins["STL-PIER"]
     assert "NOT reproduced" not in printed
 
 

@@ -72,6 +72,11 @@ def test_weakened_controller_fails_search_with_shrunk_replayable_counterexample(
     )
     assert run.returncode == 1, run.stdout + run.stderr
     assert "SAF-H1       FAIL" in run.stdout
+    # its STL twin (always (true_h1 >= 0)) fails too, with a shrunk counterexample of its own
+    assert "STL-H1       FAIL" in run.stdout
+    assert any(
+        ln.startswith("shrunk counterexample") and "STL-H1" in ln for ln in run.stdout.splitlines()
+    )
     line = next(
         ln
         for ln in run.stdout.splitlines()
@@ -82,7 +87,8 @@ def test_weakened_controller_fails_search_with_shrunk_replayable_counterexample(
     replay_file = command.split(" ", 2)[2]
     replay = load_replay(replay_file)
     scenario, controller, failing = replay.scenario, replay.controller, replay.failing
-    assert controller == "cbf-clf-qp" and "SAF-H1" in failing
+    assert controller == "cbf-clf-qp" and "SAF-H1" in failing and "STL-H1" in failing
+    assert replay.margins["STL-H1"] == replay.margins["SAF-H1"]
     assert replay.margins["SAF-H1"] < 0 and replay.platform["blas"]
     # shrunk: one lead segment at most, no faults, no noise
     assert len(scenario.lead) <= 1 and not scenario.sensors.faults
@@ -91,6 +97,7 @@ def test_weakened_controller_fails_search_with_shrunk_replayable_counterexample(
         again.returncode == 1
         and "reproduced: " in again.stdout
         and "SAF-H1       fail" in again.stdout
+        and "STL-H1       fail" in again.stdout
         and "no margin moved (bit for bit)" in again.stdout
     )
     # and as on other CPUs (OpenBLAS's oldest kernels, glibc without FMA): the same margins

@@ -119,7 +119,11 @@ def test_the_monitors_do_not_import_the_catalogue():
 
 
 def test_which_monitors_rank_controllers_and_keep_worst_cases() -> None:
-    # the controller comparison ranks on the safe set; the report draws the worst barrier and
-    # CLF cases (results/comparison.py, results/kept.py and campaign/tracing.py ask these flags)
+    # the controller comparison ranks on the safe set; the report draws the worst barrier,
+    # CLF and STL cases (results/comparison.py, results/kept.py and campaign/tracing.py ask these flags)
     assert [k.name for k in monitors.MONITORS.values() if k.safety] == ["barrier"]
-    assert [k.name for k in monitors.MONITORS.values() if k.traced] == ["barrier", "clf_decay"]
+    assert [k.name for k in monitors.MONITORS.values() if k.traced] == [
+        "barrier",
+        "clf_decay",
+        "stl",
+    ]

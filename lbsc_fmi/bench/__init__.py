@@ -74,6 +74,10 @@ def run(target: str, repeats: int = 5, problem: str | None = None) -> dict[str, 
         from lbsc_fmi.bench.engines import bench_engines
 
         return bench_engines(min(repeats, 3), problem)
+    if target == "stl":
+        from lbsc_fmi.bench.stl import bench_stl
+
+        return bench_stl(repeats, problem)
     if target == "gp":
         from lbsc_fmi.bench.gp import benchmark_gp
 

@@ -3,8 +3,10 @@ traced cases with their figures, the compact scenario table."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import posixpath
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 from urllib.parse import quote, urlsplit
@@ -21,7 +23,10 @@ from lbsc_fmi.report.figures import (
 from lbsc_fmi.report.layout import ReportLayout, campaign_layout, case_layout
 from lbsc_fmi.report.paper import mae_label
 from lbsc_fmi.report.safety import safety_figures
+from lbsc_fmi.report.stl import StlView, signal_units, stl_requirements, stl_views
 from lbsc_fmi.report.summary import exit_code, overall_verdict, verdict_line
+from lbsc_fmi.verification.campaign.tracing import JudgedCase, worst
+from lbsc_fmi.verification.requirements.catalogue import Catalogue
 from lbsc_fmi.verification.results.outcomes import (
     CampaignReport,
     RequirementResult,
@@ -62,6 +67,7 @@ class TracedView:
     margins: list[MarginRow]
     replay_href: str | None
     figures: list[Figure]
+    stl: list[StlView] = dataclasses.field(default_factory=list)  # its STL requirements
 
 
 @dataclass(frozen=True)
@@ -154,6 +160,49 @@ def _trace_figures(
     return figures
 
 
+def case_catalogue(case: TracedCase) -> Catalogue | None:
+    """The catalogue that judged a traced case (None: not known)."""
+    return case.catalogue if isinstance(case, JudgedCase) else None
+
+
+def _stl_reasons(
+    case: TracedCase, catalogue: Catalogue | None, outcomes: Sequence[ScenarioOutcome]
+) -> dict[str, str]:
+    """The STL requirements drawn for a case (id -> why): those it has the campaign's smallest
+    margin of (as the traced cases are chosen) and those it violates."""
+    o = case.outcome
+    reasons = {}
+    for r in stl_requirements(catalogue):
+        failed = o.verdicts.get(r.id) == ScenarioVerdict.FAIL
+        least = worst(outcomes, r.id)
+        if least is not None and least.key == o.key:
+            kind = "violated here" if failed else "satisfied"
+            reasons[r.id] = f"the smallest margin of {r.id} in the campaign ({kind})"
+        elif failed:
+            reasons[r.id] = f"this scenario violates {r.id}"
+    return reasons
+
+
+def _case_stl(
+    case: TracedCase,
+    catalogue: Catalogue | None,
+    outcomes: Sequence[ScenarioOutcome],
+    units: dict[str, str],
+    controller: str,
+) -> list[StlView]:
+    catalogue = case_catalogue(case) or catalogue
+    return stl_views(
+        catalogue,
+        case.columns,
+        case.scenario.control_period if case.scenario is not None else None,
+        _stl_reasons(case, catalogue, outcomes),
+        case.outcome.margins,
+        units=units,
+        spans=phase_spans(case.outcome.scenario.get("phases") or []),
+        run=case.outcome.controller or controller,
+    )
+
+
 def _scenario_row(outcome: ScenarioOutcome, ids: list[str]) -> ScenarioRow:
     error = outcome.error
     head = error.strip().splitlines()[0] if error and error.strip() else ""
@@ -186,6 +235,8 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
     for r in report.requirements:
         if layout and r.monitor == "clf_decay" and r.margin_unit:
             units[layout.clf.column] = r.margin_unit
+    catalogue = next(filter(None, map(case_catalogue, report.traced)), None)
+    signals = signal_units(report.binding, layout, catalogue)
     traced = [
         TracedView(
             number=i,
@@ -196,6 +247,7 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
             figures=_trace_figures(
                 case, case_layout(report.binding, case), report.controller, safety, units
             ),
+            stl=_case_stl(case, catalogue, report.scenarios, signals, report.controller),
         )
         for i, case in enumerate(report.traced, start=1)
     ]
@@ -207,6 +259,7 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
         "verdict_line": verdict_line(report),
         "exit_code": exit_code(report),
         "requirement_by_id": reqs,
+        "formulas": {r.id: r.formula for r in report.requirements if r.formula},
         "counts": report.counts(),
         "traced": traced,
         "scenario_rows": rows,

@@ -9,8 +9,11 @@ from pathlib import Path
 from typing import Any
 
 from lbsc_fmi._files import atomic_write_text
+from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.report.campaign import _trace_figures
+from lbsc_fmi.report.figures import phase_spans
 from lbsc_fmi.report.layout import ReportLayout
+from lbsc_fmi.report.stl import signal_units, stl_formulas, stl_requirements, stl_views
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
 from lbsc_fmi.verification.results.outcomes import ScenarioVerdict, TracedCase
 
@@ -26,6 +29,7 @@ class CaseMargin:
     verdict: str
     time: float | None  # when the margin is attained [s] (None: not one instant)
     failed_before: bool  # the replay file says it failed in the campaign
+    formula: str | None = None  # an STL requirement's formula, as written
 
 
 def case_context(
@@ -37,15 +41,19 @@ def case_context(
     source: str = "",
     layout: ReportLayout | None = None,
     engine: str = "native",
+    binding: ProblemBinding | None = None,
 ) -> dict[str, Any]:
     """Everything ``case.html`` renders; its plots as in the campaign report (``layout``: the
-    problem's, for the scenario; ``engine``: what ran the campaign's episodes)."""
+    problem's, for the scenario; ``engine``: what ran the campaign's episodes; ``binding``:
+    the problem, for the units of the signals an STL formula reads), and the robustness of
+    every STL requirement over the run."""
     o = case.outcome
     safety = {s.column for s in layout.safety} if layout else set()
     units: dict[str, str] = {}
     for r in catalogue.requirement:
         if layout and r.monitor == "clf_decay" and r.unit:
             units[layout.clf.column] = r.unit  # the CLF's axis has no unit in the layout
+    formulas = stl_formulas(catalogue)
     rows = [
         CaseMargin(
             id=r.id,
@@ -55,16 +63,38 @@ def case_context(
             verdict=o.verdicts.get(r.id, ""),
             time=times.get(r.id),
             failed_before=r.id in failing,
+            formula=formulas.get(r.id),
         )
         for r in catalogue.requirement
         if r.id in o.margins or r.id in o.verdicts
     ]
+    judged = {
+        ScenarioVerdict.FAIL: "violated in this run",
+        ScenarioVerdict.PASS: "satisfied in this run",
+    }
+    reasons = {
+        r.id: judged.get(o.verdicts.get(r.id, ScenarioVerdict.NA), "not judged in this run")
+        for r in stl_requirements(catalogue)
+        if r.id in o.margins or r.id in o.verdicts
+    }
+    signals = signal_units(binding, layout, catalogue)
+    stl = stl_views(
+        catalogue,
+        case.columns,
+        case.scenario.control_period if case.scenario is not None else None,
+        reasons,
+        o.margins,
+        units=signals,
+        spans=phase_spans(o.scenario.get("phases") or []),
+        run=o.controller,
+    )
     reproduced = all(o.verdicts.get(rid) == ScenarioVerdict.FAIL for rid in failing)
     return {
         "case": case,
         "outcome": o,
         "margins": rows,
         "figures": _trace_figures(case, layout, o.controller, safety, units),
+        "stl": stl,
         "source": source,
         "coupling": o.scenario.get("coupling", "gauss-seidel"),
         "engine": engine,

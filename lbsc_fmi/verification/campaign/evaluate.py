@@ -31,7 +31,7 @@ from lbsc_fmi.verification.campaign.tasks import Evaluated, EvaluationTask, scen
 from lbsc_fmi.verification.requirements.catalogue import Catalogue, catalogue_from_dict
 from lbsc_fmi.verification.requirements.envelope import EnvelopeContext, check_kinds
 from lbsc_fmi.verification.requirements.monitors import margin
-from lbsc_fmi.verification.results.kept import trace_arrays
+from lbsc_fmi.verification.results.kept import stl_signals, trace_arrays
 from lbsc_fmi.verification.results.outcomes import (
     ScenarioOutcome,
     ScenarioStatus,
@@ -306,7 +306,7 @@ def evaluate_task_traced(task: EvaluationTask) -> Evaluated:
     arrays = None
     if task.trace and result is not None:
         try:
-            arrays = trace_arrays(result, scenario, binding)
+            arrays = trace_arrays(result, scenario, binding, stl_signals(catalogue, binding))
         except Exception:  # the report re-runs it then, as before
             arrays = None
     return Evaluated(outcome, arrays)

@@ -31,7 +31,7 @@ from lbsc_fmi.schema import load
 from lbsc_fmi.verification.campaign.evaluate import evaluate
 from lbsc_fmi.verification.campaign.tasks import SearchResult, SearchTask, scenario_key
 from lbsc_fmi.verification.requirements.catalogue import catalogue_from_dict
-from lbsc_fmi.verification.results.kept import KEPT_DIR, Keeper, trace_arrays
+from lbsc_fmi.verification.results.kept import KEPT_DIR, Keeper, stl_signals, trace_arrays
 from lbsc_fmi.verification.results.outcomes import ScenarioOutcome
 from lbsc_fmi.verification.results.store import ResultStore
 
@@ -61,6 +61,7 @@ def search_task(task: SearchTask) -> SearchResult:
     controller = task.controller
     store = _open_store(task.store)
     keeper = Keeper(Path(task.store).parent / KEPT_DIR, catalogue, every_failure=True)
+    read = stl_signals(catalogue, binding)  # kept with each trace: the report draws them
     deterministic = [r.id for r in catalogue.requirement if r.deterministic]
     cached = {o.key: o for o in store.outcomes(controller)}
     last_failure: dict[str, ScenarioOutcome] = {}
@@ -83,7 +84,7 @@ def search_task(task: SearchTask) -> SearchResult:
             scenario, controller, catalogue, settings=task.settings, binding=binding
         )
         if store.put(outcome) and result is not None:
-            keeper.offer(outcome, trace_arrays(result, scenario, binding))
+            keeper.offer(outcome, trace_arrays(result, scenario, binding, read))
         cached[key] = outcome
         return outcome
 

@@ -2,11 +2,15 @@
 :func:`worst_first`: the command line suggests the same one), then the worst case of each
 safety and stability requirement, :data:`MAX_TRACED` at most. Their columns come from the
 trajectory kept from the evaluation (:mod:`.kept`) when there is one; a scenario without a
-kept trajectory is re-run (deterministic) to record them."""
+kept trajectory (or one that lacks a signal an STL requirement reads) is re-run
+(deterministic) to record them. Each case carries the catalogue that judged it
+(:class:`JudgedCase`): the report shows the STL requirements' formulas and draws their
+robustness from its columns."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 from lbsc_fmi.binding.model import ProblemBinding
@@ -18,6 +22,7 @@ from lbsc_fmi.verification.requirements.catalogue import Catalogue
 from lbsc_fmi.verification.requirements.monitors import MONITORS
 from lbsc_fmi.verification.results.kept import (
     read_kept,
+    stl_signals,
     trace_arrays,
     trace_columns,
 )
@@ -31,6 +36,7 @@ from lbsc_fmi.verification.results.outcomes import (
 
 __all__ = [
     "MAX_TRACED",
+    "JudgedCase",
     "trace",
     "trace_columns",
     "traced_case",
@@ -40,6 +46,14 @@ __all__ = [
 ]
 
 MAX_TRACED = 6
+
+
+@dataclass(frozen=True)
+class JudgedCase(TracedCase):
+    """A traced case with the catalogue that judged it (the requirement results carry no
+    monitor parameters: the report reads the STL formulas here)."""
+
+    catalogue: Catalogue | None = None
 
 
 def trace(
@@ -56,12 +70,12 @@ def trace(
     judged it say, so the drawn trajectory is the judged one."""
     scenario = binding.scenario_from_dict(outcome.scenario)
     columns = read_kept(kept, outcome.key)
-    if columns is not None:
-        return _case(outcome, columns, scenario, reason, binding)
+    if columns is not None and set(stl_signals(catalogue, binding)) <= columns.keys():
+        return _case(outcome, columns, scenario, reason, catalogue)
     _, result = evaluate(
         scenario, outcome.controller, catalogue, settings=settings, binding=binding
     )
-    return traced_case(outcome, result, scenario, reason, binding)
+    return traced_case(outcome, result, scenario, reason, binding, catalogue)
 
 
 def traced_case(
@@ -70,12 +84,16 @@ def traced_case(
     scenario: ScenarioBase,
     reason: str,
     binding: ProblemBinding,
+    catalogue: Catalogue | None = None,
 ) -> TracedCase:
-    """The traced case of a run already made (``result``: None when there was none)."""
+    """The traced case of a run already made (``result``: None when there was none), judged
+    by ``catalogue`` (None: unknown)."""
     columns: dict[str, list[float]] = {}
     if result is not None:
-        columns = {k: v.tolist() for k, v in trace_arrays(result, scenario, binding).items()}
-    return _case(outcome, columns, scenario, reason, binding)
+        extra = stl_signals(catalogue, binding) if catalogue is not None else ()
+        arrays = trace_arrays(result, scenario, binding, extra)
+        columns = {k: v.tolist() for k, v in arrays.items()}
+    return _case(outcome, columns, scenario, reason, catalogue)
 
 
 def _case(
@@ -83,9 +101,11 @@ def _case(
     columns: dict[str, list[float]],
     scenario: ScenarioBase,
     reason: str,
-    binding: ProblemBinding,
+    catalogue: Catalogue | None,
 ) -> TracedCase:
-    return TracedCase(outcome=outcome, columns=columns, scenario=scenario, reason=reason)
+    return JudgedCase(
+        outcome=outcome, columns=columns, scenario=scenario, reason=reason, catalogue=catalogue
+    )
 
 
 def worst(outcomes: Sequence[ScenarioOutcome], requirement_id: str) -> ScenarioOutcome | None:

@@ -15,7 +15,14 @@ from lbsc_fmi.schema import dump, load, read_toml, spec
 from lbsc_fmi.verification.requirements.envelope import check_kinds
 from lbsc_fmi.verification.requirements.monitors import MONITORS, MonitorKind
 
-__all__ = ["Assumption", "Catalogue", "Requirement", "catalogue_from_dict", "load_catalogue"]
+__all__ = [
+    "Assumption",
+    "Catalogue",
+    "Requirement",
+    "catalogue_from_dict",
+    "load_catalogue",
+    "monitor_problems",
+]
 
 SCHEMA = "lbsc-fmi/requirements/1"
 
@@ -228,10 +235,21 @@ def catalogue_from_dict(
     except ConfigError as exc:
         raise ConfigError(f"{source}: {_named(exc, entries)}") from None
     catalogue = dataclasses.replace(catalogue, assumption=assumptions, requirement=loaded)
-    found = catalogue.consistency_problems()
+    found = catalogue.consistency_problems() + monitor_problems(catalogue, binding)
     if found:
         raise ConfigError(f"{source}: " + "; ".join(found))
     return catalogue
+
+
+def monitor_problems(catalogue: Catalogue, binding: ProblemBinding) -> list[str]:
+    """What the requirements' monitors find wrong with their parameters for this problem (an
+    STL formula's syntax and signals), each naming its requirement."""
+    out = []
+    for i, req in enumerate(catalogue.requirement):
+        validate = MONITORS[req.monitor].validate
+        if validate is not None:
+            out += [f"requirement[{i}] ({req.id}): {p}" for p in validate(req.params, binding)]
+    return out
 
 
 def _named(exc: ConfigError, data: dict[str, Any]) -> str:

@@ -1,7 +1,8 @@
 """Trajectories kept from the evaluation for the report's plots, so no episode is run twice.
 
 A worker returns, with each outcome of the controller under verification, the columns the
-report would draw of its run (:func:`trace_arrays`: float64, the values the run recorded). The
+report would draw of its run (:func:`trace_arrays`: float64, the values the run recorded, with
+every signal an STL formula may read: the report draws an STL requirement's robustness). The
 campaign keeps them only for the outcomes that may still be drawn (:class:`Keeper`: the worst
 failing one and the smallest margin of each traced requirement so far, ties kept), written
 compressed beside the result store (``traces/<key>.npz``, atomically: a killed campaign leaves
@@ -24,10 +25,12 @@ import numpy as np
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.control.problem import ControlProblem
 from lbsc_fmi.master.cosim import RunResult
-from lbsc_fmi.master.truth import true_barrier_columns
+from lbsc_fmi.master.truth import clf_values, true_barrier_columns
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
 from lbsc_fmi.verification.requirements.monitors import MONITORS
+from lbsc_fmi.verification.requirements.monitors.temporal import StlParams, signal_names
+from lbsc_fmi.verification.requirements.stl import parse_formula, signals_of
 from lbsc_fmi.verification.results.outcomes import (
     JUDGED,
     ScenarioOutcome,
@@ -41,6 +44,7 @@ __all__ = [
     "kept_path",
     "prune_kept",
     "read_kept",
+    "stl_signals",
     "trace_arrays",
     "trace_columns",
     "write_kept",
@@ -49,10 +53,25 @@ __all__ = [
 KEPT_DIR = "traces"  # beside results.sqlite, in the campaign's --out directory
 
 
-def trace_columns(binding: ProblemBinding, problem: ControlProblem) -> tuple[str, ...]:
-    """The record columns a traced case keeps: what the report plots."""
+def stl_signals(catalogue: Catalogue, binding: ProblemBinding) -> tuple[str, ...]:
+    """The signals the STL requirements of ``catalogue`` read, in order of first use (a
+    traced case's columns must hold them all)."""
+    names = signal_names(binding)
+    read: dict[str, None] = {}
+    for req in catalogue.requirement:
+        if isinstance(req.params, StlParams):
+            read.update(dict.fromkeys(signals_of(parse_formula(req.params.formula, names))))
+    return tuple(read)
+
+
+def trace_columns(
+    binding: ProblemBinding, problem: ControlProblem, extra: Sequence[str] = ()
+) -> tuple[str, ...]:
+    """The record columns a traced case keeps: what the report plots, and ``extra``: the
+    signals the catalogue's STL formulas read (:func:`stl_signals`; the report draws their
+    robustness from them)."""
     learned = (f"{k}_{ch}" for ch in problem.channel_names for k in ("mu", "sigma", "error"))
-    return (
+    plotted = (
         "time",
         *(t.column for t in binding.safety_traces),
         binding.tracked.column,
@@ -62,19 +81,26 @@ def trace_columns(binding: ProblemBinding, problem: ControlProblem) -> tuple[str
         "slack_stability",
         *learned,
     )
+    return tuple(dict.fromkeys((*plotted, *extra)))
 
 
 def trace_arrays(
-    result: RunResult, scenario: ScenarioBase, binding: ProblemBinding
+    result: RunResult, scenario: ScenarioBase, binding: ProblemBinding, extra: Sequence[str] = ()
 ) -> dict[str, Any]:
-    """The columns of ``result`` a report draws (:func:`trace_columns`), as float64 arrays:
-    the recorded ones, and the true barriers derived from the run."""
+    """The columns of ``result`` a report draws (:func:`trace_columns`, with ``extra``), as
+    float64 arrays:
+    the recorded ones, and the true barriers and CLF derived from the run (as the monitors
+    derive them)."""
     problem = binding.control_problem(scenario)
-    derived = true_barrier_columns(binding, problem, result.trajectory)
+    traj = result.trajectory
+    derived = true_barrier_columns(binding, problem, traj)
+    derived[f"true_{problem.clf.name}"] = (
+        clf_values(binding, problem, traj) if traj.n else np.zeros(0)
+    )
     arrays: dict[str, Any] = {}
-    for name in trace_columns(binding, problem):
-        if name in result.trajectory.index:
-            arrays[name] = np.array(result.trajectory[name], dtype=np.float64)
+    for name in trace_columns(binding, problem, extra):
+        if name in traj.index:
+            arrays[name] = np.array(traj[name], dtype=np.float64)
         elif name in derived:
             arrays[name] = np.array(derived[name], dtype=np.float64)
     return arrays

@@ -104,6 +104,7 @@ class RequirementResult:
     zero_tolerance: bool = False  # any in-envelope violation fails it
     rationale: str | None = None  # why the target is what it is
     more_to_pass: int | None = None  # INCONCLUSIVE: violation-free scenarios that would PASS it
+    formula: str | None = None  # an STL requirement's formula, as written
 
 
 @dataclass(frozen=True)

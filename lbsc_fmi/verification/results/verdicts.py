@@ -94,6 +94,7 @@ def requirement_results(
                 zero_tolerance=req.zero_tolerance,
                 rationale=req.rationale,
                 more_to_pass=more,
+                formula=getattr(req.params, "formula", None),
             )
         )
     return tuple(results)

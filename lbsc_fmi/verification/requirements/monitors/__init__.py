@@ -10,7 +10,8 @@ frozen dataclass of its parameters (the catalogue loads a requirement's monitor-
 into it, see :mod:`lbsc_fmi.verification.requirements.catalogue`) and its function. They come
 by family: :mod:`.safety` (barriers), :mod:`.stability` (the CLF), :mod:`.inputs` (input
 bounds), :mod:`.timing` (the QP solved, CPU time per step), :mod:`.learning` (GP coverage)
-and :mod:`.comfort` (jerk, acceleration, input jumps); :mod:`.registry` collects them.
+and :mod:`.comfort` (jerk, acceleration, input jumps), :mod:`.temporal` (STL formulas);
+:mod:`.registry` collects them.
 """
 
 from lbsc_fmi.verification.requirements.monitors.base import (

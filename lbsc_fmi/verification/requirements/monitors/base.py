@@ -52,6 +52,10 @@ class MonitorContext:
 Monitor = Callable[[Any, MonitorContext], float | None]
 WorstTime = Callable[[Any, MonitorContext], float | None]
 
+#: ``validate(params, binding) -> what is wrong``: a monitor's parameters checked against the
+#: problem when the catalogue is loaded, before anything runs
+Validate = Callable[[Any, ProblemBinding], list[str]]
+
 
 @dataclass(frozen=True)
 class MonitorKind:
@@ -69,6 +73,7 @@ class MonitorKind:
     timing: bool = False
     safety: bool = False  # it judges the safe set: the controller comparison ranks on it
     traced: bool = False  # the report keeps and draws the worst case's trajectory
+    validate: Validate | None = None
 
 
 class Judged(Protocol):

@@ -11,6 +11,7 @@ from lbsc_fmi.verification.requirements.monitors import (
     learning,
     safety,
     stability,
+    temporal,
     timing,
 )
 from lbsc_fmi.verification.requirements.monitors.base import Judged, MonitorContext, MonitorKind
@@ -19,7 +20,7 @@ __all__ = ["MONITORS", "margin", "worst_time"]
 
 MONITORS: dict[str, MonitorKind] = {
     k.name: k
-    for family in (safety, stability, inputs, timing, learning, comfort)
+    for family in (safety, stability, inputs, timing, learning, comfort, temporal)
     for k in family.KINDS
 }
 
