@@ -142,6 +142,7 @@ def test_the_deciding_sample():
         ("eventually (headway >= 30)", r"unbounded 'eventually' cannot be decided on a finite"),
         ("(v4 > 0) until (headway >= 30)", r"unbounded 'until' cannot be decided"),
         ("always[2:1] (headway >= 30)", r"need 0 <= lower <= upper"),
+        ("always[0:0.03] (headway >= 30)", r"\[0:0.03\] s are not whole numbers of the .* 0.02 s"),
         ("", r"the formula is empty"),
     ],
 )

@@ -40,21 +40,27 @@ class StlParams:
     )
 
 
-_NAMES: dict[int, tuple[ProblemBinding, tuple[str, ...]]] = {}
+_NAMES: dict[int, tuple[ProblemBinding, tuple[str, ...], float]] = {}
 
 
-def signal_names(binding: ProblemBinding) -> tuple[str, ...]:
-    """The signals a formula of this problem may read (the control problem of the problem's
-    own scenario names the barriers, the CLF and the channels)."""
+def _problem_names(binding: ProblemBinding) -> tuple[tuple[str, ...], float]:
+    """The signals and the record's period of the problem's own scenario (its control
+    problem names the barriers, the CLF and the channels)."""
     known = _NAMES.get(id(binding))
     if known is None or known[0] is not binding:
-        problem = binding.control_problem(binding.load_scenario())
+        scenario = binding.load_scenario()
+        problem = binding.control_problem(scenario)
         columns = RecordSchema.of(binding, problem).columns
         recorded = [c for c in columns if c != "time" and c not in TIMING_COLUMNS]
         truth = [f"true_{b.name}" for b in problem.barriers] + [f"true_{problem.clf.name}"]
-        known = (binding, tuple(dict.fromkeys(recorded + truth)))
+        known = (binding, tuple(dict.fromkeys(recorded + truth)), scenario.control_period)
         _NAMES[id(binding)] = known
-    return known[1]
+    return known[1], known[2]
+
+
+def signal_names(binding: ProblemBinding) -> tuple[str, ...]:
+    """The signals a formula of this problem may read."""
+    return _problem_names(binding)[0]
 
 
 def _tree(p: StlParams, binding: ProblemBinding) -> Node:
@@ -62,8 +68,11 @@ def _tree(p: StlParams, binding: ProblemBinding) -> Node:
 
 
 def _validate(p: StlParams, binding: ProblemBinding) -> list[str]:
+    """Syntax and signals; the bounds against the period of the problem's own scenario (a
+    scenario with another period is checked when it runs)."""
     try:
-        _tree(p, binding)
+        tree = _tree(p, binding)
+        Robustness(tree, {}, _problem_names(binding)[1], 0).ahead()
     except StlError as exc:
         return [f"formula: {exc}"]
     return []
