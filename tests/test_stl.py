@@ -75,6 +75,9 @@ def formulas(draw: st.DrawFn, depth: int = 3) -> str:
         return f"{op}({draw(sub)})"
     if kind == 2:
         op = draw(st.sampled_from(["and", "or", "implies", "iff", "xor"]))
+        if op in ("iff", "xor"):  # of two infinities (empty windows) NaN: see the NaN test
+            atom = formulas(0)  # type: ignore[call-arg]
+            return f"({draw(atom)} {op} {draw(atom)})"
         return f"({draw(sub)} {op} {draw(sub)})"
     if kind == 3:
         op = draw(st.sampled_from(["always", "eventually", "historically", "once"]))
@@ -102,7 +105,7 @@ def runs(draw: st.DrawFn) -> dict[str, np.ndarray]:
 def test_robustness_equals_rtamt_at_every_sample(formula, data):
     expected = _rtamt(formula, data)
     got = _ours(formula, data).signal(parse_formula(formula, SIGNALS))
-    assert np.array_equal(got, expected, equal_nan=True), (formula, got, expected)  # inf - inf
+    assert np.array_equal(got, expected), (formula, got, expected)
 
 
 @settings(max_examples=100, deadline=None)
@@ -118,6 +121,25 @@ def test_unbounded_always_judges_the_samples_the_record_decides(data, c):
         assert rob.at_start == _rtamt(bounded, data)[0]
     else:
         assert rob.at_start == np.inf  # no sample decided: the monitor says "does not apply"
+
+
+def test_an_undefined_robustness_is_an_error_not_a_margin():
+    # iff of two empty windows (nothing before the first sample) is inf - inf: NaN, as in
+    # RTAMT; a NaN compares as no violation, so the monitor refuses it instead of passing
+    from lbsc_fmi.experiments import simulate
+    from lbsc_fmi.problems.ccc import binding, paper_scenario
+    from lbsc_fmi.verification.requirements.monitors import MonitorContext
+    from lbsc_fmi.verification.requirements.monitors.temporal import KINDS, StlParams
+
+    formula = "(prev (v4 >= 0)) iff (prev (v4 >= 1))"
+    rob = _ours(formula.replace("v4", "x"), {"x": np.zeros(2)})
+    assert np.isnan(rob.at_start)
+    ccc, scenario = binding(), paper_scenario().replace(duration=0.1, phases=())
+    result, _ = simulate(scenario, "cbf-clf-qp", problem=ccc)
+    context = MonitorContext(ccc, scenario, result.trajectory, "STL-X")
+    (stl,) = KINDS
+    with pytest.raises(StlError, match=r"STL-X: the robustness at t = 0 is undefined \(NaN\)"):
+        stl.monitor(StlParams(formula), context)
 
 
 def test_the_deciding_sample():

@@ -13,6 +13,7 @@ A formula that looks further ahead than the run lasts does not apply to it (marg
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,7 +102,14 @@ def _decided(p: StlParams, ctx: MonitorContext) -> Robustness | None:
 
 def _stl(p: StlParams, ctx: MonitorContext) -> float | None:
     rob = _decided(p, ctx)
-    return None if rob is None else rob.at_start
+    if rob is None:
+        return None
+    if math.isnan(rob.at_start):  # never a margin: a NaN compares as no violation
+        raise StlError(
+            f"{ctx.requirement}: the robustness at t = 0 is undefined (NaN): the formula "
+            "subtracts two infinities (iff, xor or arithmetic on empty windows)"
+        )
+    return rob.at_start
 
 
 def _stl_time(p: StlParams, ctx: MonitorContext) -> float | None:
