@@ -17,6 +17,7 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -61,22 +62,38 @@ np.save(out, np.array(rows))
 """
 
 FMPY_SCRIPT = """
-import json, sys
+import json, os, sys
 import numpy as np
 from fmpy.ssp.simulation import simulate_ssp
 ssp, out, names, n, h = sys.argv[1], sys.argv[2], json.loads(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5])
 rows = simulate_ssp(ssp, stop_time=(n - 0.5) * h, step_size=h)[:n]
 np.save(out, np.column_stack([rows["plant." + name].astype(float) for name in names]))
+os._exit(0)  # as the README tells a master hosting the PythonFMU (its finalization can crash)
 """
+
+
+#: How the PythonFMU controller's host process may die (README, known limitations; issue 18
+#: replaces it by a native FMU): glibc's heap check aborting, rarely (1 of 22 CI runs).
+_PYTHONFMU_ABORT = ("corrupted double-linked list", "free(): invalid", "double free")
 
 
 def _python(script: str, *args: str) -> None:
     env = {**os.environ}
     for key in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         env.pop(key, None)  # the user's default: as many BLAS threads as cores
-    run = subprocess.run(
-        [sys.executable, "-c", script, *args], env=env, capture_output=True, text=True, timeout=900
-    )
+    for attempt in range(3):  # the known abort is run again; anything else fails at once
+        run = subprocess.run(
+            [sys.executable, "-c", script, *args],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=900,
+        )
+        aborted = run.returncode in (-6, -11) and any(m in run.stderr for m in _PYTHONFMU_ABORT)
+        if not aborted:
+            break
+        message = f"the PythonFMU host aborted (attempt {attempt + 1}): {run.stderr[-200:]}"
+        warnings.warn(message, stacklevel=2)
     assert run.returncode == 0, run.stderr[-3000:]
 
 
