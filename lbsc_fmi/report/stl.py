@@ -134,7 +134,8 @@ def node_text(node: Node) -> str:
         return f"{node.value:g}"
     if isinstance(node, Binary):
         if node.op in _COMPARE or node.op in ("+", "-", "*", "/"):
-            return f"{node_text(node.left)} {node.op} {node_text(node.right)}"
+            op = "!==" if node.op == "!=" else node.op  # RTAMT's spelling
+            return f"{node_text(node.left)} {op} {node_text(node.right)}"
         if node.op == "pow":
             return f"pow({node_text(node.left)}, {node_text(node.right)})"
         return f"{_paren(node.left)} {node.op} {_paren(node.right)}"

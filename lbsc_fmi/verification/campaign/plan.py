@@ -115,10 +115,15 @@ class CampaignPlan:
         data = self.catalogue.to_dict()
         return data, catalogue_id(data)
 
-    def _core_key(self) -> dict[str, str]:
-        """The core, in the identity only when not the reference: every campaign before the
-        compiled core ran the reference, so their ids (and resumable stores) stay valid."""
-        return {"core": self.core} if self.core != "reference" else {}
+    def _settings_key(self) -> dict[str, str]:
+        """The engine, its emulation and the core, each only when not the default (native,
+        none, reference): the ids of campaigns from before each existed (and their
+        resumable stores) stay what they were."""
+        return {
+            **({"engine": self.engine} if self.engine != "native" else {}),
+            **({"emulation": self.emulation} if self.emulation else {}),
+            **({"core": self.core} if self.core != "reference" else {}),
+        }
 
     def identity(self) -> dict[str, Any]:
         """What stored results depend on: a store written under another identity is refused.
@@ -134,10 +139,7 @@ class CampaignPlan:
             "catalogue": self.catalogue.to_dict(),
             "compare": self.compare,
             "fmi_version": self.fmi_version,
-            # only when not native, so the ids of native campaigns stay what they were
-            **({"engine": self.engine} if self.engine != "native" else {}),
-            **({"emulation": self.emulation} if self.emulation else {}),
-            **self._core_key(),
+            **self._settings_key(),
         }
 
     def campaign_id(self) -> str:
@@ -152,9 +154,7 @@ class CampaignPlan:
             "controller": self.controller,
             "seed": self.seed,
             "examples": self.examples,
-            **({"engine": self.engine} if self.engine != "native" else {}),
-            **({"emulation": self.emulation} if self.emulation else {}),
-            **self._core_key(),
+            **self._settings_key(),
         }
 
     def others(self) -> list[str]:

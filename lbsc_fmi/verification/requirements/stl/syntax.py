@@ -188,7 +188,8 @@ def _convert(node: Any) -> Node:
     raise StlError(f"operator {kind} is not supported on a recorded run")
 
 
-def _children(node: Node) -> Iterator[Node]:
+def children(node: Node) -> Iterator[Node]:
+    """The node's operands, left to right."""
     if isinstance(node, Binary | Until):
         yield node.left
         yield node.right
@@ -198,18 +199,13 @@ def _children(node: Node) -> Iterator[Node]:
 
 def _walk(node: Node) -> Iterator[Node]:
     yield node
-    for child in _children(node):
+    for child in children(node):
         yield from _walk(child)
 
 
 def signals_of(node: Node) -> tuple[str, ...]:
     """The signals the formula reads, in order of first use."""
     return tuple(dict.fromkeys(n.name for n in _walk(node) if isinstance(n, Signal)))
-
-
-def children(node: Node) -> Iterator[Node]:
-    """The node's operands, left to right."""
-    return _children(node)
 
 
 _SYNTAX = re.compile(r"(\d+):(\d+): Syntax ERROR, (.*)$", re.S)
