@@ -896,8 +896,8 @@ def test_result_accessors_and_benchmark_smoke() -> None:
     names = [f.name for f in dataclasses.fields(QPResult)]
     assert list(inspect.signature(_new_result).parameters) == names
     u = np.array([1.5])
-    made = QPResult(u, (0.0, 2.0), "optimal", 3.5, 3, 1, "msg", ("a", "b"), True)
-    built = _new_result(u, (0.0, 2.0), "optimal", 3.5, 3, 1, "msg", ("a", "b"), True)
+    made = QPResult(u, (0.0, 2.0), "optimal", 3.5, 3, 1, "msg", ("a", "b"), True, 2)
+    built = _new_result(u, (0.0, 2.0), "optimal", 3.5, 3, 1, "msg", ("a", "b"), True, 2)
     assert type(built) is QPResult and built == made and repr(built) == repr(made)
     assert [getattr(built, nm) for nm in names] == [getattr(made, nm) for nm in names]
     with pytest.raises(dataclasses.FrozenInstanceError):

@@ -307,3 +307,73 @@ def test_compiled_qp_pickles_and_copies() -> None:
     want = qp.solve_scalar(al, bl, (2, 1), None)
     for other in (pickle.loads(pickle.dumps(qp)), copy.deepcopy(qp)):
         assert other.core == "compiled" and other.solve_scalar(al, bl, (2, 1), None) == want
+
+
+# --------------------------------------------------------------------- the reference input u_ref
+
+
+def _u_ref(p: dict, x: float) -> float:
+    """A reference input from x in [0, 1]: inside the box for x <= 0.5, else up to 10 box
+    widths below or above it."""
+    lo, hi = p["lo"], p["hi"]
+    if x <= 0.5:
+        return lo + (hi - lo) * 2.0 * x
+    out = (hi - lo) * 10 ** (8.0 * (x - 0.5) - 3.0)
+    return lo - out if x < 0.75 else hi + out
+
+
+@settings(
+    max_examples=500,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
+@given(p=problems(), x=st.floats(0.0, 1.0))
+def test_compiled_agrees_with_reference_with_u_ref(p: dict, x: float) -> None:
+    """Any u_ref (inside the box, far outside): the same results on both cores, ``traded``
+    included; to the bit on x86-64."""
+    u_ref = _u_ref(p, x)
+    ref, comp = _qp(p, "reference"), _qp(p, "compiled")
+    want = ref.solve(_rows(p), u_ref=u_ref)
+    for got in (
+        comp.solve(_rows(p), u_ref=u_ref),
+        comp.solve_scalar(p["al"], p["bl"], p["counts"], None, u_ref),
+        ref.solve_scalar(p["al"], p["bl"], p["counts"], None, u_ref),
+    ):
+        assert_agree(got, want)
+        assert got.traded == want.traded
+        if platform.machine() in ("x86_64", "AMD64"):
+            assert got == want, (got, want)
+
+
+@pytest.mark.skipif(platform.machine() not in ("x86_64", "AMD64"), reason="bit identity: x86-64")
+def test_bit_identical_with_u_ref_on_seeded_problems() -> None:
+    """The seeded problems with a u_ref inside or outside the box, and with weights that
+    compete with the input cost (so that groups are traded): every field to the bit."""
+    rng = np.random.default_rng(41)
+    fast = traded = outside = 0
+    for i in range(2000):
+        p = _seeded(rng)
+        if i % 3 == 0:  # CBF-CLF-Helper's stability weight: comparable with H D^2
+            p["weights"] = [1e30, *([0.01] * (len(p["weights"]) - 1))]
+        u_ref = _u_ref(p, float(rng.uniform()))
+        want = _qp(p, "reference").solve_scalar(p["al"], p["bl"], p["counts"], None, u_ref)
+        got = _qp(p, "compiled").solve_scalar(p["al"], p["bl"], p["counts"], None, u_ref)
+        assert got == want, (p, u_ref, got, want)
+        assert np.float64(got.objective).tobytes() == np.float64(want.objective).tobytes()
+        fast += got.fast_path
+        traded += got.traded != 0
+        outside += not p["lo"] <= u_ref <= p["hi"]
+    assert fast > 100 and traded > 100 and outside > 500  # every path was exercised
+
+
+def test_traded_beyond_64_groups_falls_back_to_reference() -> None:
+    """70 groups in the input cost's level: the C mask has 64 bits, so the call goes to the
+    reference, whose Python int holds every bit."""
+    groups = [(f"g{j}", 1.0) for j in range(70)]
+    al, bl, counts = [1.0] * 70, [0.5 + 1e-3 * j for j in range(70)], (1,) * 70
+    comp = PriorityQP(groups, 1.0, -1.0, 1.0, core="compiled")
+    ref = PriorityQP(groups, 1.0, -1.0, 1.0)
+    assert CompiledScalar(comp._data).solve(al, bl, counts, 0.25) is None
+    got = comp.solve_scalar(al, bl, counts, None, 0.25)
+    assert got == ref.solve_scalar(al, bl, counts, None, 0.25)
+    assert got.traded == (1 << 70) - 1

@@ -9,16 +9,22 @@ with H = M^-2, K_eps = 1e30, K_eta = 1e20. Handed to a QP solver literally it is
 double precision (SPEC item 4): quadprog reports "constraints are inconsistent" on feasible
 problems (tests/test_qp.py keeps such a case). This package solves the general problem
 
-    minimize  J(u) = 1/2 u^T H u + sum_j K_j s_j(u)^2,   s_j(u) = max(0, max_i (A_j u + b_j)_i)
+    minimize  J(u) = 1/2 (u - u_ref)^T H (u - u_ref) + sum_j K_j s_j(u)^2,
+              s_j(u) = max(0, max_i (A_j u + b_j)_i)
     s.t.      u_min <= u <= u_max
 
 for any number of inputs m and of soft groups j (each group's rows share one slack, which at
-the optimum equals s_j(u)), with quadprog (Goldfarb-Idnani) underneath.
+the optimum equals s_j(u)), with quadprog (Goldfarb-Idnani) underneath. ``u_ref`` is a
+reference input given per solve (0 if none; the paper's QP): the QP is then a safety filter
+of the user's own command u_ref (CBF-CLF-Helper's ACC demo: u_ref = the rolling resistance).
+It changes only the input cost's linear term in the scaled input (:mod:`.config`), so the
+per-step solve keeps its data, and u_ref = 0 gives the results of the QP without it.
 
 In short: the costs are ranked by their curvature and cut into priority levels such that
 solving the levels one after the other (lexicographically) gives the weighted optimum to
 within ``rel_accuracy``; a fast path tries all soft rows hard first; scalar input is solved in
-closed form; failures are reported in the result with a defined fallback input, never raised.
+closed form; failures are reported in the result with a defined fallback input, never raised;
+the result says which groups' slacks were traded against the input cost (``traded``).
 Structure: :class:`PriorityQP` composes parts that each hold their state explicitly: the
 problem data in the scaled input (:class:`~.config.ScaledQP`, an immutable value replaced when
 a solve brings a new H), one level solver per input size (the closed form

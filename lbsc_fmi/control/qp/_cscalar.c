@@ -7,13 +7,16 @@
  * contraction, which the pragma below asks for; Python's min/max/sort tie rules kept).
  *
  * ScalarQP(**data) holds a ScaledQP's scalars and per-group weights, log(2 K) and priorities;
- * ScalarQP.solve(al, bl, counts) takes the rows flat (al: slopes in u, bl: constants, counts:
- * rows per group) and returns (u, slacks, objective, n_levels, fast_path) for status "optimal"
- * with n_solves 0, or None ("not handled") where the reference leaves the closed form:
- * non-finite data (outcomes.invalid), sums that overflow (quadprog stages), a group of more
- * than MAX_ROWS rows, or a level structure without the input cost (never happens). The Python
- * wrapper (compiled.py) then runs the reference path for that call. Bad counts or rows raise
- * the error type given at construction (ConfigError), naming the argument.
+ * ScalarQP.solve(al, bl, counts, u_ref) takes the rows flat (al: slopes in u, bl: constants,
+ * counts: rows per group) and the call's reference input u_ref (optional, 0), whose linear
+ * term q0 = D0 (h (mid0 - u_ref)) and a_fast0 = q0 / h_hi it derives as config.py's
+ * ScaledQP.linear0 does, and returns (u, slacks, objective, n_levels, fast_path, traded) for
+ * status "optimal" with n_solves 0, or None ("not handled") where the reference leaves the
+ * closed form: non-finite data (outcomes.invalid), sums that overflow (quadprog stages), a
+ * group of more than MAX_ROWS rows, a traded group past bit 63 of the mask, or a level
+ * structure without the input cost (never happens). The Python wrapper (compiled.py) then runs
+ * the reference path for that call. Bad counts, rows or u_ref raise the error type given at
+ * construction (ConfigError), naming the argument.
  */
 #if defined(__clang__)
 #pragma STDC FP_CONTRACT OFF
@@ -43,7 +46,7 @@ typedef struct {
     double *weights, *log_2k;
     long *prio; /* NULL: levels from the weights */
     double D0, mid0, lo0, hi0, h_scalar, fast_threshold, log_h_hi, log_h_lo, rel_accuracy;
-    double a_fast0, q0, vh0;
+    double h_hi, vh0;
     int has_mid;
     PyObject *err;
     /* fixed-size scratch (ng + 2): row offsets, levels, log-curvatures, weighted parts */
@@ -124,10 +127,11 @@ static void min_slack_interval(const double *x, const double *y, Py_ssize_t k, d
     *lo = L, *hi = U;
 }
 
-/* F / K_max at v (scalar._level_values): the input cost part, then the groups' in order. */
-static double F_at(const Part *pp, int np, double h, double q, double v)
+/* F / K_max at v (scalar._level_values): the input cost part h/2 (v - v_ref)^2, then the
+ * groups' in order. */
+static double F_at(const Part *pp, int np, double h, double v_ref, double v)
 {
-    double f = (0.5 * h * v + q) * v;
+    double e = v - v_ref, f = 0.5 * h * e * e;
     for (int p = 0; p < np; p++) {
         double t = slack_at(pp[p].x, pp[p].y, pp[p].k, v);
         if (t > 0.0) f += pp[p].gam * t * t;
@@ -135,9 +139,11 @@ static double F_at(const Part *pp, int np, double h, double q, double v)
     return f;
 }
 
-/* ScalarClosedForm._weighted_level on [*lo, *hi]; scratch of 4 candidate bounds P. */
+/* ScalarClosedForm._weighted_level on [*lo, *hi] (q0: the input cost's linear term); scratch
+ * of 4 candidate bounds P. */
 static void weighted_level(const ScalarQP *s, const int *level, int len, double *lo, double *hi,
-                           const double *xv, const double *cv, double *scratch, size_t P)
+                           const double *xv, const double *cv, double q0, double *scratch,
+                           size_t P)
 {
     Part *pp = s->parts;
     int np = 0, with_input = 0;
@@ -154,7 +160,8 @@ static void weighted_level(const ScalarQP *s, const int *level, int len, double 
     }
     for (int i = 0, p = 0; i < len; i++)
         if (level[i] >= 0) pp[p++].gam = s->weights[level[i]] / kmax;
-    double h = with_input ? s->vh0 / kmax : 0.0, q = with_input ? s->q0 / kmax : 0.0;
+    double h = with_input ? s->vh0 / kmax : 0.0, q = with_input ? q0 / kmax : 0.0;
+    double v_ref = with_input ? -q0 / s->vh0 : 0.0;
     double L = *lo, U = *hi, best_f, best_v;
     double *bps = scratch, *vals = scratch + P, *verts = scratch + 2 * P, *vvals = scratch + 3 * P;
     size_t n = 2, nb = 1, nv = 0, ib = 0;
@@ -168,7 +175,7 @@ static void weighted_level(const ScalarQP *s, const int *level, int len, double 
     }
     for (size_t i = 1; i < n; i++)
         if (bps[i] != bps[nb - 1]) bps[nb++] = bps[i];
-    for (size_t i = 0; i < nb; i++) vals[i] = F_at(pp, np, h, q, bps[i]);
+    for (size_t i = 0; i < nb; i++) vals[i] = F_at(pp, np, h, v_ref, bps[i]);
     for (size_t i = 1; i < nb; i++)
         if (vals[i] < vals[ib]) ib = i;
     best_f = vals[ib], best_v = bps[ib];
@@ -191,7 +198,7 @@ static void weighted_level(const ScalarQP *s, const int *level, int len, double 
         }
     }
     for (size_t i = 0; i < nv; i++) {
-        double f = vvals[i] = F_at(pp, np, h, q, verts[i]);
+        double f = vvals[i] = F_at(pp, np, h, v_ref, verts[i]);
         if (f < best_f || (f == best_f && fabs(verts[i]) < fabs(best_v)))
             best_v = verts[i], best_f = f;
     }
@@ -312,15 +319,18 @@ static int level_structure(ScalarQP *s)
 
 /* ------------------------------------------------------------------ the solve */
 
-/* ScalarClosedForm.solve: the level-by-level solve on [-1, 1]: 0 with v and the levels
- * resolved, or -1 if the structure has no input cost (the reference asserts it never does). */
+/* ScalarClosedForm.solve: the level-by-level solve on [-1, 1]: 0 with v, the levels resolved
+ * and the traded groups' mask, or -1 (not handled) if a traded group is past bit 63 or the
+ * structure has no input cost (the reference asserts it never does). */
 static int closed_solve(ScalarQP *s, const double *xv, const double *cv, const double *nl,
-                        double *scratch, size_t P, double *v_out, int *levels_out)
+                        double q0, double *scratch, size_t P, double *v_out, int *levels_out,
+                        unsigned long long *traded_out)
 {
     for (Py_ssize_t g = 0; g < s->ng; g++)
         log_curvature(nl, s->starts[g], s->starts[g + 1], s->log_2k[g], &s->ghi[g], &s->glo[g]);
     int nlev = level_structure(s);
     double lo = -1.0, hi = 1.0;
+    *traded_out = 0;
     for (int depth = 0; depth < nlev; depth++) {
         const int *level = s->lev_idx + s->lev_start[depth];
         int len = s->lev_start[depth + 1] - s->lev_start[depth], has_input = 0, g = level[0];
@@ -332,13 +342,17 @@ static int closed_solve(ScalarQP *s, const double *xv, const double *cv, const d
             return 0;
         }
         if (len > 1) {
-            weighted_level(s, level, len, &lo, &hi, xv, cv, scratch, P);
+            weighted_level(s, level, len, &lo, &hi, xv, cv, q0, scratch, P);
             if (!has_input) continue;
+            for (int i = 0; i < len; i++) {
+                if (level[i] >= 64) return -1;
+                if (level[i] >= 0) *traded_out |= 1ULL << level[i];
+            }
             *v_out = lo;
             return 0;
         }
         if (g < 0) {
-            double v0 = -s->q0 / s->vh0;
+            double v0 = -q0 / s->vh0;
             *v_out = v0 < lo ? lo : v0 > hi ? hi : v0;
             return 0;
         }
@@ -349,14 +363,14 @@ static int closed_solve(ScalarQP *s, const double *xv, const double *cv, const d
 }
 
 /* Outcomes.finish_scalar: u from v (clipped), the group slacks and the objective on the rows
- * (r: scratch for the row values). */
+ * (r: scratch for the row values), the input cost measured from u_ref. */
 static PyObject *finish(ScalarQP *s, const double *al, const double *bl, double *r, double v0,
-                        int n_levels, int fast)
+                        double u_ref, int n_levels, int fast, unsigned long long traded)
 {
     double u0 = v0 * s->D0 + s->mid0;
     u0 = u0 < s->lo0 ? s->lo0 : u0 > s->hi0 ? s->hi0 : u0;
     for (Py_ssize_t i = 0; i < s->starts[s->ng]; i++) r[i] = al[i] * u0 + bl[i];
-    double J = 0.5 * s->h_scalar * u0 * u0;
+    double e = u0 - u_ref, J = 0.5 * s->h_scalar * e * e;
     PyObject *slacks = PyTuple_New(s->ng), *f;
     if (slacks == NULL) return NULL;
     for (Py_ssize_t g = 0; g < s->ng; g++) {
@@ -374,7 +388,7 @@ static PyObject *finish(ScalarQP *s, const double *al, const double *bl, double 
         }
         PyTuple_SET_ITEM(slacks, g, f);
     }
-    return Py_BuildValue("(dNdiO)", u0, slacks, J, n_levels, fast ? Py_True : Py_False);
+    return Py_BuildValue("(dNdiOK)", u0, slacks, J, n_levels, fast ? Py_True : Py_False, traded);
 }
 
 /* A sequence of reals into out (as PyFloat_AsDouble converts); -1 with s->err naming it. */
@@ -402,18 +416,56 @@ static PyObject *counts_error(ScalarQP *s, PyObject *counts)
                         s->ng, counts);
 }
 
+/* The reference input: 0 if not given, else a finite real (-1 with s->err naming it); its
+ * linear term q0 = D0 (h (mid0 - u_ref)) (ScaledQP.linear0: -1 if it overflows). */
+static int read_u_ref(ScalarQP *s, PyObject *const *args, Py_ssize_t nargs, double *u_ref,
+                      double *q0)
+{
+    *u_ref = 0.0;
+    if (nargs == 4) {
+        PyObject *o = args[3];
+        double x = PyFloat_CheckExact(o) ? PyFloat_AS_DOUBLE(o) : PyFloat_AsDouble(o);
+        if (x == -1.0 && PyErr_Occurred()) {
+            PyErr_Clear();
+            x = NAN;
+        }
+        if (!isfinite(x)) {
+            PyErr_Format(s->err, "u_ref: must be a finite real number, got %R", o);
+            return -1;
+        }
+        *u_ref = x;
+    }
+    *q0 = s->D0 * (s->h_scalar * (s->mid0 - *u_ref));
+    if (!isfinite(*q0)) {
+        PyObject *f = PyFloat_FromDouble(*u_ref);
+        if (f != NULL) {
+            PyErr_Format(s->err,
+                         "u_ref: %R is too far from the bounds for this H (the input cost's "
+                         "slope overflows)",
+                         f);
+            Py_DECREF(f);
+        }
+        return -1;
+    }
+    return 0;
+}
+
 PyDoc_STRVAR(solve_doc,
-"solve(al, bl, counts) -> (u, slacks, objective, n_levels, fast_path) | None\n\n"
+"solve(al, bl, counts, u_ref=0.0)\n"
+"    -> (u, slacks, objective, n_levels, fast_path, traded) | None\n\n"
 "PriorityQP._solve_scalar (scalar_exact) on the rows given flat: al the slopes in u, bl the\n"
-"constants, counts the rows per group. None: not handled here (non-finite data, sums that\n"
-"overflow, too many rows): run the reference path for this call.");
+"constants, counts the rows per group; u_ref the reference input of the input cost. None:\n"
+"not handled here (non-finite data, sums that overflow, too many rows): run the reference\n"
+"path for this call.");
 
 static PyObject *ScalarQP_solve(ScalarQP *s, PyObject *const *args, Py_ssize_t nargs)
 {
-    if (nargs != 3) {
-        PyErr_SetString(PyExc_TypeError, "solve(al, bl, counts) takes 3 arguments");
+    if (nargs != 3 && nargs != 4) {
+        PyErr_SetString(PyExc_TypeError, "solve(al, bl, counts[, u_ref]) takes 3 or 4 arguments");
         return NULL;
     }
+    double u_ref, q0;
+    if (read_u_ref(s, args, nargs, &u_ref, &q0) < 0) return NULL;
     PyObject *fa = NULL, *fb = NULL, *fc = PySequence_Fast(args[2], "counts"), *res = NULL;
     if (fc == NULL || PySequence_Fast_GET_SIZE(fc) != s->ng) {
         counts_error(s, args[2]);
@@ -484,15 +536,16 @@ static PyObject *ScalarQP_solve(ScalarQP *s, PyObject *const *args, Py_ssize_t n
     for (Py_ssize_t i = 0; i < n; i++) s1 += nl[i];
     for (Py_ssize_t i = 0; i < n; i++) s2 += c[i];
     int n_levels;
+    unsigned long long traded;
     if (!isfinite(s1 + s2)) { /* invalid data or overflow: the reference's outcomes */
         res = Py_NewRef(Py_None);
     } else if (n > 0 && low >= s->fast_threshold && w_lo <= w_hi) { /* the all-hard QP */
-        double w0 = s->a_fast0;
-        res = finish(s, a, b, xv, -(w0 < w_lo ? w_lo : w0 > w_hi ? w_hi : w0), 1, 1);
-    } else if (closed_solve(s, xv, c, nl, scratch, P, &v0, &n_levels) < 0) {
+        double w0 = q0 / s->h_hi; /* a_fast0 */
+        res = finish(s, a, b, xv, -(w0 < w_lo ? w_lo : w0 > w_hi ? w_hi : w0), u_ref, 1, 1, 0);
+    } else if (closed_solve(s, xv, c, nl, q0, scratch, P, &v0, &n_levels, &traded) < 0) {
         res = Py_NewRef(Py_None);
     } else {
-        res = finish(s, a, b, xv, v0, n_levels, 0);
+        res = finish(s, a, b, xv, v0, u_ref, n_levels, 0, traded);
     }
 out:
     Py_XDECREF(fa), Py_XDECREF(fb), Py_XDECREF(fc);
@@ -532,13 +585,13 @@ static PyObject *ScalarQP_new(PyTypeObject *type, PyObject *args, PyObject *kwds
 {
     static char *kwlist[] = {"weights", "log_2k", "priorities", "D0", "mid0", "has_mid", "lo0",
                              "hi0", "h_scalar", "fast_threshold", "log_h_hi", "log_h_lo",
-                             "rel_accuracy", "a_fast0", "q0", "vh0", "error", NULL};
+                             "rel_accuracy", "h_hi", "vh0", "error", NULL};
     PyObject *weights, *log_2k, *prio, *err;
-    double D0, mid0, lo0, hi0, h_scalar, thr, lhh, lhl, rel, af0, q0, vh0;
+    double D0, mid0, lo0, hi0, h_scalar, thr, lhh, lhl, rel, h_hi, vh0;
     int has_mid;
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOOddpddddddddddO", kwlist, &weights, &log_2k,
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOOddpdddddddddO", kwlist, &weights, &log_2k,
                                      &prio, &D0, &mid0, &has_mid, &lo0, &hi0, &h_scalar, &thr,
-                                     &lhh, &lhl, &rel, &af0, &q0, &vh0, &err))
+                                     &lhh, &lhl, &rel, &h_hi, &vh0, &err))
         return NULL;
     Py_ssize_t ng = PyObject_Length(weights);
     if (ng < 0) return NULL;
@@ -547,7 +600,7 @@ static PyObject *ScalarQP_new(PyTypeObject *type, PyObject *args, PyObject *kwds
     if (s == NULL) return NULL;
     s->ng = ng, s->D0 = D0, s->mid0 = mid0, s->has_mid = has_mid, s->lo0 = lo0, s->hi0 = hi0;
     s->h_scalar = h_scalar, s->fast_threshold = thr, s->log_h_hi = lhh, s->log_h_lo = lhl;
-    s->rel_accuracy = rel, s->a_fast0 = af0, s->q0 = q0, s->vh0 = vh0;
+    s->rel_accuracy = rel, s->h_hi = h_hi, s->vh0 = vh0;
     s->err = Py_NewRef(err);
     size_t m = (size_t)ng + 2;
     s->weights = PyMem_Calloc(m, sizeof(double));
@@ -581,7 +634,7 @@ static PyMethodDef ScalarQP_methods[] = {
 
 PyDoc_STRVAR(ScalarQP_doc,
 "ScalarQP(weights, log_2k, priorities, D0, mid0, has_mid, lo0, hi0, h_scalar,\n"
-"         fast_threshold, log_h_hi, log_h_lo, rel_accuracy, a_fast0, q0, vh0, error)\n\n"
+"         fast_threshold, log_h_hi, log_h_lo, rel_accuracy, h_hi, vh0, error)\n\n"
 "A ScaledQP's m = 1 data for the compiled closed-form solve (see solve); ``error`` is the\n"
 "exception type for bad counts or rows (ConfigError).");
 

@@ -1,10 +1,11 @@
 """The compiled core's scalar QP: :class:`CompiledScalar` wraps the C extension
 ``lbsc_fmi.control.qp._cscalar`` for :class:`~.solver.PriorityQP` (``core="compiled"``).
 
-For m = 1 with ``scalar_exact`` the whole per-step solve (the rows in v, the fast path, the
-level structure, the closed-form levels, the slacks and the objective) is one C call on the
-rows given flat; the result is the same :class:`~.result.QPResult` the reference builds (u
-and slacks bit-identical on x86-64: the C code is a port of the reference's operations in the
+For m = 1 with ``scalar_exact`` the whole per-step solve (the rows in v, the input cost's
+linear term from the call's reference input u_ref, the fast path, the level structure, the
+closed-form levels, the slacks and the objective) is one C call on the rows given flat; the
+result is the same :class:`~.result.QPResult` the reference builds (u, slacks, objective and
+``traded`` bit-identical on x86-64: the C code is a port of the reference's operations in the
 same order). Where the reference leaves the closed form (non-finite data, sums that
 overflow) the C call returns None and the caller runs the reference path for that call.
 """
@@ -71,8 +72,7 @@ class CompiledScalar:
             log_h_hi=data.log_h_hi,
             log_h_lo=data.log_h_lo,
             rel_accuracy=data.rel_accuracy,
-            a_fast0=data.a_fast0,
-            q0=data.q0,
+            h_hi=data.h_hi,
             vh0=data.vh0,
             error=ConfigError,
         )
@@ -86,15 +86,29 @@ class CompiledScalar:
         return (CompiledScalar, (self._data,))
 
     def solve(
-        self, al: Sequence[float], bl: Sequence[float], counts: Sequence[int]
+        self,
+        al: Sequence[float],
+        bl: Sequence[float],
+        counts: Sequence[int],
+        u_ref: float = 0.0,
     ) -> QPResult | None:
         """The result for the rows ``al`` (slopes), ``bl`` (constants), ``counts`` rows per
-        group; None: not handled here (non-finite data, overflowing sums), ask the reference.
-        Bad counts or lengths raise ConfigError naming ``counts`` / ``al, bl``."""
-        out = self._solve(al, bl, counts)
+        group and the reference input ``u_ref``; None: not handled here (non-finite data,
+        overflowing sums), ask the reference. Bad arguments raise ConfigError naming
+        ``u_ref`` / ``counts`` / ``al, bl``."""
+        out = self._solve(al, bl, counts, u_ref)
         if out is None:
             return None
-        u0, slacks, objective, n_levels, fast = out
+        u0, slacks, objective, n_levels, fast, traded = out
         return _new_result(
-            _array([u0]), slacks, STATUS_OPTIMAL, objective, n_levels, 0, "", self._names, fast
+            _array([u0]),
+            slacks,
+            STATUS_OPTIMAL,
+            objective,
+            n_levels,
+            0,
+            "",
+            self._names,
+            fast,
+            traded,
         )

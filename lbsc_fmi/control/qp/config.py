@@ -2,6 +2,11 @@
 :class:`ScaledQP`, the problem data every solve shares: the scaling u = u_mid + D v (see
 :mod:`.problem`) and the quantities derived from H (replaced when a solve brings a new H).
 
+The reference input u_ref of a solve changes only the input cost's linear term in v,
+q = D H (mid - u_ref) (and the fast path's a_fast = q / h_hi): :meth:`ScaledQP.linear0` and
+:meth:`ScaledQP.linear` give it per call; the stored ``q`` and ``a_fast`` are those of
+u_ref = 0.
+
 Invalid shapes, negative weights or a non positive definite H at the public boundary raise
 ConfigError naming the argument.
 """
@@ -9,6 +14,7 @@ ConfigError naming the argument.
 from __future__ import annotations
 
 import math
+from array import array as _doubles
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -88,6 +94,47 @@ def _checked_H(H: npt.ArrayLike, m: int, name: str) -> FloatArray:
     return 0.5 * (Hm + Hm.T)
 
 
+def checked_u_ref0(u_ref: float) -> float:
+    """m = 1: ``u_ref`` as a float, converted as the compiled core converts it (``array("d")``:
+    real numbers only, no strings); ConfigError naming it unless it is finite."""
+    try:
+        x = u_ref if type(u_ref) is float else _doubles("d", [u_ref])[0]
+    except (TypeError, ValueError, OverflowError):
+        x = math.nan
+    if not math.isfinite(x):
+        raise ConfigError(f"u_ref: must be a finite real number, got {u_ref!r}")
+    return x
+
+
+def checked_u_ref(u_ref: npt.ArrayLike, m: int) -> FloatArray:
+    """``u_ref`` as a finite vector of length m (a number is accepted for m = 1); ConfigError
+    naming it and its value."""
+    try:
+        arr = np.asarray(u_ref)
+        ok = arr.dtype.kind in "biuf"
+    except (TypeError, ValueError):
+        ok = False
+    if ok:
+        arr = (
+            arr.astype(np.float64).reshape(1)
+            if arr.ndim == 0 and m == 1
+            else arr.astype(np.float64)
+        )
+        ok = arr.shape == (m,) and bool(np.isfinite(arr).all())
+    if not ok:
+        what = (
+            "a finite number or vector of length 1" if m == 1 else f"a finite vector of length {m}"
+        )
+        raise ConfigError(f"u_ref: must be {what}, got {u_ref!r}")
+    return arr
+
+
+def _overflow(u_ref: object) -> ConfigError:
+    return ConfigError(
+        f"u_ref: {u_ref!r} is too far from the bounds for this H (the input cost's slope overflows)"
+    )
+
+
 def _input_cost(
     H: npt.ArrayLike, name: str, D: FloatArray, mid: FloatArray, rho: float
 ) -> dict[str, Any]:
@@ -100,7 +147,7 @@ def _input_cost(
     if not eig[0] > 0.0:
         raise ConfigError(f"{name} must be positive definite, got {Hm.tolist()}")
     h_lo, h_hi = float(eig[0]), float(eig[-1])
-    q = D * (Hm @ mid)
+    q = D * (Hm @ mid)  # for u_ref = 0 (ScaledQP.linear)
     # Fast-path objective in w = -v (so rows enter quadprog's C^T w >= b with positive
     # sign): 1/2 w^T G w - a^T w with G = vh / h_hi, a = q / h_hi.
     a_fast = q / h_hi
@@ -116,8 +163,6 @@ def _input_cost(
         "fast_threshold": rho * h_hi,
         "log_h_hi": numerics.log(h_hi),
         "log_h_lo": numerics.log(h_lo),
-        "a_fast0": float(a_fast[0]),
-        "q0": float(q[0]),
         "vh0": float(vh[0, 0]),
     }
 
@@ -153,15 +198,13 @@ class ScaledQP:
     vh: FloatArray  # D H D
     h_lo: float
     h_hi: float
-    q: FloatArray  # D H mid
+    q: FloatArray  # D H mid: the linear term for u_ref = 0 (linear, linear0)
     G_fast: FloatArray
-    a_fast: FloatArray
+    a_fast: FloatArray  # q / h_hi
     h_scalar: float
     fast_threshold: float
     log_h_hi: float
     log_h_lo: float
-    a_fast0: float
-    q0: float
     vh0: float
 
     @classmethod
@@ -211,3 +254,25 @@ class ScaledQP:
     def with_H(self, H: npt.ArrayLike, name: str = "H") -> ScaledQP:
         """The same problem with input cost ``H`` (checked; ConfigError naming ``name``)."""
         return replace(self, **_input_cost(H, name, self.D, self.mid, self.rho))
+
+    def linear0(self, u_ref: float) -> tuple[float, float]:
+        """m = 1: the input cost's linear term in v for the reference ``u_ref`` (a checked
+        float), q0 = D H (mid - u_ref), and the fast path's a_fast0 = q0 / h_hi (the compiled
+        core computes them alike; u_ref = 0 leaves mid exact, so its values are those of no
+        reference). ConfigError if q0 overflows."""
+        q0 = self.D0 * (self.h_scalar * (self.mid0 - u_ref))
+        if not math.isfinite(q0):
+            raise _overflow(u_ref)
+        return q0, q0 / self.h_hi
+
+    def linear(self, u_ref: FloatArray | None) -> tuple[FloatArray, FloatArray]:
+        """:meth:`linear0` as vectors, q = D H (mid - u_ref) and a_fast = q / h_hi, for a
+        checked ``u_ref`` (None: 0, the stored ``q`` and ``a_fast``; a zero vector gives the
+        same bits); ConfigError if q overflows."""
+        if u_ref is None:
+            return self.q, self.a_fast
+        with np.errstate(over="ignore", invalid="ignore"):  # checked next
+            q = self.D * (self.H @ (self.mid - u_ref))
+        if not np.isfinite(q).all():
+            raise _overflow(u_ref.tolist())
+        return q, q / self.h_hi

@@ -1,11 +1,13 @@
 """The priority levels: how the costs are cut into levels, and why that is accurate.
 
-Priority levels. The costs in J are ranked by their curvature in the scaled input (see
-:mod:`.problem`): group j has curvature between ``2 K_j min_i |a_ji D|^2`` and
-``2 K_j max_i |a_ji D|^2``, the input cost between the extreme eigenvalues of ``D H D``.
-Sorted by their largest curvature, the costs are cut into levels top down: a cut goes where
-the ratio r = (sum of the largest curvatures below) / (smallest curvature above) still fits,
-with the cuts made so far, in the budget ``0.99 rel_accuracy``. Each level is then solved in
+Priority levels. The costs in J = 1/2 (u - u_ref)^T H (u - u_ref) + sum_j K_j s_j(u)^2 are
+ranked by their curvature in the scaled input (see :mod:`.problem`): group j has curvature
+between ``2 K_j min_i |a_ji D|^2`` and ``2 K_j max_i |a_ji D|^2``, the input cost between the
+extreme eigenvalues of ``D H D`` (the reference input u_ref moves the input cost's minimum,
+not its curvature: the levels do not depend on it). Sorted by their largest curvature, the
+costs are cut into levels top down: a cut goes where the ratio r = (sum of the largest
+curvatures below) / (smallest curvature above) still fits, with the cuts made so far, in the
+budget ``0.99 rel_accuracy``. Each level is then solved in
 turn (lexicographically, :mod:`.lexicographic`; :mod:`.scalar` for scalar input): its
 weighted slack cost is minimized (with the true relative weights of its groups) subject to not
 letting the levels above exceed their optimal slacks by more than ``stage_tol`` (of the slack
@@ -17,9 +19,10 @@ lexicographic optimum F*, lower cost R. By duality, R(u) + lam g(u) >= R_L for t
 lam of the upper level's constraint g(u) = s(u) - s* <= 0, and F(u) - F* >= K g(u)^2 (from
 first-order optimality of the upper level), so the weighted optimum is at least
 F* + R_L - lam^2 / (4 K). For scalar u, lam = |R'(u_L)| / |a| for the binding row a, and
-|R'|^2 <= 2 L R for the smoothness L of R (sum of the largest curvatures below the cut), so
-the lexicographic objective exceeds the weighted optimum by at most the fraction
-r / (1 - r), r = L / (2 K a^2). Across cuts the factors 1 / (1 - r) multiply, so cuts whose r
+|R'|^2 <= 2 L R for the smoothness L of R (sum of the largest curvatures below the cut; it
+needs min R = 0 over all u, which the input cost 1/2 (u - u_ref)^T H (u - u_ref) has for any
+u_ref, as the slack terms do), so the lexicographic objective exceeds the weighted optimum by
+at most the fraction r / (1 - r), r = L / (2 K a^2). Across cuts the factors 1 / (1 - r) multiply, so cuts whose r
 add up to 0.99 rel_accuracy keep the total excess below ``rel_accuracy`` (default 1e-7). For
 the paper's weights the safety/stability cut has r = (a_c / a_s)^2 * 1e-10, i.e. it is made
 unless the CLF row is 30 times steeper than the CBF rows (|v - v_d| > ~30 m/s), and then
@@ -31,8 +34,10 @@ So the input cost is ranked like any other cost, on the common curvature scale: 
 paper's weights it lands last (1e20 * |a D|^2 dwarfs |D^2/M^2| ~ 9) and the QP behaves as a
 strict safety > stability > effort priority (Remark 3), while for equal weights (LBSC-N) the
 two slacks form one level traded 1:1, and small weights compete with the input cost as the
-weighted problem says. Ranking it "always last" instead would be wrong by an unbounded factor
-for small K. :meth:`PriorityQP.from_priorities` gives declared strict levels instead, with the
+weighted problem says: the groups sharing the input cost's level are the result's
+``traded`` (CBF-CLF-Helper's ACC weights, H = 2/m^2 and a stability weight 0.01, put the CLF
+slack there; the paper's do not). Ranking it "always last" instead would be wrong by an
+unbounded factor for small K. :meth:`PriorityQP.from_priorities` gives declared strict levels instead, with the
 input cost always last.
 """
 

@@ -56,14 +56,16 @@ class QuadprogLevels:
         self._data = data
 
     def fast(
-        self, entry: _Entry, ad: FloatArray, c: FloatArray, n: FloatArray
+        self, entry: _Entry, ad: FloatArray, c: FloatArray, n: FloatArray, a_fast: FloatArray
     ) -> FloatArray | None:
         """See :func:`.stage.fast`."""
-        return stage.fast(self._data, entry, ad, c, n)
+        return stage.fast(self._data, entry, ad, c, n, a_fast)
 
-    def fast_scalar(self, signs: list[float], rhs: list[float]) -> float | None:
+    def fast_scalar(
+        self, al: list[float], cl: list[float], nl: list[float], a_fast: FloatArray
+    ) -> float | None:
         """See :func:`.stage.fast_scalar`."""
-        return stage.fast_scalar(self._data, signs, rhs)
+        return stage.fast_scalar(self._data, al, cl, nl, a_fast)
 
     def levels(self, prob: _Problem) -> list[list[int]]:
         """Levels of cost indices (group j >= 0, input cost -1), most important first.
@@ -79,22 +81,24 @@ class QuadprogLevels:
             d.rel_accuracy,
         )
 
-    def solve(self, prob: _Problem, fast_tried: bool) -> tuple[FloatArray, int] | str:
-        """:meth:`_solve_levels` on this problem's levels: v and the number of levels
-        resolved, or why it failed. ``prob.solves`` counts the quadprog calls."""
+    def solve(self, prob: _Problem, fast_tried: bool) -> tuple[FloatArray, int, int] | str:
+        """:meth:`_solve_levels` on this problem's levels: v, the number of levels resolved
+        and the bitmask of the traded groups, or why it failed. ``prob.solves`` counts the
+        quadprog calls."""
         try:
-            v, n_levels = self._solve_levels(prob, self.levels(prob), fast_tried)
+            v, n_levels, traded = self._solve_levels(prob, self.levels(prob), fast_tried)
         except (_Infeasible, ArithmeticError, np.linalg.LinAlgError) as exc:
             return f"{type(exc).__name__}: {exc}"
         if not (math.isfinite(v[0]) if self._data.m == 1 else np.isfinite(v).all()):
             return "non-finite solution"
-        return v, n_levels
+        return v, n_levels, traded
 
     def _solve_levels(
         self, prob: _Problem, levels: list[list[int]], fast_tried: bool
-    ) -> tuple[FloatArray, int]:
+    ) -> tuple[FloatArray, int, int]:
         """Lexicographic solve over the slack-only levels S, then the final level (input cost
-        and any groups that share its level); returns v and the number of levels resolved.
+        and any groups that share its level); returns v, the number of levels resolved and
+        the bitmask of the groups solved with the input cost (0 if u was pinned before).
 
         ``fixed`` maps each decided group to its allowed slack. To avoid the proximal term's
         blur on zero slacks, a level is decided as zero only by solving with it imposed as
@@ -104,6 +108,7 @@ class QuadprogLevels:
         last = next(i for i, lv in enumerate(levels) if -1 in lv)
         S = levels[:last]  # levels below the input cost's cannot move u (H is definite)
         final_soft = [g for g in levels[last] if g >= 0]
+        traded = sum([1 << g for g in final_soft])
         nl = len(S)
         fixed: dict[int, float] = {}
         i = 0
@@ -113,7 +118,8 @@ class QuadprogLevels:
             if try_final:
                 hard = [g for lv in S[i:] for g in lv]
                 try:
-                    return self._stage(prob, fixed, hard, final_soft, with_input=True)[0], last + 1
+                    v = self._stage(prob, fixed, hard, final_soft, with_input=True)[0]
+                    return v, last + 1, traded
                 except _Infeasible:
                     if i >= nl:
                         raise
@@ -148,7 +154,7 @@ class QuadprogLevels:
                 fixed[g] = slacks[g]
             i = f + 1
             if self._data.m == 1 and _pinned(prob, v, slacks, S[f]):
-                return v, f + 1
+                return v, f + 1, 0
 
     def _stage(
         self,

@@ -28,7 +28,8 @@ from lbsc_fmi.control.qp.result import (
 class Outcomes:
     """The results of solves of ``data``: from the scaled solution v (:meth:`finish`,
     :meth:`finish_scalar`), for invalid data (:meth:`invalid`) and for a failed solve
-    (:meth:`failed`)."""
+    (:meth:`failed`). The objective's input cost is measured from the solve's reference
+    input ``u_ref``."""
 
     __slots__ = ("_data",)
 
@@ -41,8 +42,10 @@ class Outcomes:
         bl: list[float],
         groups: list[slice],
         v0: float,
+        u_ref: float,
         n_levels: int,
         n_solves: int,
+        traded: int = 0,
         status: str = STATUS_OPTIMAL,
         message: str = "",
         fast: bool = False,
@@ -53,8 +56,11 @@ class Outcomes:
         u0 = v0 * d.D0 + d.mid0
         u0 = d.lo0 if u0 < d.lo0 else d.hi0 if u0 > d.hi0 else u0
         r = [a * u0 + b for a, b in zip(al, bl, strict=False)]  # equal lengths
-        J = 0.5 * d.h_scalar * u0 * u0
-        return self._result(np.array([u0]), r, J, groups, n_levels, n_solves, status, message, fast)
+        e = u0 - u_ref  # u0 itself for u_ref = 0
+        J = 0.5 * d.h_scalar * e * e
+        return self._result(
+            np.array([u0]), r, J, groups, n_levels, n_solves, status, message, fast, traded
+        )
 
     def finish(
         self,
@@ -62,33 +68,29 @@ class Outcomes:
         b: FloatArray,
         groups: list[slice],
         v: FloatArray,
+        u_ref: FloatArray | None,
         n_levels: int,
         n_solves: int,
+        traded: int = 0,
         status: str = STATUS_OPTIMAL,
         message: str = "",
         fast: bool = False,
     ) -> QPResult:
-        """:meth:`finish_scalar` for any m."""
+        """:meth:`finish_scalar` for any m (``u_ref`` None: 0)."""
         d = self._data
         if d.m == 1:
-            return self.finish_scalar(
-                A.ravel().tolist(),
-                b.tolist(),
-                groups,
-                float(v[0]),
-                n_levels,
-                n_solves,
-                status,
-                message,
-                fast,
-            )
+            u_ref0 = 0.0 if u_ref is None else float(u_ref[0])
+            al, bl = A.ravel().tolist(), b.tolist()
+            res = (n_levels, n_solves, traded, status, message, fast)
+            return self.finish_scalar(al, bl, groups, float(v[0]), u_ref0, *res)
         u = d.D * v
         if d.has_mid:
             u += d.mid
         np.minimum(np.maximum(u, d.u_min, out=u), d.u_max, out=u)
         r = (A.dot(u) + b).tolist()
-        J = 0.5 * float(u.dot(d.H.dot(u)))
-        return self._result(u, r, J, groups, n_levels, n_solves, status, message, fast)
+        e = u if u_ref is None else u - u_ref
+        J = 0.5 * float(e.dot(d.H.dot(e)))
+        return self._result(u, r, J, groups, n_levels, n_solves, status, message, fast, traded)
 
     def _result(
         self,
@@ -101,6 +103,7 @@ class Outcomes:
         status: str,
         message: str,
         fast: bool,
+        traded: int,
     ) -> QPResult:
         """The result at u, given its row values r = A u + b and input cost J: the group
         slacks max(0, max_i r_i) and their weighted cost added to J."""
@@ -114,7 +117,7 @@ class Outcomes:
             else:
                 slacks.append(0.0)
         return _new_result(
-            u, tuple(slacks), status, J, n_levels, n_solves, message, d.group_names, fast
+            u, tuple(slacks), status, J, n_levels, n_solves, message, d.group_names, fast, traded
         )
 
     def _projected_fallback(self, fallback: npt.ArrayLike | None) -> FloatArray:
@@ -166,6 +169,7 @@ class Outcomes:
         n_solves: int,
         fallback: npt.ArrayLike | None,
         reason: str,
+        u_ref: FloatArray | None,
     ) -> QPResult:
         """Status "solver-failed" for ``reason`` after ``n_solves`` quadprog calls: u from
         :meth:`_min_top_violation`, or the projected fallback if that fails too."""
@@ -175,7 +179,9 @@ class Outcomes:
             u = self._projected_fallback(fallback)
             how = "u = projected fallback (LP failed too)"
         v = (u - self._data.mid) / self._data.D
-        return self.finish(A, b, groups, v, 0, n_solves, STATUS_FAILED, f"{reason}; {how}")
+        return self.finish(
+            A, b, groups, v, u_ref, 0, n_solves, 0, STATUS_FAILED, f"{reason}; {how}"
+        )
 
     def _min_top_violation(
         self, A: FloatArray, b: FloatArray, groups: list[slice]

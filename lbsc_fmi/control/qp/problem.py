@@ -125,8 +125,33 @@ def _checked_flat(
     return out[0], out[1], key
 
 
+def _scan_scalar(
+    al: list[float], cl: list[float], curv: list[float], D0: float
+) -> tuple[list[float], float, float, float]:
+    """m = 1, one pass over the rows (slopes ``al`` in u, values ``cl`` at v = 0, per-row 2 K
+    ``curv``): their norms in v, the smallest row curvature 2 K n^2, and the interval
+    [w_lo, w_hi] the fast path's rows sign(a) w >= c / n (w = -v) leave for w."""
+    nl: list[float] = []
+    low = math.inf
+    w_lo, w_hi = -1.0, 1.0
+    for x, y, kk in zip(al, cl, curv, strict=False):  # equal lengths by construction
+        nx = abs(x) * D0
+        nl.append(nx)
+        r = y / nx if nx else math.inf
+        if x > 0.0:
+            if r > w_lo:
+                w_lo = r
+        elif -r < w_hi:
+            w_hi = -r
+        cv = kk * nx * nx
+        if cv < low:
+            low = cv
+    return nl, low, w_lo, w_hi
+
+
 class _Problem:
-    """One solve's data, scaled: row i reads a_i u + b_i = ad_i . v + c_i, v in [-1, 1]^m.
+    """One solve's data, scaled: row i reads a_i u + b_i = ad_i . v + c_i, v in [-1, 1]^m, and
+    the input cost's linear term q in v (from the solve's u_ref, :meth:`.ScaledQP.linear`).
 
     The staged solves work on Python lists (with a handful of rows, list arithmetic and one
     array conversion per stage beat a dozen small numpy calls), and on each group's rows
@@ -144,6 +169,7 @@ class _Problem:
         "nl",
         "nn",
         "nu",
+        "q",
         "rows",
         "solves",
     )
@@ -154,11 +180,13 @@ class _Problem:
         cl: list[float],
         nl: list[float],
         groups: list[slice],
+        q: npt.NDArray[np.float64],
     ) -> None:
         self.adl = adl  # rows in v (lists of m floats)
         self.cl = cl  # row values at v = 0
         self.nl = nl  # row norms in v
         self.groups = groups
+        self.q = q
         self.solves = 0
         self.rows = [range(sl.start, sl.stop) for sl in groups]
         # a group flatter than this in v is constant to all purposes (and 1/nu must exist)

@@ -26,11 +26,17 @@ class QPResult:
     "solver-failed" the input minimizing the top-priority group's slack found by a linear
     program (HiGHS), or, if that fails too, the projected caller fallback. ``slacks`` are the
     group slacks max(0, max_i (A u + b)_i) at ``u``, in the groups' order; ``objective`` is the
-    weighted objective 1/2 u^T H u + sum_j K_j slack_j^2 at ``u`` (NaN for invalid data).
+    weighted objective 1/2 (u - u_ref)^T H (u - u_ref) + sum_j K_j slack_j^2 at ``u``, with the
+    solve's reference input ``u_ref`` (0 if none was given; NaN for invalid data).
     ``n_levels`` counts the priority levels the solve resolved (1: the fast path settled
     everything at once; levels below the one that pins u are not counted; 0 on failure),
     ``n_solves`` the quadprog calls, ``fast_path`` whether the single all-hard QP was the
-    answer.
+    answer. ``traded`` is a bitmask of the groups whose slack was weighed against the input
+    cost (bit j: group j): those sharing the input cost's priority level (:mod:`.levels`),
+    when that level was solved with u still free. 0 on the fast path, for declared priorities
+    (the input cost alone last), when a higher level pinned u, and on failure. A positive
+    slack of a traded group is the weighted optimum's deliberate compromise with the input
+    cost; of any other group, a conflict with a more important one (or the bounds).
     """
 
     u: FloatArray
@@ -42,6 +48,7 @@ class QPResult:
     message: str = ""
     group_names: tuple[str, ...] = field(default=())
     fast_path: bool = False
+    traded: int = 0
 
     @property
     def ok(self) -> bool:
@@ -68,6 +75,7 @@ def _new_result(
     message: str,
     group_names: tuple[str, ...],
     fast_path: bool,
+    traded: int,
 ) -> QPResult:
     """``QPResult(...)`` for the solves' hot path: a frozen dataclass's ``__init__`` sets each
     field by a separate ``object.__setattr__`` (1-2 us here, a tenth of a scalar solve); this
@@ -86,6 +94,7 @@ def _new_result(
             "message": message,
             "group_names": group_names,
             "fast_path": fast_path,
+            "traded": traded,
         },
     )
     return res

@@ -13,6 +13,9 @@ Python (whose wrapper alone costs ~8 us); ``scalar_exact=False`` keeps m = 1 on 
 stages (:mod:`.stage`). Both are checked against the exact rational reference in
 tests/test_qp.py.
 
+The input cost's linear term q0 (from the solve's reference input, :meth:`.ScaledQP.linear0`)
+is an argument of each call: the rest of the data is fixed at construction.
+
 A group's rows are ``grow``: (slope, value at v = 0) pairs in v. With a handful of rows and
 candidate points the cost of a solve is interpreter overhead, so the evaluations below are
 plain loops (a list comprehension or a generator per point costs more than its arithmetic).
@@ -101,22 +104,24 @@ class ScalarClosedForm:
     def __init__(self, data: ScaledQP) -> None:
         self._data = data
 
-    def fast(self, w_lo: float, w_hi: float) -> float | None:
-        """The all-hard QP in w = -v, given the interval [w_lo, w_hi] the rows leave for w:
-        the unconstrained minimizer clipped onto it (None if the interval is empty)."""
+    def fast(self, w_lo: float, w_hi: float, w0: float) -> float | None:
+        """The all-hard QP in w = -v, given the interval [w_lo, w_hi] the rows leave for w and
+        the unconstrained minimizer ``w0`` (a_fast0): w0 clipped onto it (None if the interval
+        is empty)."""
         if w_lo <= w_hi:
-            w0 = self._data.a_fast0
             return w_lo if w0 < w_lo else w_hi if w0 > w_hi else w0
         return None
 
     def solve(
-        self, al: list[float], cl: list[float], nl: list[float], groups: list[slice]
-    ) -> tuple[float, int]:
+        self, al: list[float], cl: list[float], nl: list[float], groups: list[slice], q0: float
+    ) -> tuple[float, int, int]:
         """The lexicographic solve on an interval of v, all in closed form, for the rows'
-        slopes ``al`` in u, values ``cl`` at v = 0 and norms ``nl`` in v. Level by level,
-        [L, U] shrinks to the minimizers of the level's cost over it (one group:
-        :func:`_min_slack_interval`; weighted levels: :meth:`_weighted_level`); finally the
-        input cost's minimizer is clipped onto [L, U]. Returns (v, levels resolved)."""
+        slopes ``al`` in u, values ``cl`` at v = 0 and norms ``nl`` in v, and the input cost's
+        linear term ``q0``. Level by level, [L, U] shrinks to the minimizers of the level's
+        cost over it (one group: :func:`_min_slack_interval`; weighted levels:
+        :meth:`_weighted_level`); finally the input cost's minimizer is clipped onto [L, U].
+        Returns (v, levels resolved, the bitmask of the groups traded against the input cost:
+        those in its level, unless u was pinned before it)."""
         d = self._data
         D0 = d.D0
         rows = [(x * D0, y) for x, y in zip(al, cl, strict=True)]  # all rows in v
@@ -135,22 +140,28 @@ class ScalarClosedForm:
                 # u is pinned: over one point every level's minimizer is that point, so the
                 # levels left, down to the input cost's (which ends the solve), keep it
                 if -1 in level:
-                    return lo, depth + 1
+                    return lo, depth + 1, 0
                 continue
             g = level[0]
             if len(level) > 1:
-                lo, hi = self._weighted_level(level, lo, hi, rows, groups)
+                lo, hi = self._weighted_level(level, lo, hi, rows, groups, q0)
                 if -1 in level:
-                    return lo, depth + 1
+                    return lo, depth + 1, sum([1 << j for j in level if j >= 0])
             elif g < 0:  # the input cost alone
-                v0 = -d.q0 / d.vh0
-                return (lo if v0 < lo else hi if v0 > hi else v0), depth + 1
+                v0 = -q0 / d.vh0
+                return (lo if v0 < lo else hi if v0 > hi else v0), depth + 1, 0
             else:
                 lo, hi = _min_slack_interval(rows[groups[g]], lo, hi)
         raise AssertionError("the input cost is in every level structure")  # pragma: no cover
 
     def _weighted_level(
-        self, level: list[int], lo: float, hi: float, rows: Rows1D, groups: list[slice]
+        self,
+        level: list[int],
+        lo: float,
+        hi: float,
+        rows: Rows1D,
+        groups: list[slice],
+        q0: float,
     ) -> tuple[float, float]:
         """Minimize a weighted level F(v) = sum_j K_j s_j(v)^2 (+ the input cost if it is in
         the level) over [lo, hi] exactly: F is convex and piecewise quadratic between the
@@ -159,13 +170,16 @@ class ScalarClosedForm:
         dozen pieces at most). Returns the interval of minimizers (a point, unless F is zero
         on an interval)."""
         with_input = -1 in level
-        parts, h, q = self._level_parts(level, rows, groups, with_input)
+        parts, h, q = self._level_parts(level, rows, groups, q0 if with_input else None)
         bps = _breakpoints(parts, lo, hi)
         at_bps = [_slacks(grow, bps) for _, grow in parts]
-        vals = _level_values(bps, at_bps, parts, h, q)
+        # the input cost about its own minimizer v_ref: as h/2 v^2 + q v it would carry the
+        # constant -h/2 v_ref^2, whose rounding hides differences of F near a u_ref
+        v_ref = -q0 / self._data.vh0 if with_input else 0.0
+        vals = _level_values(bps, at_bps, parts, h, v_ref)
         vertices = _piece_vertices(bps, parts, h, q)
         at_vertices = [_slacks(grow, vertices) for _, grow in parts]
-        vertex_vals = _level_values(vertices, at_vertices, parts, h, q)
+        vertex_vals = _level_values(vertices, at_vertices, parts, h, v_ref)
         best_v, best_f = _least(bps, vals, vertices, vertex_vals)
         if with_input:
             return best_v, best_v
@@ -185,16 +199,16 @@ class ScalarClosedForm:
         return min(zero), max(zero)
 
     def _level_parts(
-        self, level: list[int], rows: Rows1D, groups: list[slice], with_input: bool
+        self, level: list[int], rows: Rows1D, groups: list[slice], q0: float | None
     ) -> tuple[_Parts, float, float]:
         """The level's groups as (K_j / K_max, rows) and the input cost's curvature and slope
-        over K_max (zero if it is not in the level)."""
+        ``q0`` over K_max (zero if it is not in the level: ``q0`` None)."""
         d = self._data
         members = [g for g in level if g >= 0]
         kmax = max([d.weights[g] for g in members])
         parts = [(d.weights[g] / kmax, rows[groups[g]]) for g in members]
-        h = d.vh0 / kmax if with_input else 0.0
-        q = d.q0 / kmax if with_input else 0.0
+        h = d.vh0 / kmax if q0 is not None else 0.0
+        q = q0 / kmax if q0 is not None else 0.0
         return parts, h, q
 
 
@@ -207,10 +221,11 @@ def _breakpoints(parts: _Parts, lo: float, hi: float) -> list[float]:
 
 
 def _level_values(
-    vs: list[float], slacks: list[list[float]], parts: _Parts, h: float, q: float
+    vs: list[float], slacks: list[list[float]], parts: _Parts, h: float, v_ref: float
 ) -> list[float]:
-    """F / K_max at each v in ``vs``, given each group's slacks there."""
-    fs = [(0.5 * h * v + q) * v for v in vs]
+    """F / K_max at each v in ``vs``, given each group's slacks there (the input cost
+    h/2 (v - v_ref)^2; h = 0 without it)."""
+    fs = [0.5 * h * e * e for e in [v - v_ref for v in vs]]
     for (gam, _), ts in zip(parts, slacks, strict=True):
         for i, t in enumerate(ts):
             if t > 0.0:

@@ -8,7 +8,8 @@ otherwise runs the level-by-level solve: for m = 1 on Python floats in closed fo
 (:class:`~.lexicographic.QuadprogLevels`, also the closed form's fallback when its sums
 overflow). ``core="compiled"`` runs that m = 1 closed form as one C call
 (:class:`~.compiled.CompiledScalar`, the same results to the bit), falling back to the
-reference for the calls it does not handle.
+reference for the calls it does not handle. A solve's reference input u_ref reaches them as
+its linear term (:meth:`.ScaledQP.linear0`, per call: nothing is rebuilt).
 
 Fast path. First the QP with every soft row hard (all slacks 0): when every row's curvature is
 at least 1 / (0.99 rel_accuracy) times the input cost's, the single cut "all groups | input
@@ -26,7 +27,7 @@ import numpy as np
 import numpy.typing as npt
 
 from lbsc_fmi.control.qp.compiled import CompiledScalar, resolve_qp_core
-from lbsc_fmi.control.qp.config import ScaledQP
+from lbsc_fmi.control.qp.config import ScaledQP, checked_u_ref, checked_u_ref0
 from lbsc_fmi.control.qp.lexicographic import QuadprogLevels
 from lbsc_fmi.control.qp.outcome import Outcomes
 from lbsc_fmi.control.qp.problem import (
@@ -34,6 +35,7 @@ from lbsc_fmi.control.qp.problem import (
     _Entry,
     _flat_rows,
     _Problem,
+    _scan_scalar,
     _stacked_rows,
 )
 from lbsc_fmi.control.qp.result import STATUS_OPTIMAL, FloatArray, QPResult
@@ -211,17 +213,24 @@ class PriorityQP:
         *,
         H: npt.ArrayLike | None = None,
         fallback: npt.ArrayLike | None = None,
+        u_ref: npt.ArrayLike | None = None,
     ) -> QPResult:
         """Solve for the rows ``(A_j, b_j)`` of every group, in the constructor's order.
 
         ``A_j`` has shape (k_j, m) (or (k_j,) when m = 1), ``b_j`` shape (k_j,); k_j may be 0.
-        ``H`` overrides the input cost for this call (and from now on). ``fallback`` is the
-        input to fall back on for invalid data (see :class:`QPResult`).
+        ``H`` overrides the input cost for this call (and from now on). ``u_ref`` is the
+        reference input of this call only (length m, or a number if m = 1; None: 0): the input
+        cost becomes 1/2 (u - u_ref)^T H (u - u_ref) (it may lie outside the bounds; the
+        bounds win). ``fallback`` is the input to fall back on for invalid data (see
+        :class:`QPResult`).
         """
         if H is not None:
             self._compose(self._data.with_H(H, "H"))
-        if self._data.m == 1:
-            return self._solve_scalar(rows, fallback)
+        d = self._data
+        ref = None if u_ref is None else checked_u_ref(u_ref, d.m)
+        if d.m == 1:
+            return self._solve_scalar(rows, fallback, 0.0 if ref is None else float(ref[0]))
+        q, a_fast = d.linear(ref)
         A, b, entry = self._stack(rows)
         groups = entry.groups
         ad, c, n = self._scaled(A, b)
@@ -235,22 +244,21 @@ class PriorityQP:
         if (
             nl
             and math.isfinite(sum(nl) + sum(c.tolist()))
-            and min([kk * x * x for kk, x in zip(entry.curv, nl, strict=True)])
-            >= self._data.fast_threshold
+            and min([kk * x * x for kk, x in zip(entry.curv, nl, strict=True)]) >= d.fast_threshold
         ):
-            w = self._quadprog.fast(entry, ad, c, n)
+            w = self._quadprog.fast(entry, ad, c, n, a_fast)
             if w is not None:
-                return outcomes.finish(A, b, groups, -w, 1, 1, STATUS_OPTIMAL, "", True)
+                return outcomes.finish(A, b, groups, -w, ref, 1, 1, 0, STATUS_OPTIMAL, "", True)
             tried = 1
         elif not (np.isfinite(ad).all() and np.isfinite(c).all()):
             return outcomes.invalid(A, b, groups, fallback, "non-finite A or b")
-        prob = _Problem(ad.tolist(), c.tolist(), nl, groups)
+        prob = _Problem(ad.tolist(), c.tolist(), nl, groups, q)
         prob.solves = tried
         out = self._quadprog.solve(prob, bool(tried))
         if isinstance(out, str):
-            return outcomes.failed(A, b, groups, prob.solves, fallback, out)
-        v, n_levels = out
-        return outcomes.finish(A, b, groups, v, n_levels, prob.solves)
+            return outcomes.failed(A, b, groups, prob.solves, fallback, out, ref)
+        v, n_levels, traded = out
+        return outcomes.finish(A, b, groups, v, ref, n_levels, prob.solves, traded)
 
     def solve_scalar(
         self,
@@ -258,20 +266,24 @@ class PriorityQP:
         bl: Sequence[float],
         counts: tuple[int, ...],
         fallback: float | None = None,
+        u_ref: float = 0.0,
     ) -> QPResult:
         """:meth:`solve` for m = 1 with the rows given flat: ``al`` the slopes, ``bl`` the
-        constants, ``counts`` the rows of each group (in order); the per-step entry point
-        (on the compiled core one C call). ConfigError naming a bad argument."""
+        constants, ``counts`` the rows of each group (in order), ``u_ref`` this call's
+        reference input; the per-step entry point (on the compiled core one C call).
+        ConfigError naming a bad argument."""
         if self._data.m != 1:
             raise ConfigError(f"solve_scalar: needs m = 1, this QP has m = {self._data.m}")
         if self._compiled is not None:
-            res = self._compiled.solve(al, bl, counts)
+            res = self._compiled.solve(al, bl, counts, u_ref)
             if res is not None:
                 return res
+        u_ref = checked_u_ref0(u_ref)
+        lin = self._data.linear0(u_ref)  # before the rows, as in C (the same error first)
         al, bl, key = _checked_flat(al, bl, counts, len(self._data.group_names))
-        return self._scalar_rows(al, bl, key, fallback)
+        return self._scalar_rows(al, bl, key, fallback, u_ref, lin)
 
-    def _solve_scalar(self, rows: Rows, fallback: npt.ArrayLike | None) -> QPResult:
+    def _solve_scalar(self, rows: Rows, fallback: npt.ArrayLike | None, u_ref: float) -> QPResult:
         """:meth:`solve` for m = 1 on Python floats: with a handful of rows that is several
         microseconds cheaper than the same steps as small numpy operations."""
         names = self._data.group_names
@@ -279,37 +291,28 @@ class PriorityQP:
             raise self._row_count_error(rows)
         al, bl, key = _flat_rows(rows, names)
         if self._compiled is not None:
-            res = self._compiled.solve(al, bl, key)
+            res = self._compiled.solve(al, bl, key, u_ref)
             if res is not None:
                 return res
-        return self._scalar_rows(al, bl, key, fallback)
+        return self._scalar_rows(al, bl, key, fallback, u_ref, self._data.linear0(u_ref))
 
     def _scalar_rows(
-        self, al: list[float], bl: list[float], key: tuple[int, ...], fallback: npt.ArrayLike | None
+        self,
+        al: list[float],
+        bl: list[float],
+        key: tuple[int, ...],
+        fallback: npt.ArrayLike | None,
+        u_ref: float,
+        lin: tuple[float, float],
     ) -> QPResult:
-        """The reference m = 1 solve of the flat rows (``key``: the groups' row counts)."""
+        """The reference m = 1 solve of the flat rows (``key``: the groups' row counts) for the
+        reference input ``u_ref``, whose linear term is ``lin`` = (q0, a_fast0)."""
         d = self._data
         entry = self._cache.get(key) or self._cache_entry(key)
         groups = entry.groups
         D0 = d.D0
         cl = [x * d.mid0 + y for x, y in zip(al, bl, strict=True)] if d.has_mid else bl
-        # one pass: norms in v, the interval the fast path's rows sign(a) w >= c / n (w = -v)
-        # leave for w, and the smallest row curvature 2 K n^2
-        nl: list[float] = []
-        low = math.inf
-        w_lo, w_hi = -1.0, 1.0
-        for x, y, kk in zip(al, cl, entry.curv, strict=False):  # equal lengths by construction
-            nx = abs(x) * D0
-            nl.append(nx)
-            r = y / nx if nx else math.inf
-            if x > 0.0:
-                if r > w_lo:
-                    w_lo = r
-            elif -r < w_hi:
-                w_hi = -r
-            cv = kk * nx * nx
-            if cv < low:
-                low = cv
+        nl, low, w_lo, w_hi = _scan_scalar(al, cl, entry.curv, D0)
         tried = 0
         try:
             finite = math.isfinite(sum(nl) + sum(cl))
@@ -326,37 +329,32 @@ class PriorityQP:
         if finite and nl and low >= d.fast_threshold:
             tried = 1
             if closed is not None:
-                w0 = closed.fast(w_lo, w_hi)
+                w0 = closed.fast(w_lo, w_hi, lin[1])
                 if w0 is not None:
                     return outcomes.finish_scalar(
-                        al, bl, groups, -w0, 1, 0, STATUS_OPTIMAL, "", True
+                        al, bl, groups, -w0, u_ref, 1, 0, 0, STATUS_OPTIMAL, "", True
                     )
             elif w_lo <= w_hi + 1e-12:
                 solves = 1
-                # those rows for quadprog, after the box -1 <= w <= 1
-                signs = [1.0, -1.0, *[1.0 if x > 0.0 else -1.0 for x in al]]
-                rhs = [
-                    -1.0,
-                    -1.0,
-                    *[y / nx if nx else math.inf for y, nx in zip(cl, nl, strict=True)],
-                ]
-                w1 = self._quadprog.fast_scalar(signs, rhs)
+                w1 = self._quadprog.fast_scalar(al, cl, nl, np.array([lin[1]]))
                 if w1 is not None:
                     return outcomes.finish_scalar(
-                        al, bl, groups, -w1, 1, 1, STATUS_OPTIMAL, "", True
+                        al, bl, groups, -w1, u_ref, 1, 1, 0, STATUS_OPTIMAL, "", True
                     )
         if finite and closed is not None:
-            v0, n_levels = closed.solve(al, cl, nl, groups)
-            return outcomes.finish_scalar(al, bl, groups, v0, n_levels, 0)
+            v0, n_levels, traded = closed.solve(al, cl, nl, groups, lin[0])
+            return outcomes.finish_scalar(al, bl, groups, v0, u_ref, n_levels, 0, traded)
         # quadprog stages: scalar_exact=False, or sums that overflow the closed form
-        prob = _Problem([[x * D0] for x in al], cl, nl, groups)
+        prob = _Problem([[x * D0] for x in al], cl, nl, groups, np.array([lin[0]]))
         prob.solves = solves
         out = self._quadprog.solve(prob, bool(tried))
         if isinstance(out, str):
             A, b = np.array(al).reshape(-1, 1), np.array(bl)
-            return outcomes.failed(A, b, groups, prob.solves, fallback, out)
-        v, n_levels = out
-        return outcomes.finish_scalar(al, bl, groups, float(v[0]), n_levels, prob.solves)
+            return outcomes.failed(A, b, groups, prob.solves, fallback, out, np.array([u_ref]))
+        v, n_levels, traded = out
+        return outcomes.finish_scalar(
+            al, bl, groups, float(v[0]), u_ref, n_levels, prob.solves, traded
+        )
 
     def levels(self, rows: Rows) -> list[list[str]]:
         """The priority levels this data gives, most important first ("input" = input cost;
@@ -364,7 +362,7 @@ class PriorityQP:
         A, b, entry = self._stack(rows)
         groups = entry.groups
         ad, c, n = self._scaled(A, b)
-        prob = _Problem(ad.tolist(), c.tolist(), n.tolist(), groups)
+        prob = _Problem(ad.tolist(), c.tolist(), n.tolist(), groups, self._data.q)
         names = self._data.group_names
         return [
             ["input" if g < 0 else names[g] for g in level] for level in self._quadprog.levels(prob)

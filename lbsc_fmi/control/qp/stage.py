@@ -90,27 +90,37 @@ def _slacks_at(
 
 
 def fast(
-    data: ScaledQP, entry: _Entry, ad: FloatArray, c: FloatArray, n: FloatArray
+    data: ScaledQP,
+    entry: _Entry,
+    ad: FloatArray,
+    c: FloatArray,
+    n: FloatArray,
+    a_fast: FloatArray,
 ) -> FloatArray | None:
-    """m > 1, every soft row hard; returns w = -v (the rows then enter quadprog's
-    C^T w >= b as (ad/n) . w >= c/n without a negation), or None if infeasible (or not
-    finite)."""
+    """m > 1, every soft row hard, with the linear term ``a_fast`` (of the solve's u_ref);
+    returns w = -v (the rows then enter quadprog's C^T w >= b as (ad/n) . w >= c/n without a
+    negation), or None if infeasible (or not finite)."""
     _div(ad.T, n, entry.C_rows)
     _div(c, n, entry.b_rows)
     if not math.isfinite(sum(entry.b_rows.tolist())):
         return None
     try:
-        w: FloatArray = _solve_qp(data.G_fast, data.a_fast, entry.C, entry.b, 0)[0]
+        w: FloatArray = _solve_qp(data.G_fast, a_fast, entry.C, entry.b, 0)[0]
     except ValueError:
         return None
     return w if np.isfinite(w).all() else None
 
 
-def fast_scalar(data: ScaledQP, signs: list[float], rhs: list[float]) -> float | None:
-    """:func:`fast` for m = 1 with the rows given as sign(a) w >= rhs (the box first);
-    returns w = -v, or None."""
+def fast_scalar(
+    data: ScaledQP, al: list[float], cl: list[float], nl: list[float], a_fast: FloatArray
+) -> float | None:
+    """:func:`fast` for m = 1, the rows given by their slopes ``al`` in u, values ``cl`` at
+    v = 0 and norms ``nl`` in v (they enter as sign(a) w >= c / n, after the box
+    -1 <= w <= 1); returns w = -v, or None."""
+    signs = [1.0, -1.0, *[1.0 if x > 0.0 else -1.0 for x in al]]
+    rhs = [-1.0, -1.0, *[y / nx if nx else math.inf for y, nx in zip(cl, nl, strict=True)]]
     try:
-        w0 = float(_solve_qp(data.G_fast, data.a_fast, np.array([signs]), np.array(rhs), 0)[0][0])
+        w0 = float(_solve_qp(data.G_fast, a_fast, np.array([signs]), np.array(rhs), 0)[0][0])
     except ValueError:
         return None
     return w0 if math.isfinite(w0) else None
@@ -129,8 +139,8 @@ def stage_once(
     """One QP in z = (v, t): rows of ``fixed`` groups at their allowed slack (plus
     ``stage_tol`` margin), rows of ``hard`` groups at 0, rows of ``soft`` groups with a
     slack variable t_j each (slack = nu_j t_j, nu_j = the group's largest row norm in v).
-    Objective: the soft groups' weighted slack cost plus the input cost (``with_input``)
-    or the proximal term, all divided by the largest curvature. Raises _Infeasible.
+    Objective: the soft groups' weighted slack cost plus the input cost (``with_input``; its
+    linear term ``prob.q``) or the proximal term, all divided by the largest curvature. Raises _Infeasible.
     Returns v and the slacks (original units) of the ``soft`` groups at v."""
     prob.normalize(data.log_2k)
     m = data.m
@@ -145,7 +155,7 @@ def stage_once(
         G = np.zeros((m + p, m + p))
         G[:m, :m] = data.vh * numerics.exp(-log_top)
         a = np.zeros(m + p)
-        a[:m] = data.q * -numerics.exp(-log_top)
+        a[:m] = prob.q * -numerics.exp(-log_top)
         for t, lc in enumerate(log_curv):
             G[m + t, m + t] = max(numerics.exp(lc - log_top), _MIN_CURV)
     else:
