@@ -9,6 +9,7 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 from lbsc_fmi.cli_checks import (
     VersionAction,
@@ -45,7 +46,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         problem=binding,
         settings=settings_of(args, binding),
     )
-    shown = {
+    shown: dict[str, Any] = {
         "problem": summary.problem,
         "controller": summary.controller,
         "coupling": summary.coupling,
@@ -55,6 +56,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         "mae": summary.mae,
         "safety_violation_steps": summary.safety_violation_steps,
     }
+    if summary.intervention is not None:  # the filter against the scenario's reference input
+        shown["intervention"] = {
+            name: {"active_fraction": i.active_fraction, "max_abs": i.max_abs}
+            for name, i in summary.intervention.inputs.items()
+        }
     print(json.dumps({**shown, **range_items(summary.ranges)}))
     print(f"wrote {Path(args.out) / 'trajectory.csv'} and {Path(args.out) / 'summary.json'}")
     if not result.completed:

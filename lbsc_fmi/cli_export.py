@@ -13,17 +13,22 @@ __all__ = ["add_export_parser"]
 
 
 def _cmd_export_controller(args: argparse.Namespace) -> int:
-    from lbsc_fmi.export.controller import controller_interface, export_controller
+    from lbsc_fmi.export.controller import (
+        controller_interface,
+        export_controller,
+        reference_inputs,
+    )
 
     binding = binding_of(args)
     scenario = scenario_of(args, binding)
     path = export_controller(
         binding, args.controller, args.out, scenario=scenario, fmi_version=args.fmi_version
     )
+    inputs = (*binding.measurement_names, *reference_inputs(binding, scenario))
     print(
         f"wrote {path}: FMI {args.fmi_version}.0 co-simulation, controller {args.controller!r}, "
         f"problem {binding.name!r}, scenario {scenario.name!r}, sampling period "
-        f"{scenario.control_period} s\n  inputs:  {', '.join(binding.measurement_names)}\n"
+        f"{scenario.control_period} s\n  inputs:  {', '.join(inputs)}\n"
         f"  outputs: {', '.join((*binding.input_names, *controller_interface(binding, scenario)))}"
     )
     return 0
@@ -40,6 +45,7 @@ def _cmd_export_source(args: argparse.Namespace) -> int:
 
 
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
+    from lbsc_fmi.export.controller import reference_inputs
     from lbsc_fmi.export.loop import export_loop
     from lbsc_fmi.export.ssp import ssp_problems
 
@@ -59,6 +65,23 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
         f"  FMPy:     fmpy.ssp.simulation.simulate_ssp({str(loop.path)!r}, "
         f"stop_time={loop.stop_time}, step_size={loop.step_size})"
     )
+    reference = scenario.reference_input
+    if reference is not None and reference.kind == "fmu":
+        wired = ", ".join(
+            f"nominal.{out} -> controller.{ref}"
+            for out, ref in zip(
+                (reference.outputs[u] for u in binding.input_names),
+                reference_inputs(binding, scenario),
+                strict=True,
+            )
+        )
+        print(f"  nominal controller: {reference.path} ({wired})")
+        if reference.parameters:
+            print(
+                "  FMPy ignores ParameterBindings: pass the nominal's parameters "
+                f"({', '.join(reference.parameters)}) as its parameter_set (lbsc-fmi simulate "
+                "--engine fmpy-ssp does)"
+            )
     return 0
 
 
@@ -95,8 +118,9 @@ def add_export_parser(
     p.set_defaults(func=_cmd_export_source)
     p = export.add_parser(
         "ssp",
-        help="plant, controller and scenario source wired as an SSP 1.0 archive (FMI 2.0 "
-        "FMUs; runs in libcosim and FMPy)",
+        help="plant, controller, scenario source and the scenario's nominal controller FMU "
+        "(reference_input kind fmu) wired as an SSP 1.0 archive (FMI 2.0 FMUs; runs in "
+        "libcosim and FMPy)",
     )
     controller(p)
     common(p, "*.ssp")

@@ -17,7 +17,7 @@ from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.engines import run_in_engine
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, run_episode
-from lbsc_fmi.master.summary import RunSummary, summarize
+from lbsc_fmi.master.summary import ACTIVE_TOLERANCE, RunSummary, summarize
 from lbsc_fmi.master.truth import true_barrier_columns
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.settings import RunSettings
@@ -103,10 +103,12 @@ def compare(
 
 
 def format_phase_table(summaries: dict[str, RunSummary]) -> str:
-    """Per-phase MAE and the range of each safety quantity per controller, as plain text."""
+    """Per-phase MAE (for a problem with a set-point) and the range of each safety quantity
+    per controller, as plain text; with a reference input, then the filter's intervention
+    per controller and input."""
     names = list(summaries)
     first = next(iter(summaries.values()))
-    phases = [p.name for p in first.phases]
+    phases = [p.name for p in first.phases] if first.tracked is not None else []
     quantities = list(first.ranges)
     head = f"{'controller':<12} {'status':<10} " + " ".join(f"{p + ' MAE':>13}" for p in phases)
     for q in quantities:
@@ -116,13 +118,47 @@ def format_phase_table(summaries: dict[str, RunSummary]) -> str:
     for name in names:
         s = summaries[name]
         row = f"{name:<12} {s.status:<10} " + " ".join(
-            f"{_num(p.mae, '.3f'):>13}" for p in s.phases
+            f"{_num(p.mae, '.3f'):>13}" for p in (s.phases if phases else ())
         )
         for q in quantities:
             r = s.ranges[q]
             row += f" {_num(r.min, '.2f'):>12} {_num(r.max, '.2f'):>12}"
         lines.append(row + f" {s.safety_violation_steps:>10}")
-    return "\n".join(lines)
+    return "\n".join(lines + _intervention_lines(summaries))
+
+
+def _intervention_lines(summaries: dict[str, RunSummary]) -> list[str]:
+    """The filter's departure from u_ref per controller and input (none: no reference)."""
+    rows = [
+        (name, input_name, i)
+        for name, s in summaries.items()
+        if s.intervention is not None
+        for input_name, i in s.intervention.inputs.items()
+    ]
+    if not rows:
+        return []
+    kind = next(s.intervention.reference_input for s in summaries.values() if s.intervention)
+    head = (
+        f"{'controller':<12} {'input':<10} {'active %':>9} {'mean |u-u_ref|':>16} "
+        f"{'max |u-u_ref|':>16} {'at t [s]':>9}"
+    )
+    lines = [
+        "",
+        f"filter intervention (u_ref: {kind}; a step is active when |u - u_ref| > "
+        f"{ACTIVE_TOLERANCE:.0e}".replace("e-0", "e-")
+        + " (u_max - u_min))",
+        head,
+        "-" * len(head),
+    ]
+    for name, input_name, i in rows:
+        unit = f" {i.unit}" if i.unit else ""
+        share = None if i.active_fraction is None else 100.0 * i.active_fraction
+        lines.append(
+            f"{name:<12} {input_name:<10} {_num(share, '.1f'):>9} "
+            f"{_num(i.mean_abs, '.4g') + unit:>16} {_num(i.max_abs, '.4g') + unit:>16} "
+            f"{_num(i.t_max, '.2f'):>9}"
+        )
+    return lines
 
 
 def _num(value: float | None, fmt: str) -> str:

@@ -7,7 +7,9 @@ the full key path (``lead.segments[2].acceleration: ...``). ``load(cls, dump(obj
 holds exactly (floats survive TOML and JSON by their shortest repr).
 
 Field metadata (set with :func:`spec`): ``unit`` (SI unit of the stored value; a string value
-``"72 km/h"`` is converted), ``ge``/``gt``/``le``/``lt`` bounds, ``doc``, ``finite``.
+``"72 km/h"`` is converted), ``ge``/``gt``/``le``/``lt`` bounds, ``doc``, ``finite``,
+``omit_default`` (:func:`dump` leaves the field out while it has its default: a field added
+later keeps the dumps, and so the content hashes, of data that does not use it as they were).
 
 One rule for every number a file states: it is finite (a field whose ``spec`` says
 ``finite=False`` may be infinite, e.g. a segment without an end), its magnitude is at most
@@ -84,12 +86,16 @@ def spec(
     doc: str = "",
     default_factory: Any = dataclasses.MISSING,
     finite: bool = True,
+    omit_default: bool = False,
 ) -> Any:
     """A dataclass field with a unit, bounds and a description for the loader; ``finite``
-    False lets a file state an infinite value (never NaN)."""
+    False lets a file state an infinite value (never NaN); ``omit_default``: not dumped while
+    it equals its default (see the module docstring)."""
     metadata = {"unit": unit, "ge": ge, "gt": gt, "le": le, "lt": lt, "doc": doc}
     if not finite:
         metadata["finite"] = False
+    if omit_default:
+        metadata["omit_default"] = True
     if default_factory is not dataclasses.MISSING:
         return dataclasses.field(default_factory=default_factory, metadata=metadata)
     return dataclasses.field(default=default, metadata=metadata)
@@ -107,7 +113,7 @@ def dump(obj: Any) -> Any:
         out = {}
         for f in dataclasses.fields(obj):
             value = getattr(obj, f.name)
-            if value is None:
+            if value is None or (f.metadata.get("omit_default") and value == _default(f)):
                 continue
             out[f.name] = dump(value)
         return out
@@ -116,6 +122,12 @@ def dump(obj: Any) -> Any:
     if isinstance(obj, Mapping):
         return {str(k): dump(v) for k, v in obj.items()}
     return obj
+
+
+def _default(f: dataclasses.Field[Any]) -> Any:
+    if f.default_factory is not dataclasses.MISSING:
+        return f.default_factory()
+    return f.default
 
 
 def _fail(path: str, message: str) -> ConfigError:

@@ -110,7 +110,8 @@ def test_the_acc_loop_agrees_in_both_engines(engine: str) -> None:
     assert _relative(_signals(ACC, run), _signals(ACC, native)) < 1e-9
     # every diagnostic the table has the controller FMU output is recorded, Integer ones too
     diagnostics = RecordSchema.of(ACC, ACC.control_problem(scenario)).diagnostics
-    assert diagnostics.integer == ("qp_status",)
+    assert diagnostics.integer == ("stability_traded", "qp_status")
+    assert {"u_ref_F_w", "intervention_F_w"} <= set(diagnostics.names)
     for name in diagnostics.names:
         if name not in TIMING_COLUMNS:
             got, want = run.trajectory[name], native.trajectory[name]

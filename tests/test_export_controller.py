@@ -366,3 +366,77 @@ def test_bad_export_arguments_are_named(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="fmi_version"):
         export_controller("ccc", "lbsc", tmp_path / "x.fmu", fmi_version=1)
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    "reference",
+    [
+        {"kind": "problem", "name": "rolling_resistance"},
+        {
+            "kind": "signal",
+            "signals": {"F_w": {"kind": "sine", "value": 300.0, "amplitude": 800.0, "omega": 2.0}},
+        },
+    ],
+    ids=["problem", "signal"],
+)
+def test_a_reference_input_the_scenario_computes_is_computed_inside(
+    tmp_path: Path, reference: dict[str, Any]
+) -> None:
+    """Kinds problem and signal: no reference input on the FMU; each decision's u_ref is the
+    native master's (and so is the decision), and a signal holds its last value after the
+    exported scenario's end."""
+    from lbsc_fmi.scenario.files import scenario_to_dict
+
+    data = scenario_to_dict(ACC.load_scenario().replace(duration=3.0, phases=()))
+    data["reference_input"] = reference
+    scenario = ACC.scenario_from_dict(data)
+    path = export_controller(ACC, "lbsc", tmp_path / "c.fmu", scenario=scenario)
+    md = read_model_description(str(path))
+    assert [v.name for v in md.modelVariables if v.causality == "input"] == list(
+        ACC.measurement_names
+    )
+    watch: dict[str, list[float]] = {"u_ref_F_w": [], "intervention_F_w": []}
+    got = _gauss_seidel(ACC, scenario, path, 2, watch)
+    native = run_episode(scenario, make_controller("lbsc", scenario), problem=ACC)
+    traj = native.trajectory
+    assert native.completed and np.ptp(traj["u_ref_F_w"]) > 10.0  # u_ref moves
+    np.testing.assert_array_equal(got[:, 0], traj["F_w"])
+    for name, seen in watch.items():
+        np.testing.assert_array_equal(seen, traj[name], err_msg=name)
+    if reference["kind"] == "signal":
+        resources = Path(extract(str(path), str(tmp_path / "unzipped"))) / "resources"
+        runtime = ControllerRuntime(resources)
+        runtime.setup(0.0)
+        runtime.enter_initialization()
+        runtime.exit_initialization()
+        at = runtime.config.diagnostics.index("u_ref_F_w") + 1
+        last = scenario.n_steps - 1
+        for k in (last, last + 1, last + 40):
+            runtime.do_step(k * 0.02, 0.02)
+            assert runtime.outputs[at] == traj["u_ref_F_w"][last]
+
+
+def test_a_nominal_fmu_reference_is_an_input_and_the_fmu_needs_no_file(tmp_path: Path) -> None:
+    """Kind fmu: the FMU has the input reference_F_w and keeps no path to the nominal FMU
+    (the importer runs it): the export runs after that file is gone."""
+    from lbsc_fmi.scenario.files import scenario_to_dict
+
+    nominal = tmp_path / "nominal.fmu"
+    nominal.write_bytes(plant_fmu(ACC, 2).read_bytes())  # any FMI 2.0 FMU with a Real output
+    data = scenario_to_dict(ACC.load_scenario().replace(duration=1.0, phases=()))
+    data["reference_input"] = {"kind": "fmu", "path": str(nominal), "outputs": {"F_w": "F"}}
+    scenario = ACC.scenario_from_dict(data)
+    path = export_controller(ACC, "lbsc", tmp_path / "c.fmu", scenario=scenario)
+    nominal.unlink()
+    md = read_model_description(str(path))
+    inputs = [v.name for v in md.modelVariables if v.causality == "input"]
+    assert inputs == [*ACC.measurement_names, "reference_F_w"]
+    resources = Path(extract(str(path), str(tmp_path / "unzipped"))) / "resources"
+    runtime = ControllerRuntime(resources)
+    assert runtime.config.reference == "fmu"
+    assert runtime.config.reference_inputs == ("reference_F_w",)
+    assert runtime.config.nominal["fmu"] == "nominal.fmu"
+    assert runtime.base_scenario.reference_input is None
+    with zipfile.ZipFile(path) as archive:
+        docs = archive.read("documentation/index.html").decode()
+    assert "reference_F_w" in docs and "F &rarr; reference_F_w" in docs

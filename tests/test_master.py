@@ -53,6 +53,7 @@ class Hold:
         return Decision(
             u=np.array([u]), barrier_values=np.zeros(2), clf_value=0.0, slack_safety=0.0, slack_stability=0.0,
             safety_residual=-1.0, mu=np.zeros(2), sigma=np.ones(2), qp_status=0, qp_time=1e-6,
+            u_ref=np.zeros(1), stability_traded=False,
         )  # fmt: skip
 
 
@@ -222,7 +223,8 @@ def test_every_decision_field_has_its_columns_in_the_table():
     assert {f.name for f in dataclasses.fields(Decision)} - sources == {"u"}
     assert TIMING_COLUMNS == ("step_time_us", "step_cpu_us", "qp_time_us")
     schema = RecordSchema.of(CCC, CccProblem(SHORT))
-    assert schema.record.timing == TIMING_COLUMNS and schema.diagnostics.integer == ("qp_status",)
+    assert schema.record.timing == TIMING_COLUMNS
+    assert schema.diagnostics.integer == ("stability_traded", "qp_status")
 
 
 def _extended_table() -> tuple[ColumnGroup, ...]:
@@ -286,7 +288,7 @@ def test_a_new_table_row_reaches_every_consumer(slave, monkeypatch):
         np.testing.assert_array_equal(np.delete(out, timed), np.delete(expected, timed))
     # an engine reads the new integer output as an Integer and records it
     real, integer = _diagnostics_by_type(CCC, SHORT)
-    assert integer == ["status_again", "qp_status"]
+    assert integer == ["stability_traded", "status_again", "qp_status"]
     assert sorted(real + integer) == sorted(names)
     data = traj.data
     seen = EngineObservation(

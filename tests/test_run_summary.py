@@ -7,12 +7,19 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from lbsc_fmi.binding import load_problem
+from lbsc_fmi.cli import main
 from lbsc_fmi.control.base import QpStatus
-from lbsc_fmi.experiments import compare
+from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.experiments import compare, format_phase_table, problem_report, simulate
 from lbsc_fmi.master.status import RunStatus
 from lbsc_fmi.master.summary import RunSummary
 from lbsc_fmi.problems.ccc import binding, paper_scenario
@@ -175,3 +182,94 @@ def test_statuses_are_plain_strings_in_json_and_members_read_back(tmp_path) -> N
     assert back == outcome and back.status is ScenarioStatus.FAILED
     assert back.verdicts["SAF-H1"] is ScenarioVerdict.FAIL
     assert ResultStore.tally(tmp_path / "results.sqlite", "lbsc") == {"failed": 1}
+
+
+# -- a problem without a set-point -----------------------------------------------------------
+
+BYO = Path(__file__).parent / "data" / "byo"
+#: the walkthrough's binding with ``changes``, in a file next to the walkthrough's own
+DERIVED = """
+import importlib.util
+from pathlib import Path
+
+_spec = importlib.util.spec_from_file_location(
+    "berthing_walkthrough_{stem}", Path(__file__).with_name("problem.py")
+)
+_walkthrough = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_walkthrough)
+
+
+def binding():
+    return _walkthrough.binding().replace({changes})
+"""
+
+
+@pytest.fixture(scope="module")
+def walkthrough(tmp_path_factory) -> Path:
+    """A copy of the walkthrough with its ``Vessel.fmu`` built by pythonfmu, and two bindings
+    derived from it: ``untracked.py`` (neither ``tracked`` nor ``reference``) and
+    ``halfway.py`` (``tracked`` without ``reference``)."""
+    root = tmp_path_factory.mktemp("untracked").resolve() / "harbour"
+    shutil.copytree(BYO, root, ignore=shutil.ignore_patterns("*.fmu", "__pycache__"))
+    built = subprocess.run(
+        [sys.executable, "-m", "pythonfmu", "build", "-f", "vessel.py", "-d", "."],
+        cwd=root,
+        capture_output=True,
+        text=True,
+    )
+    assert built.returncode == 0, built.stdout + built.stderr
+    for stem, changes in (
+        ("untracked", "tracked=None, reference=None"),
+        ("halfway", "reference=None"),
+    ):
+        (root / f"{stem}.py").write_text(DERIVED.format(stem=stem, changes=changes))
+    return root
+
+
+def test_tracked_and_reference_come_together(walkthrough) -> None:
+    ccc = binding()
+    assert ccc.tracked is not None and ccc.reference is not None and not ccc.problems()
+    assert ccc.plotted_traces == (ccc.tracked, *ccc.safety_traces)
+    msg = "tracked, reference: give both (the tracked signal and its set-point) or neither"
+    assert ccc.replace(reference=None).problems() == [f"{msg}; tracked is given without reference"]
+    assert ccc.replace(tracked=None).problems() == [f"{msg}; reference is given without tracked"]
+    neither = ccc.replace(tracked=None, reference=None, claims=None)
+    assert neither.problems() == [] and neither.plotted_traces == ccc.safety_traces
+    assert "v4" not in neither.trace_lines(paper_scenario())
+    with pytest.raises(ConfigError, match=r"halfway.py\): tracked, reference: give both"):
+        load_problem(str(walkthrough / "halfway.py"))
+
+
+def test_a_problem_without_a_set_point_simulates_without_an_mae(walkthrough, tmp_path) -> None:
+    problem = load_problem(str(walkthrough / "untracked.py"))
+    assert problem.tracked is None and problem.reference is None
+    scenario = problem.load_scenario().replace(duration=4.0)
+    _, summary = simulate(scenario, "lbsc", tmp_path / "sim", problem=problem)
+    d = json.loads((tmp_path / "sim" / "summary.json").read_text())
+    assert summary.completed and d["steps"] == 200
+    # the JSON layout keeps its keys, null
+    assert d["tracked"] is None and d["reference"] is None and d["mae"] is None
+    assert all(p["mae"] is None for p in d["phases"])
+    assert d["min_Vessel.pos_m"] is not None  # the safety ranges as ever
+    # the reproduction report: no tracked plot, no MAE chart or column
+    found = problem_report(tmp_path / "report", problem=problem, scenario=scenario)
+    page = Path(found["files"]["html"]).read_text(encoding="utf-8")
+    assert "MAE" not in page and "against its reference" not in page
+    assert "Position against its bounds" in page
+    table = format_phase_table(found["summaries"])
+    assert "MAE" not in table and "min Vessel.pos_m" in table
+
+
+def test_a_campaign_without_a_set_point_reports_no_mae(walkthrough, tmp_path, capsys) -> None:
+    out = tmp_path / "verify"
+    code = main(
+        ["verify", "--problem", str(walkthrough / "untracked.py"), "--controller", "lbsc",
+         "--examples", "2", "--duration", "4", "--workers", "1", "--no-progress",
+         "--accept-inconclusive", "--out", str(out)]
+    )  # fmt: skip
+    printed = capsys.readouterr().out
+    assert code == 0, printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["scenarios"]["errors"] == 0
+    page = (out / "report.html").read_text(encoding="utf-8")
+    assert "Controller comparison" in page and "MAE" not in page

@@ -17,13 +17,16 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Generic, Literal, Protocol, TypeVar
 
+from lbsc_fmi.binding.reference import reference_problems
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.files import read_scenario_data, scenario_from_dict
 from lbsc_fmi.scenario.generic import (
     GenericScenario,
+    GenericSpace,
     Setting,
     generic_scenario_problems,
+    generic_space_problems,
     with_defaults,
 )
 from lbsc_fmi.scenario.signals import ExogenousInputs
@@ -46,7 +49,8 @@ __all__ = [
     "Variable",
 ]
 
-NoiseKind = Literal["position", "velocity", "acceleration"]
+#: ``angle``: wrapped to [-pi, pi) after its noise, as a compass reports a heading
+NoiseKind = Literal["position", "velocity", "acceleration", "angle"]
 
 #: A problem's scenario type (the binding is generic over it).
 S = TypeVar("S", bound=ScenarioBase)
@@ -158,8 +162,6 @@ class ProblemBinding(Generic[S]):
     control_problem: Callable[[S], ControlProblem]
     start_values: Callable[[S], dict[str, float]]
     exogenous_inputs: Callable[[S], ExogenousInputs]
-    tracked: Trace[S]
-    reference: Callable[[S], float]  # what the tracked signal should be
     # each barrier's quantity with its bounds: a measurement, or ``true_<barrier>`` (the
     # barrier's h on the true state, derived from the record)
     safety_traces: tuple[Trace[S], ...]
@@ -167,7 +169,14 @@ class ProblemBinding(Generic[S]):
     catalogue: Path
     campaign: Path
     generator: ScenarioGenerator
+    # a set-point, if the problem has one: the tracked signal (a measurement) and what it
+    # should be; both or neither. Without them no tracking MAE, tracked plot or claims on it
+    tracked: Trace[S] | None = None
+    reference: Callable[[S], float] | None = None
     parameters: tuple[Variable, ...] = ()  # FMU parameters a scenario sets
+    # FMU variables a scenario may give start values for as the initial state (outputs,
+    # locals or states with initial exact or approx; they may also be measurements)
+    initial_state: tuple[Variable, ...] = ()
     settings: tuple[Setting, ...] = ()
     checks: tuple[CheckKind, ...] = ()
     scenario_problems: Callable[[S], list[str]] = lambda scenario: []
@@ -213,14 +222,39 @@ class ProblemBinding(Generic[S]):
                 if name in seen:
                     out.append(f"{group}: {name!r} is also in {seen[name]}")
                 seen.setdefault(name, group)
+        out += self._initial_state_problems(seen)
         if not self.inputs:
             out.append("inputs: a problem needs at least one controlled input")
+        if (self.tracked is None) != (self.reference is None):
+            given = "tracked" if self.tracked is not None else "reference"
+            missing = "reference" if given == "tracked" else "tracked"
+            out.append(
+                f"tracked, reference: give both (the tracked signal and its set-point) or "
+                f"neither; {given} is given without {missing}"
+            )
         known = set(self.measurement_names)
-        for trace in (self.tracked, *self.safety_traces):
+        for trace in self.plotted_traces:
             derived = trace is not self.tracked and trace.column.startswith("true_")
             if trace.column not in known and not derived:
                 out.append(f"plots: {trace.column!r} is neither a measurement nor true_<barrier>")
         return out
+
+    def _initial_state_problems(self, seen: Mapping[str, str]) -> list[str]:
+        """An initial-state variable may be a measurement, never an input or a parameter."""
+        out, named = [], set()
+        for name in (v.name for v in self.initial_state):
+            if name in named:
+                out.append(f"initial_state: {name!r} is named twice")
+            elif seen.get(name, "measurements") != "measurements":
+                out.append(f"initial_state: {name!r} is also in {seen[name]}")
+            named.add(name)
+        return out
+
+    @property
+    def plotted_traces(self) -> tuple[Trace[S], ...]:
+        """The tracked signal (when the problem has a set-point), then each barrier's."""
+        tracked = (self.tracked,) if self.tracked is not None else ()
+        return (*tracked, *self.safety_traces)
 
     # -- scenarios ---------------------------------------------------------------------------
 
@@ -253,13 +287,44 @@ class ProblemBinding(Generic[S]):
                 parameters={p.name for p in self.parameters},
                 exogenous=self.exogenous_names,
                 settings=self.settings,
+                initial_state={v.name for v in self.initial_state},
             )
-        return out + self.scenario_problems(scenario)
+        out += self.scenario_problems(scenario)
+        if scenario.reference_input is not None and scenario.reference_input.active and not out:
+            out += self._reference_problems(scenario)
+        return out
+
+    def _reference_problems(self, scenario: S) -> list[str]:
+        """What is wrong with the scenario's reference input for this problem."""
+        assert scenario.reference_input is not None
+        try:
+            problem = self.control_problem(scenario)
+        except Exception as exc:  # the problem's own message about the scenario
+            return [f"reference_input: the control problem cannot be built: {exc}"]
+        return reference_problems(
+            scenario.reference_input,
+            problem=problem,
+            input_names=tuple(problem.input_names),
+            measurement_names=self.measurement_names,
+        )
+
+    def space_problems(self, space: Any) -> list[str]:
+        """What a campaign's ``[space]`` names that this problem does not have (a generic
+        space: FMU parameters, settings, initial-state variables, exogenous inputs)."""
+        if not isinstance(space, GenericSpace):
+            return []
+        return generic_space_problems(
+            space,
+            parameters={p.name for p in self.parameters},
+            exogenous=self.exogenous_names,
+            settings={s.name for s in self.settings},
+            initial_state={v.name for v in self.initial_state},
+        )
 
     def trace_lines(self, scenario: S) -> dict[str, dict[str, float]]:
         """Per plotted column, the horizontal lines drawn with it (bounds and references)."""
         problem = self.control_problem(scenario)
-        lines = {t.column: dict(t.lines(scenario)) for t in (self.tracked, *self.safety_traces)}
+        lines = {t.column: dict(t.lines(scenario)) for t in self.plotted_traces}
         for j, name in enumerate(problem.input_names):
             lines[name] = {"min": float(problem.u_min[j]), "max": float(problem.u_max[j])}
         return lines

@@ -16,7 +16,9 @@ learned channels (columns of B). A subclass sets ``input_names``, ``channel_name
 ``measured_derivative_batch(Y)`` (rows of Y, for :meth:`model_error_batch`) defaults to a loop
 over ``measured_derivative``; a problem with an array-polymorphic one overrides it.
 ``f_jacobian(x)`` (needed by relative-degree-2 barriers) defaults to central differences;
-write it in closed form where you have it. A problem with bounded exogenous disturbances
+write it in closed form where you have it. ``reference_inputs`` (name -> ``u_ref(t, y)``) are the
+reference inputs a scenario may name for the QP's input cost ``1/2 (u - u_ref)' H (u - u_ref)``
+(:mod:`lbsc_fmi.scenario.reference`). A problem with bounded exogenous disturbances
 ``D w``, ``|w_i| <= w_max_i`` (known bounds, made robust against by every row) sets
 ``disturbance_basis`` (D, n x r) and ``disturbance_bound`` (w_max). :meth:`model` and
 :meth:`rollout` are provided, and :meth:`model_error_batch` (the record's model errors in
@@ -27,7 +29,7 @@ problem's rows in Python (a subclass with a compiled assembly overrides it, as A
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -56,6 +58,9 @@ class ControlAffineProblem:
     error_basis: FloatArray  # (n, q)
     disturbance_basis: FloatArray | None = None  # (n, r)
     disturbance_bound: FloatArray | None = None  # (r,)
+    # reference inputs a scenario may name (``[reference_input] kind = "problem"``):
+    # name -> u_ref(t, y), from the measurements
+    reference_inputs: Mapping[str, Callable[[float, FloatArray], Any]] = {}
 
     # -- what a problem writes ---------------------------------------------------------------
 

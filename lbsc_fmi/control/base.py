@@ -2,7 +2,9 @@
 
 ``controller.start(problem)`` resets all learned state (scikit-learn style: the constructor only
 stores parameters; what is learned ends in ``_``) and returns the controller;
-``controller.step(t, y)`` observes the measured outputs and returns a :class:`Decision`.
+``controller.step(t, y, u_ref)`` observes the measured outputs and returns a :class:`Decision`;
+``u_ref`` is the step's reference input (:mod:`lbsc_fmi.scenario.reference`), which a QP
+controller's input cost ``1/2 (u - u_ref)' H (u - u_ref)`` stays closest to (None: 0).
 """
 
 from __future__ import annotations
@@ -65,6 +67,14 @@ class Decision:
     sigma: Sequence[float]
     qp_status: int  # a QpStatus
     qp_time: float  # s spent in the QP (or the optimizer)
+    u_ref: FloatArray  # (m,) the reference input the QP stayed closest to (0: none)
+    stability_traded: bool  # the stability slack was weighed against the input cost
+
+    @property
+    def intervention(self) -> FloatArray:
+        """u - u_ref: how much the controller changed the reference input."""
+        change: FloatArray = self.u - self.u_ref
+        return change
 
 
 class Controller(Protocol):
@@ -72,4 +82,6 @@ class Controller(Protocol):
 
     def start(self, problem: ControlProblem) -> Controller: ...
 
-    def step(self, t: float, y: FloatArray) -> Decision: ...
+    def step(self, t: float, y: FloatArray, u_ref: FloatArray | None = None) -> Decision:
+        """The decision at (t, y); ``u_ref`` the reference input of this step (None: 0)."""
+        ...

@@ -74,7 +74,9 @@ class GpasController:
         cost += d.smoothness_weight * ((steps * scale) ** 2).sum(axis=(1, 2))
         return cost
 
-    def step(self, t: float, y: FloatArray) -> Decision:
+    def step(self, t: float, y: FloatArray, u_ref: FloatArray | None = None) -> Decision:
+        """The plan's first input. GPAS is not a QP filter: a reference input is recorded
+        (for the report's comparison) but does not enter its sampled cost."""
         problem = self.problem_
         if self.learners_ is None:
             self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y, core=self.core)
@@ -100,6 +102,8 @@ class GpasController:
             sigma=learners.sigma.tolist(),
             qp_status=QpStatus.NO_QP,
             qp_time=solve_time,
+            u_ref=np.zeros_like(u) if u_ref is None else np.asarray(u_ref, dtype=np.float64),
+            stability_traded=False,
         )
 
     def _replan(self, t: float, y: FloatArray) -> None:

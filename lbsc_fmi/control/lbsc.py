@@ -57,6 +57,8 @@ class LbscController:
         barrier_margins: dict[str, float] | None = None,
         input_delay: int = 0,
         clf_smoothing: float | None = None,
+        input_cost: Sequence[float] | None = None,
+        clf_row: bool = True,
         core: str | None = None,
     ) -> None:
         self.name = name
@@ -69,6 +71,8 @@ class LbscController:
         self.barrier_margins = barrier_margins
         self.input_delay = input_delay
         self.clf_smoothing = clf_smoothing
+        self.input_cost = input_cost
+        self.clf_row = clf_row
         self.core = core
 
     def start(self, problem: ControlProblem) -> LbscController:
@@ -77,43 +81,14 @@ class LbscController:
                 raise ConfigError(f"{label}: slack weight must be finite and > 0, got {value!r}")
         self.problem_ = problem
         self.core_ = resolve_core(self.core)
-        qp_core = {"core": self.core_}
+        m = len(problem.u_min)
+        self.H_ = self._input_cost(problem)
         if self.learn:
             warm_up(self.core_)
         design = self.gp or GpDesign()
         self.c_delta_ = design.c_delta if self.learn else 0.0
-        rate = self.input_rate_max
-        if rate is not None:
-            period = self.period
-            if not (math.isfinite(rate) and rate > 0):
-                raise ConfigError(f"input_rate_max: must be finite and > 0, got {rate!r}")
-            if period is None or not (math.isfinite(period) and period > 0):
-                raise ConfigError(
-                    f"period: the rate level needs the control period, got {period!r}"
-                )
-            self.step_change_ = rate * period
-            eye = np.eye(len(problem.u_min))
-            self.rate_A_ = np.vstack([eye, -eye])  # the rows' matrix: the same every step
-            # strict levels, declared (weights alone let the QP merge the safety and rate rows
-            # into one level when their curvatures are alike: measured, an ACC scenario left
-            # the safe set by 5 mm); the paper's weights within them keep the QP's fast path
-            # for the steps where every row can hold
-            rate_weight = math.sqrt(self.K_eps * self.K_eta)
-            self.qp_ = PriorityQP.from_priorities(
-                [
-                    [("safety", self.K_eps)],
-                    [("input_rate", rate_weight)],
-                    [("stability", self.K_eta)],
-                ],
-                problem.H,
-                problem.u_min,
-                problem.u_max,
-                **qp_core,
-            )
-        else:
-            self.qp_ = PriorityQP.from_weights(
-                self.K_eps, self.K_eta, problem.H, problem.u_min, problem.u_max, **qp_core
-            )
+        self.qp_ = self._build_qp(problem)
+        self.u_zero_ = np.zeros(m)
         margins = dict(self.barrier_margins or {})
         names = [b.name for b in problem.barriers]
         unknown = sorted(set(margins) - set(names))
@@ -145,14 +120,57 @@ class LbscController:
         )
         return self
 
-    def step(self, t: float, y: FloatArray) -> Decision:
-        """The decision at (t, y): :meth:`_lean_step` on the compiled core with a problem
-        kernel, else :meth:`_step` (the rows assembled in Python)."""
-        if self.kernel_ is not None:
-            return self._lean_step(t, y)
-        return self._step(t, y)
+    def _input_cost(self, problem: ControlProblem) -> FloatArray:
+        """H: the problem's, or the design's ``input_cost`` diagonal (checked)."""
+        m = len(problem.u_min)
+        if self.input_cost is None:
+            return np.asarray(problem.H, dtype=np.float64)
+        cost = [float(w) for w in self.input_cost]
+        if len(cost) != m or not all(math.isfinite(w) and w > 0.0 for w in cost):
+            raise ConfigError(f"input_cost: one positive finite weight per input ({m}), got {cost}")
+        return np.diag(cost)
 
-    def _lean_step(self, t: float, y: FloatArray) -> Decision:
+    def _build_qp(self, problem: ControlProblem) -> PriorityQP:
+        """The QP's groups: safety, the optional rate level, stability (without a CLF row: a
+        pure safety filter of u_ref); ``stability_bit_`` marks the stability group in a
+        solution's ``traded`` mask."""
+        stability = [[("stability", self.K_eta)]] if self.clf_row else []
+        rate = self.input_rate_max
+        if rate is None:
+            self.stability_bit_ = (1 << 1) if self.clf_row else 0
+            groups = [("safety", self.K_eps), *(level[0] for level in stability)]
+            return PriorityQP(groups, self.H_, problem.u_min, problem.u_max, core=self.core_)
+        period = self.period
+        if not (math.isfinite(rate) and rate > 0):
+            raise ConfigError(f"input_rate_max: must be finite and > 0, got {rate!r}")
+        if period is None or not (math.isfinite(period) and period > 0):
+            raise ConfigError(f"period: the rate level needs the control period, got {period!r}")
+        self.step_change_ = rate * period
+        eye = np.eye(len(problem.u_min))
+        self.rate_A_ = np.vstack([eye, -eye])  # the rows' matrix: the same every step
+        # strict levels, declared (weights alone let the QP merge the safety and rate rows
+        # into one level when their curvatures are alike: measured, an ACC scenario left the
+        # safe set by 5 mm); the paper's weights within them keep the QP's fast path for the
+        # steps where every row can hold
+        self.stability_bit_ = (1 << 2) if self.clf_row else 0
+        rate_weight = math.sqrt(self.K_eps * self.K_eta)
+        return PriorityQP.from_priorities(
+            [[("safety", self.K_eps)], [("input_rate", rate_weight)], *stability],
+            self.H_,
+            problem.u_min,
+            problem.u_max,
+            core=self.core_,
+        )
+
+    def step(self, t: float, y: FloatArray, u_ref: FloatArray | None = None) -> Decision:
+        """The decision at (t, y) with the reference input ``u_ref`` (None: 0):
+        :meth:`_lean_step` on the compiled core with a problem kernel, else :meth:`_step`
+        (the rows assembled in Python)."""
+        if self.kernel_ is not None:
+            return self._lean_step(t, y, u_ref)
+        return self._step(t, y, self.u_zero_ if u_ref is None else np.asarray(u_ref, np.float64))
+
+    def _lean_step(self, t: float, y: FloatArray, u_ref: FloatArray | None) -> Decision:
         """One decision in a few foreign calls (m = 1): the kernel's model, learning data
         and rows, the compiled GPs, one compiled QP solve; the same decision as
         :meth:`_step` (tests/test_core_agreement.py)."""
@@ -173,23 +191,34 @@ class LbscController:
             mu, sigma = self._nan, self._nan
             A, b, values = kernel.rows(self._zeros, self._zeros)
         nb = len(values) - 1
+        if u_ref is None:
+            ref, ref0 = self.u_zero_, 0.0
+        else:
+            ref = np.asarray(u_ref, dtype=np.float64)
+            ref0 = float(ref[0])
         t0 = time.perf_counter()
         u_prev = float(self.u_prev_[0])
         if self.input_rate_max is None:
-            counts: tuple[int, ...] = (nb, 1)
-            al, bl = A, b
+            if self.clf_row:
+                counts: tuple[int, ...] = (nb, 1)
+                al, bl = A, b
+            else:
+                counts, al, bl = (nb,), A[:nb], b[:nb]
         else:
             step = self.step_change_
-            counts = (nb, 2, 1)
-            al = (*A[:nb], 1.0, -1.0, A[nb])
-            bl = (*b[:nb], -u_prev - step, u_prev - step, b[nb])
-        solution = self.qp_.solve_scalar(al, bl, counts, u_prev)
+            lo, hi = -u_prev - step, u_prev - step
+            if self.clf_row:
+                counts = (nb, 2, 1)
+                al, bl = (*A[:nb], 1.0, -1.0, A[nb]), (*b[:nb], lo, hi, b[nb])
+            else:
+                counts, al, bl = (nb, 2), (*A[:nb], 1.0, -1.0), (*b[:nb], lo, hi)
+        solution = self.qp_.solve_scalar(al, bl, counts, u_prev, ref0)
         qp_time = time.perf_counter() - t0
         ui = float(solution.u[0])
         residual = max([A[i] * ui + b[i] for i in range(nb)])
-        return self._decision(solution, values[:nb], values[nb], residual, mu, sigma, qp_time)
+        return self._decision(solution, values[:nb], values[nb], residual, mu, sigma, qp_time, ref)
 
-    def _step(self, t: float, y: FloatArray) -> Decision:
+    def _step(self, t: float, y: FloatArray, u_ref: FloatArray) -> Decision:
         problem = self.problem_
         model = problem.model(y)
         if self.learn:
@@ -209,19 +238,18 @@ class LbscController:
         stability = problem.clf.row(x, model, bound, self.smoothing_)
         t0 = time.perf_counter()
         A_s, b_s = np.array([r.A for r in safety]), np.array([r.b for r in safety])
-        A_c, b_c = np.array([stability.A]), np.array([stability.b])
-        if self.input_rate_max is None:
-            solution = self.qp_.solve([(A_s, b_s), (A_c, b_c)], fallback=self.u_prev_)
-        else:
-            solution = self.qp_.solve(
-                [(A_s, b_s), self._rate_rows(), (A_c, b_c)], fallback=self.u_prev_
-            )
+        rows = [(A_s, b_s)]
+        if self.input_rate_max is not None:
+            rows.append(self._rate_rows())
+        if self.clf_row:
+            rows.append((np.array([stability.A]), np.array([stability.b])))
+        solution = self.qp_.solve(rows, fallback=self.u_prev_, u_ref=u_ref)
         qp_time = time.perf_counter() - t0
         u_list = solution.u.tolist()
         residual = max(sum(a * ui for a, ui in zip(r.A, u_list, strict=True)) + r.b for r in safety)
         barrier_values = [r.value for r in safety]
         return self._decision(
-            solution, barrier_values, stability.value, residual, mu, sigma, qp_time
+            solution, barrier_values, stability.value, residual, mu, sigma, qp_time, u_ref
         )
 
     def _decision(
@@ -233,6 +261,7 @@ class LbscController:
         mu: Sequence[float],
         sigma: Sequence[float],
         qp_time: float,
+        u_ref: FloatArray,
     ) -> Decision:
         """The step's Decision from its QP solution; the input is remembered: the plant runs
         the coming step with this decision, or (input_delay 1: a Jacobi engine) with the
@@ -245,12 +274,14 @@ class LbscController:
             barrier_values=barrier_values,
             clf_value=clf_value,
             slack_safety=solution.slacks[0],
-            slack_stability=solution.slacks[-1],
+            slack_stability=solution.slacks[-1] if self.clf_row else math.nan,
             safety_residual=residual,
             mu=mu,
             sigma=sigma,
             qp_status=QpStatus.from_label(solution.status),
             qp_time=qp_time,
+            u_ref=u_ref,
+            stability_traded=bool(solution.traded & self.stability_bit_),
         )
 
     def _rate_rows(self) -> tuple[FloatArray, FloatArray]:

@@ -14,6 +14,7 @@ from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.gp import SlidingWindowGP
 from lbsc_fmi.control.gp.codes import RefitFlag
 from lbsc_fmi.control.problem import ControlProblem, model_error
+from lbsc_fmi.control.targets import differenced_channels, midpoint_target
 from lbsc_fmi.scenario.design import GpDesign
 
 __all__ = ["ChannelLearners", "FloatList", "propagated_noise", "warm_up"]
@@ -83,9 +84,10 @@ class ChannelLearners:
             self._observe_all = observe_all
         self.gps: list[Any] = []
         noise = getattr(problem, "measurement_noise", None)
+        # (a differenced target's noise is not propagated: the floor stays the design's)
         floors = (
             propagated_noise(problem, y0, np.asarray(noise, dtype=float))
-            if design.sensor_noise_aware and noise is not None
+            if design.sensor_noise_aware and noise is not None and not differenced_channels(problem)
             else np.zeros(len(problem.channel_names))
         )
         self.noise_floor = np.maximum(floors, design.noise_variance_min)
@@ -114,6 +116,10 @@ class ChannelLearners:
         self._windows = tuple(gp.core_ for gp in self.gps) if self.core == "compiled" else None
         self._band = float(design.c_delta)
         self._surprise = bool(design.surprise_refit)
+        # channels learned from consecutive samples (lbsc_fmi.control.targets), and the last
+        # sample (t, y) they difference against
+        self._differenced = differenced_channels(problem)
+        self._previous: tuple[float, FloatArray] | None = None
 
     def observe_and_predict(
         self, t: float, y: FloatArray, u_applied: FloatArray, model: AffineModel
@@ -124,8 +130,44 @@ class ChannelLearners:
         If the new observation lies outside mu +- c_delta sigma, the hyper-parameters are
         refitted at once (the model error changed) and the prediction is made again.
         """
+        features = self.problem.features(t, y)
+        if self._differenced:
+            self._observe_differenced(t, y, u_applied, model, features)
+            return
         errors = model_error(self.problem, model, y, u_applied).tolist()
-        self.observe_values(self.problem.features(t, y), errors)
+        self.observe_values(features, errors)
+
+    def _observe_differenced(
+        self,
+        t: float,
+        y: FloatArray,
+        u_applied: FloatArray,
+        model: AffineModel,
+        features: Sequence[FloatArray],
+    ) -> None:
+        """:meth:`observe_and_predict` when some channels learn from differences: those
+        observe the midpoint target of the last step (none at the first step) and predict at
+        (t, y), like the others."""
+        previous, self._previous = self._previous, (t, np.array(y, dtype=np.float64))
+        # measured_derivative is needed only when some channel learns from outputs
+        differenced_only = len(self._differenced) == len(self.gps)
+        errors = [] if differenced_only else model_error(self.problem, model, y, u_applied).tolist()
+        if previous is not None:
+            mid_errors, mid_features = midpoint_target(
+                self.problem, previous[0], previous[1], t, y, u_applied
+            )
+        for j, gp in enumerate(self.gps):
+            if j not in self._differenced:
+                mu, latent = gp.update_predict(features[j], float(errors[j]))
+                self._settle(j, gp, features[j], float(errors[j]), mu, latent)
+                continue
+            if previous is not None:
+                observed = float(mid_errors[j])
+                mu, latent = gp.update_predict(mid_features[j], observed)
+                self._settle(j, gp, mid_features[j], observed, mu, latent)
+            mu, latent = gp.predict(features[j])
+            self.mu[j] = float(mu)
+            self.sigma[j] = math.sqrt(latent * latent + gp.noise_variance_)
 
     def observe_values(
         self, features: Sequence[Sequence[float] | FloatArray], errors: Sequence[float]

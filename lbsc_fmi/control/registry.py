@@ -24,6 +24,8 @@ def make_controller(name: str, scenario: ScenarioBase, *, core: str | None = Non
     core = resolve_core(core)
     design = scenario.design
     delay = 1 if scenario.coupling == "jacobi" else 0
+    # every QP controller: its input cost H (around the scenario's reference input), its rows
+    cost, clf_row = design.input_cost, design.clf_row
     if name == "lbsc":
         return LbscController(
             name=name,
@@ -36,6 +38,8 @@ def make_controller(name: str, scenario: ScenarioBase, *, core: str | None = Non
             input_delay=delay,
             clf_smoothing=design.clf_smoothing,
             core=core,
+            input_cost=cost,
+            clf_row=clf_row,
         )
     paper_gp = dataclasses.replace(design.gp, sensor_noise_aware=False)  # the paper's GP
     if name == "lbsc-paper":
@@ -46,6 +50,8 @@ def make_controller(name: str, scenario: ScenarioBase, *, core: str | None = Non
             gp=paper_gp,
             input_delay=delay,
             core=core,
+            input_cost=cost,
+            clf_row=clf_row,
         )
     if name == "lbsc-n":
         return LbscController(
@@ -55,10 +61,19 @@ def make_controller(name: str, scenario: ScenarioBase, *, core: str | None = Non
             gp=paper_gp,
             input_delay=delay,
             core=core,
+            input_cost=cost,
+            clf_row=clf_row,
         )
     if name == "cbf-clf-qp":
         return LbscController(
-            name=name, K_eps=design.K_eps, K_eta=design.K_eta, learn=False, gp=paper_gp, core=core
+            name=name,
+            K_eps=design.K_eps,
+            K_eta=design.K_eta,
+            learn=False,
+            gp=paper_gp,
+            core=core,
+            input_cost=cost,
+            clf_row=clf_row,
         )
     if name == "gpas":
         return GpasController(

@@ -20,6 +20,15 @@ What each shows of a step, measured (``tests/test_engines.py``):
 * FMPy, row j of its result: the outputs after step j and, for every input connector, the
   value it will set at step j+1; every connector starts at 0, so the plant runs step 0 with
   all inputs 0 (the native master's ``zero_first_inputs``).
+
+With a nominal controller FMU as the reference input (component ``nominal``), libcosim's
+initialization passes carry the plant's initial outputs to it and its command to the
+controller before the first decision, and its steps exchange as the native Jacobi master's
+``NominalFmu`` does: u_ref_0 = nominal(y_0), u_ref_k = nominal(y_k-1). FMPy exchanges nothing
+before its first step: the controller's first decision has its reference inputs' start
+values (0), the second the nominal's command for all its inputs 0, and from the third on
+u_ref_k = nominal(y_k-1); FMPy ignores ParameterBindings, so the nominal's parameters are
+passed as its ``parameter_set``.
 """
 
 from __future__ import annotations
@@ -37,9 +46,9 @@ from numpy.typing import NDArray
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.binding.session import initial_outputs
-from lbsc_fmi.control.problem import model_error
+from lbsc_fmi.control.targets import recorded_errors
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.export.loop import export_loop
+from lbsc_fmi.export.loop import NOMINAL, export_loop
 from lbsc_fmi.master.cosim import COMPLETED, RunResult
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.plant.fmu_file import FmuFile, open_fmu
@@ -127,13 +136,11 @@ def record_observation(
     data[:n, schema.inputs] = seen.inputs[:n]
     for name, values in seen.decisions.items():
         data[:n, traj.index[name]] = values[:n]
-    previous = np.zeros(len(binding.input_names)) if u_start is None else np.asarray(u_start)
-    errors = data[:n, schema.error]
-    for k in range(n):
-        y = seen.outputs[k]
-        errors[k] = model_error(control, control.model(y), y, previous)
-        previous = seen.inputs[k]
-    data[:n, schema.error] = errors
+    if n:
+        U = np.empty((n, len(binding.input_names)))
+        U[0] = 0.0 if u_start is None else np.asarray(u_start)
+        U[1:] = seen.inputs[: n - 1]
+        data[:n, schema.error] = recorded_errors(control, data[:n, 0], seen.outputs[:n], U)
     traj.n = n
     return RunResult(
         scenario=scenario,
@@ -218,7 +225,9 @@ def _run_fmpy(
     # FMPy's loop is ``while time < stop_time: ...; time += step_size``: a float sum that can
     # overshoot by a step; stop half a step early and keep the first n rows
     try:
-        rows = simulate_ssp(str(ssp), stop_time=(n - 0.5) * h, step_size=h)
+        rows = simulate_ssp(
+            str(ssp), stop_time=(n - 0.5) * h, step_size=h, parameter_set=_fmpy_parameters(scenario)
+        )
     except Exception as exc:  # FMPy raises plain Exceptions for FMI errors
         return _failed(binding, scenario, f"{type(exc).__name__}: {exc}")
     rows = rows[:n]
@@ -238,6 +247,21 @@ def _run_fmpy(
     names = RecordSchema.of(binding, binding.control_problem(scenario)).diagnostics.names
     decisions = {name: rows[f"controller.{name}"].astype(float) for name in names}
     return EngineObservation(outputs, inputs, exogenous, decisions)
+
+
+def _fmpy_parameters(scenario: ScenarioBase) -> object | None:
+    """The nominal controller's parameters as FMPy's ``parameter_set`` (FMPy does not apply
+    the SSP's ParameterBindings; the plant's start values are baked into its FMU)."""
+    from fmpy.ssp.ssd import Parameter, ParameterSet
+
+    spec = scenario.reference_input
+    if spec is None or spec.kind != "fmu" or not spec.parameters:
+        return None
+    parameters = [
+        Parameter(name=f"{NOMINAL}.{name}", type="Real", value=float(value))
+        for name, value in spec.parameters.items()
+    ]
+    return ParameterSet(name="nominal", parameters=parameters)
 
 
 def _diagnostics_by_type(

@@ -153,6 +153,14 @@ class ControllerExport:
     python_version: str
     # measurements the plant computes from its state alone (empty: not known, watch all)
     state_outputs: tuple[str, ...] = ()
+    # the scenario's reference input kind (lbsc_fmi.scenario.reference): kinds problem and
+    # signal the FMU computes from the scenario; for kind fmu the scenario holds none and
+    # the FMU has the inputs reference_inputs (one per controlled input, in input order)
+    reference: str = "none"
+    reference_inputs: tuple[str, ...] = ()
+    # kind fmu: the nominal controller it was exported with (its file name, inputs, outputs
+    # and parameters as the scenario states them), for the reader
+    nominal: dict[str, Any] = dataclasses.field(default_factory=dict)
     format: int = FORMAT
 
     def to_json(self) -> str:

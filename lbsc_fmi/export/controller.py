@@ -1,11 +1,14 @@
 """``lbsc-fmi export controller``: any registered controller on any bound problem as an FMU.
 
 The FMU's inputs are the binding's measurements (start values: the plant's initial outputs
-for the scenario), its outputs the controlled inputs and, as diagnostics, the record
-columns the controller computes (each barrier value, V, the slacks, the safety residual, the
-GP mean and sigma per learned channel, the QP status, the step's compute times); its
-parameters are the scenario's controller design values. See :mod:`lbsc_fmi.export.runtime`
-for when it decides.
+for the scenario) and, when the scenario's reference input is a nominal controller FMU, one
+``reference_<input>`` per controlled input; its outputs the controlled inputs and, as
+diagnostics, the record columns the controller computes (each barrier value, V, the slacks,
+the safety residual, u_ref and the intervention per input, the GP mean and sigma per learned
+channel, the QP status, the step's compute times: exactly
+:attr:`RecordSchema.diagnostics <lbsc_fmi.record.schema.RecordSchema>`); its parameters are
+the scenario's controller design values. See :mod:`lbsc_fmi.export.runtime` for when it
+decides and where u_ref comes from.
 """
 
 from __future__ import annotations
@@ -20,22 +23,30 @@ from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.build import PythonFmu, VariableInfo, build_python_fmu, requirements
 from lbsc_fmi.export.config import CONFIG_FILE, ControllerExport, design_parameters, unique
-from lbsc_fmi.export.runtime import diagnostic_names
+from lbsc_fmi.export.runtime import reference_input_names
 from lbsc_fmi.plant.fmu_file import read_fmu
+from lbsc_fmi.record.schema import RecordSchema
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.files import scenario_to_dict
 
-__all__ = ["controller_interface", "export_controller"]
+__all__ = ["controller_interface", "export_controller", "reference_inputs"]
 
 _PROBLEM_FILE = "lbsc_problem.py"
 
 
 def controller_interface(binding: ProblemBinding, scenario: ScenarioBase) -> tuple[str, ...]:
-    """The diagnostic outputs of the problem's controller FMU, in FMU order."""
-    control = binding.control_problem(scenario)
-    return diagnostic_names(
-        tuple(b.name for b in control.barriers), control.clf.name, tuple(control.channel_names)
-    )
+    """The diagnostic outputs of the problem's controller FMU, in FMU order: the record's
+    diagnostic columns (:class:`~lbsc_fmi.record.schema.RecordSchema`)."""
+    return RecordSchema.of(binding, binding.control_problem(scenario)).diagnostics.names
+
+
+def reference_inputs(binding: ProblemBinding, scenario: ScenarioBase) -> tuple[str, ...]:
+    """The controller FMU's reference inputs: one per controlled input when the scenario's
+    reference input is a nominal controller FMU, none otherwise."""
+    spec = scenario.reference_input
+    if spec is None or spec.kind != "fmu":
+        return ()
+    return reference_input_names(tuple(binding.input_names))
 
 
 def export_controller(
@@ -61,15 +72,36 @@ def export_controller(
     control = binding.control_problem(scenario)
     diagnostics = controller_interface(binding, scenario)
     params = design_parameters(scenario.design)
+    references = reference_inputs(binding, scenario)
     unique(
-        (*binding.measurement_names, *binding.input_names, *diagnostics, *(p.name for p in params)),
+        (
+            *binding.measurement_names,
+            *references,
+            *binding.input_names,
+            *diagnostics,
+            *(p.name for p in params),
+        ),
         "controller FMU",
     )
     resources, problem_ref = _problem_resources(binding)
+    spec = scenario.reference_input
+    kind = "none" if spec is None else spec.kind
+    nominal: dict[str, object] = {}
+    baked = scenario
+    if spec is not None and spec.kind == "fmu":
+        # the nominal FMU is the importer's to run: the FMU neither needs nor opens its file
+        assert spec.path is not None
+        nominal = {
+            "fmu": Path(spec.path).name,
+            "inputs": dict(spec.inputs),
+            "outputs": dict(spec.outputs),
+            "parameters": dict(spec.parameters),
+        }
+        baked = scenario.replace(reference_input=None)
     config = ControllerExport(
         problem=problem_ref,
         controller=controller,
-        scenario=scenario_to_dict(scenario),
+        scenario=scenario_to_dict(baked),
         measurements=binding.measurement_names,
         inputs=binding.input_names,
         diagnostics=diagnostics,
@@ -78,6 +110,9 @@ def export_controller(
         lbsc_fmi_version=requirements()["lbsc_fmi"],
         python_version=f"{sys.version_info.major}.{sys.version_info.minor}",
         state_outputs=state_outputs(binding),
+        reference=kind,
+        reference_inputs=references,
+        nominal=nominal,
     )
     resources[CONFIG_FILE] = config.to_json()
     variables = {
@@ -86,6 +121,10 @@ def export_controller(
     }
     for j, u in enumerate(binding.inputs):
         variables[u.name] = VariableInfo(u.unit, float(control.u_min[j]), float(control.u_max[j]))
+        variables[f"u_ref_{u.name}"] = variables[f"intervention_{u.name}"] = VariableInfo(u.unit)
+    if references:
+        for name, u in zip(references, binding.inputs, strict=True):
+            variables[name] = VariableInfo(u.unit, start=0.0)
     for name in ("step_time_us", "step_cpu_us", "qp_time_us"):
         variables[name] = VariableInfo("us")
     for p in params:
@@ -96,7 +135,14 @@ def export_controller(
         f"({binding.title}), scenario {scenario.name!r}, sampling period "
         f"{scenario.control_period} s."
     )
-    spec = PythonFmu(
+    if kind != "none":
+        where = {
+            "problem": "computed inside from the measurements",
+            "signal": "the scenario's signals",
+            "fmu": f"the inputs {', '.join(references)} (a nominal controller FMU's outputs)",
+        }[kind]
+        description += f" Reference input u_ref: {where}."
+    fmu = PythonFmu(
         kind="controller",
         runtime="lbsc_fmi.export.runtime:ControllerRuntime",
         description=description,
@@ -104,7 +150,7 @@ def export_controller(
         documentation={"index.html": documentation(description, config)},
         variables=variables,
     )
-    return build_python_fmu(spec, fmi_version, out)
+    return build_python_fmu(fmu, fmi_version, out)
 
 
 def state_outputs(binding: ProblemBinding) -> tuple[str, ...]:
@@ -144,8 +190,9 @@ def documentation(description: str, config: ControllerExport) -> str:
     rows = "".join(
         f"<tr><td>{html.escape(k)}</td><td>{html.escape(v)}</td></tr>" for k, v in needs.items()
     )
-    ins = ", ".join(config.measurements)
+    ins = ", ".join((*config.measurements, *config.reference_inputs))
     outs = ", ".join((*config.inputs, *config.diagnostics))
+    reference = _reference_item(config)
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>lbsc-fmi controller FMU</title></head>
 <body>
@@ -175,14 +222,45 @@ larger step is an error.</li>
 <li><b>Initialization.</b> The decision for the start time is made in initialization mode
 from the measurements it was given (their start values are the exported scenario's initial
 plant outputs), so the plant's first step does not run with zero input.</li>
-<li><b>Coupling.</b> In a Gauss-Seidel master step the controller before the plant; a Jacobi
+{
+        reference
+    }<li><b>Coupling.</b> In a Gauss-Seidel master step the controller before the plant; a Jacobi
 master (libcosim) applies each decision one step later. lbsc-fmi verifies either:
 <code>lbsc-fmi verify --coupling jacobi</code>.</li>
 </ul>
 <h2>Interface</h2>
-<p><b>Inputs</b> (measured plant outputs): {html.escape(ins)}</p>
+<p><b>Inputs</b> (measured plant outputs{
+        ", then the reference input of each controlled input" if config.reference_inputs else ""
+    }): {html.escape(ins)}</p>
 <p><b>Outputs</b> (control inputs, then diagnostics): {html.escape(outs)}</p>
 <p><b>Parameters</b>: the controller design values <code>design.*</code>, fixed after
 initialization.</p>
 </body></html>
 """
+
+
+def _reference_item(config: ControllerExport) -> str:
+    """The documentation's item on the reference input u_ref (empty without one)."""
+    if config.reference == "none":
+        return ""
+    if config.reference != "fmu":
+        return (
+            f"<li><b>Reference input.</b> u_ref (kind {html.escape(config.reference)}) is "
+            "computed inside from the exported scenario; the QP stays closest to it.</li>\n"
+        )
+    nominal = config.nominal
+    wired = ", ".join(
+        f"{html.escape(str(out))} &rarr; {html.escape(name)}"
+        for out, name in zip(
+            (nominal.get("outputs", {}).get(u, "?") for u in config.inputs),
+            config.reference_inputs,
+            strict=True,
+        )
+    )
+    return (
+        "<li><b>Reference input.</b> Each decision stays closest to the values of the inputs "
+        f"{html.escape(', '.join(config.reference_inputs))} (start 0.0): connect them to a "
+        f"nominal controller's outputs (exported with {html.escape(str(nominal.get('fmu')))}: "
+        f"{wired}). In initialization mode a change of them takes the first decision again."
+        "</li>\n"
+    )

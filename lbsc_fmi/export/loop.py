@@ -1,11 +1,15 @@
 """``lbsc-fmi export ssp``: the closed loop of a scenario as one SSP 1.0 archive.
 
-Three FMI 2.0 co-simulation FMUs (libcosim and FMPy's SSP runner read FMI 2.0): the plant,
-with the scenario's start values baked into it (FMPy ignores ParameterBindings; they are
-written too, for every other tool), the exported controller and, when the problem has
-exogenous inputs, the scenario source. Wiring: plant measurements -> controller, controller
-inputs -> plant, source -> plant exogenous inputs. The controller's diagnostics are declared
-as connectors too, so an engine that records connectors (FMPy) records them.
+FMI 2.0 co-simulation FMUs (libcosim and FMPy's SSP runner read FMI 2.0): the plant, with
+the scenario's start values baked into it (FMPy ignores ParameterBindings; they are written
+too, for every other tool), the exported controller, when the problem has exogenous inputs
+the scenario source and, when the scenario's reference input is a nominal controller FMU
+(``[reference_input] kind = "fmu"``), that FMU as it is (component ``nominal``, the
+scenario's ``parameters`` as its ParameterBinding). Wiring: plant measurements ->
+controller, controller inputs -> plant, source -> plant exogenous inputs; with a nominal
+controller also plant measurements -> nominal inputs (per ``inputs``) and nominal outputs ->
+the controller's ``reference_<input>`` (per ``outputs``). The controller's diagnostics are
+declared as connectors too, so an engine that records connectors (FMPy) records them.
 """
 
 from __future__ import annotations
@@ -18,15 +22,19 @@ from lbsc_fmi.binding.model import BuiltinFmu, ProblemBinding
 from lbsc_fmi.binding.registry import load_problem, plant_fmu
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.bake import bake_start_values
-from lbsc_fmi.export.controller import controller_interface, export_controller
+from lbsc_fmi.export.controller import controller_interface, export_controller, reference_inputs
 from lbsc_fmi.export.source import export_source
 from lbsc_fmi.export.ssp import SspComponent, SspConnection, connectors_of, write_ssp
+from lbsc_fmi.plant.fmu_file import read_fmu
 from lbsc_fmi.scenario.base import ScenarioBase
+from lbsc_fmi.scenario.reference import ReferenceInput
 
-__all__ = ["LOOP_COMPONENTS", "LoopExport", "export_loop"]
+__all__ = ["LOOP_COMPONENTS", "NOMINAL", "LoopExport", "export_loop"]
 
-#: The component names in every exported loop.
-LOOP_COMPONENTS = ("source", "plant", "controller")
+#: The component names an exported loop uses (those it needs, in this order).
+LOOP_COMPONENTS = ("source", "plant", "nominal", "controller")
+#: The nominal controller's component.
+NOMINAL = "nominal"
 
 
 @dataclass(frozen=True)
@@ -78,11 +86,17 @@ def export_loop(
             connections += [SspConnection("source", e, "plant", e) for e in exogenous]
         plant_connectors = connectors_of(plant, (*measured, *inputs, *exogenous))
         components.append(SspComponent("plant", plant, plant_connectors, parameters=start))
+        references = reference_inputs(binding, scenario)
+        spec = scenario.reference_input
+        if references:
+            assert spec is not None
+            component, wires = _nominal(spec, inputs, references)
+            components.append(component)
+            connections += wires
         diagnostics = controller_interface(binding, scenario)
+        controller_connectors = (*measured, *references, *inputs, *diagnostics)
         components.append(
-            SspComponent(
-                "controller", control, connectors_of(control, (*measured, *inputs, *diagnostics))
-            )
+            SspComponent("controller", control, connectors_of(control, controller_connectors))
         )
         connections += [SspConnection("plant", m, "controller", m) for m in measured]
         connections += [SspConnection("controller", u, "plant", u) for u in inputs]
@@ -105,3 +119,28 @@ def export_loop(
         components=tuple(c.name for c in components),
         baked=baked,
     )
+
+
+def _nominal(
+    spec: ReferenceInput, inputs: tuple[str, ...], references: tuple[str, ...]
+) -> tuple[SspComponent, list[SspConnection]]:
+    """The nominal controller FMU as a component, and its wires: plant measurements -> its
+    inputs, its outputs -> the controller's reference inputs."""
+    assert spec.path is not None
+    path = Path(spec.path)
+    version = read_fmu(path).fmi_version
+    if version != "2.0":
+        raise ConfigError(
+            f"reference_input.path: {path} is an FMI {version} FMU; an exported loop holds FMI "
+            "2.0 co-simulation FMUs only (libcosim and FMPy's SSP runner read no other)"
+        )
+    outputs = tuple(dict.fromkeys(spec.outputs[u] for u in inputs))  # one may feed several
+    connectors = connectors_of(path, (*spec.inputs, *outputs))
+    parameters = {name: float(value) for name, value in spec.parameters.items()}
+    component = SspComponent(NOMINAL, path, connectors, parameters=parameters)
+    wires = [SspConnection("plant", m, NOMINAL, name) for name, m in spec.inputs.items()]
+    wires += [
+        SspConnection(NOMINAL, spec.outputs[u], "controller", ref)
+        for u, ref in zip(inputs, references, strict=True)
+    ]
+    return component, wires

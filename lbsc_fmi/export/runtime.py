@@ -13,7 +13,20 @@ Timing (what an importer sees):
   measurement that the plant computes from its state alone changes (positions,
   velocities: no dependency on any plant input in the plant's ModelStructure, read at
   export), i.e. when the engine presents another initial state than the exported
-  scenario's.
+  scenario's, or when a reference input changes (below): the nominal controller's command
+  for the initial state reaches the controller an iteration after that state reaches the
+  nominal controller.
+* **Reference input** u_ref (the QP's cost centre, the scenario's ``[reference_input]``):
+  kinds ``problem`` and ``signal`` are computed inside the FMU, as the native master does
+  (:func:`lbsc_fmi.binding.reference.reference_source`, from the measurements in effect; a
+  signal holds its last value after the exported scenario's end). For kind ``fmu`` the
+  nominal controller is another FMU: the controller has one Real input
+  ``reference_<input>`` per controlled input (start 0.0), wired to the nominal FMU's output,
+  and each decision takes the values in effect as u_ref. (Not ``u_ref_<input>``: that is the
+  name of the diagnostic output that reports the u_ref a decision used, as the record does.)
+  A nominal controller that reads a measurement depending on the controller's own output
+  (an acceleration) closes an algebraic loop in initialization that the engine's passes do
+  not resolve; the decision is then from the last values in effect.
 * **Steps.** The controller samples at t_k = t_start + k T (T the scenario's control period).
   ``do_step(t, h)`` decides from the current inputs when t is a sample instant not decided
   yet, and holds its outputs otherwise; an importer may step with any h <= T that divides
@@ -28,7 +41,7 @@ import functools
 import math
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -47,17 +60,31 @@ from lbsc_fmi.export.glue import Port
 from lbsc_fmi.record.columns import Layout, ProblemNames, values_at
 from lbsc_fmi.record.schema import diagnostics_layout
 
+if TYPE_CHECKING:
+    from lbsc_fmi.binding.reference import ReferenceSource
+
 __all__ = [
     "JACOBI_PARAMETER",
+    "REFERENCE_INPUT",
     "ControllerRuntime",
     "StepSizeError",
     "controller_ports",
     "diagnostic_names",
     "diagnostics",
+    "reference_input_names",
 ]
 
 #: The Boolean parameter that tells the exported controller its engine is Jacobi.
 JACOBI_PARAMETER = "coupling_jacobi"
+#: The controller FMU's input carrying the reference input of one controlled input (for a
+#: scenario whose reference input is a nominal controller FMU).
+REFERENCE_INPUT = "reference_{}"
+
+
+def reference_input_names(inputs: tuple[str, ...]) -> tuple[str, ...]:
+    """The controller FMU's reference inputs, one per controlled input, in input order."""
+    return tuple(REFERENCE_INPUT.format(name) for name in inputs)
+
 
 FloatArray = NDArray[np.float64]
 
@@ -93,6 +120,11 @@ class ControllerRuntime:
                 f"this lbsc-fmi computes {list(self.layout.names)}"
             )
         self.y = np.array(self.config.initial_outputs, dtype=float)
+        # kind fmu: the reference inputs' values (in place: the ports hold this array)
+        self.u_ref = np.zeros(len(self.config.reference_inputs))
+        self._reference: ReferenceSource | None = None  # kinds problem, signal
+        self._reference_steps = self.base_scenario.n_steps
+        self._initial_ref: FloatArray | None = None
         n_out = len(self.config.inputs) + len(self.config.diagnostics)
         self.outputs = np.zeros(n_out)
         self.outputs[len(self.config.inputs) :] = math.nan
@@ -158,23 +190,44 @@ class ControllerRuntime:
 
     def _decide_initial(self) -> None:
         watched = self._watched
-        if self._initial_y is not None and np.array_equal(
-            self._initial_y[watched], self.y[watched]
+        if (
+            self._initial_y is not None
+            and np.array_equal(self._initial_y[watched], self.y[watched])
+            and self._initial_ref is not None
+            and np.array_equal(self._initial_ref, self.u_ref)
         ):
             return
+        from lbsc_fmi.binding.reference import reference_source
         from lbsc_fmi.control.registry import make_controller
 
         scenario = self._scenario()
+        problem = self.binding.control_problem(scenario)
         self._controller = make_controller(self.config.controller, scenario)
-        self._controller.start(self.binding.control_problem(scenario))
+        self._controller.start(problem)
+        if self.config.reference in ("problem", "signal"):
+            self._reference = reference_source(scenario, problem, self.config.measurements)
+            self._reference_steps = scenario.n_steps
         self._initial_y = self.y.copy()
+        self._initial_ref = self.u_ref.copy()
         self._decide(0)
+
+    def _reference_at(self, k: int, t: float, y: FloatArray) -> FloatArray | None:
+        """u_ref of step k: computed (kinds problem, signal; a signal's table holds its last
+        row after the scenario's end), the reference inputs' values (kind fmu), or None."""
+        if self._reference is not None:
+            return self._reference.at(min(k, self._reference_steps - 1), t, y)
+        if self.config.reference_inputs:
+            return self.u_ref.copy()
+        return None
 
     def _decide(self, k: int) -> None:
         t = self.start_time + k * self._period
         y = self.y.copy()
+        u_ref = self._reference_at(k, t, y)
         t0, c0 = time.perf_counter(), time.thread_time()
-        decision: Decision = self._controller.step(t, y)
+        decision: Decision = (
+            self._controller.step(t, y) if u_ref is None else self._controller.step(t, y, u_ref)
+        )
         t1, c1 = time.perf_counter(), time.thread_time()
         u = np.asarray(decision.u, dtype=float)
         if not np.isfinite(u).all():
@@ -192,16 +245,15 @@ def diagnostics(decision: Decision, wall_s: float, cpu_s: float, layout: Layout)
     return values_at(layout, decision, wall_s, cpu_s)
 
 
-def diagnostic_names(
-    barriers: tuple[str, ...], clf: str, channels: tuple[str, ...]
-) -> tuple[str, ...]:
-    """The record columns (:class:`~lbsc_fmi.record.schema.RecordSchema`) the FMU outputs."""
-    return diagnostics_layout(ProblemNames(barriers, clf, channels)).names
+def diagnostic_names(names: ProblemNames) -> tuple[str, ...]:
+    """The record columns (:class:`~lbsc_fmi.record.schema.RecordSchema`) the FMU outputs:
+    ``names`` with the controlled inputs (per input columns: ``u_ref_<input>``...)."""
+    return diagnostics_layout(names).names
 
 
 def controller_ports(runtime: ControllerRuntime) -> list[Port]:
-    """The controller FMU's variables: measurements in, inputs and diagnostics out, the
-    design values as parameters."""
+    """The controller FMU's variables: measurements (and, for a nominal controller FMU, the
+    reference inputs) in, inputs and diagnostics out, the design values as parameters."""
     config = runtime.config
     ports: list[Port] = []
     for j, name in enumerate(config.measurements):
@@ -214,6 +266,19 @@ def controller_ports(runtime: ControllerRuntime) -> list[Port]:
                 set=functools.partial(_set_item, runtime.y, j),
                 start=float(config.initial_outputs[j]),
                 description=f"measured plant output {name}",
+            )
+        )
+    for j, name in enumerate(config.reference_inputs):
+        ports.append(
+            Port(
+                name,
+                "input",
+                "Real",
+                get=functools.partial(_item, runtime.u_ref, j),
+                set=functools.partial(_set_item, runtime.u_ref, j),
+                start=0.0,
+                description=f"reference input u_ref of {config.inputs[j]} (the nominal "
+                "controller's command, which the QP changes only as much as its rows require)",
             )
         )
     outputs = (*config.inputs, *config.diagnostics)

@@ -34,11 +34,12 @@ from numpy.typing import NDArray
 
 from lbsc_fmi._blas import blas_limited
 from lbsc_fmi.binding.model import ProblemBinding
+from lbsc_fmi.binding.reference import reference_source
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.binding.session import plant_session
 from lbsc_fmi.control.base import Controller, Decision
 from lbsc_fmi.control.core import resolve_core
-from lbsc_fmi.control.problem import model_errors
+from lbsc_fmi.control.targets import recorded_errors
 from lbsc_fmi.errors import ConfigError, FmuError, NonFiniteOutputError
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.sensors import SensorModel
@@ -135,6 +136,9 @@ def run_episode(
     history = data[:, schema.outputs]  # true outputs per step, for the sensor model
     sensors = SensorModel(scenario.sensors, binding.measurements, n, h)
     names = binding.measurement_names
+    reference = reference_source(  # None: u_ref = 0
+        scenario, control, names, zero_first_inputs=zero_first_inputs
+    )
 
     status, reason, failed = RunStatus.COMPLETED, None, None
     start_wall = _time.perf_counter()
@@ -169,9 +173,26 @@ def run_episode(
             late = jacobi and k > 0
             history[k] = io.observe(exo_values[k] if exogenous else None, not late)
             y = sensors.measure(k, history)
+            if reference is not None:
+                try:
+                    u_ref = reference.at(k, times[k], y)
+                except FmuError as exc:
+                    status, reason, failed = RunStatus.FMU_ERROR, f"nominal controller: {exc}", k
+                    break
+                except Exception as exc:
+                    status, reason, failed = (
+                        RunStatus.CONTROLLER_ERROR,
+                        f"reference input: {type(exc).__name__}: {exc}",
+                        k,
+                    )
+                    break
             t0, c0 = wall(), cpu()
             try:
-                d = controller.step(times[k], y)
+                d = (
+                    controller.step(times[k], y)
+                    if reference is None
+                    else controller.step(times[k], y, u_ref)
+                )
             except Exception as exc:
                 status, reason, failed = (
                     RunStatus.CONTROLLER_ERROR,
@@ -208,6 +229,8 @@ def run_episode(
         blas.restore_original_limits()
         if collecting:
             gc.enable()
+        if reference is not None:
+            reference.close()
     _fill_record(traj, schema, exo, decided, zero_first_inputs and exogenous)
     _record_model_errors(control, traj, schema, u_start)
     return RunResult(
@@ -267,7 +290,9 @@ def _record_model_errors(
     U = np.empty((n, len(u_start)))
     U[0] = u_start
     U[1:] = data[: n - 1, schema.inputs]
-    data[:n, schema.error] = model_errors(control, data[:n, schema.outputs], U)
+    data[:n, schema.error] = recorded_errors(
+        control, data[:n, schema.time], data[:n, schema.outputs], U
+    )
 
 
 def _step_sizes(n: int, h: float, clock: str) -> list[float]:

@@ -3,7 +3,10 @@
 The master keeps the true outputs of every step; a measurement at step k takes each signal
 from some earlier step (a link dropout freezes the binding's ``remote`` measurements, a delay
 shifts them, a stuck sensor holds one signal) and adds zero-mean Gaussian noise at the level
-the scenario states for the measurement's kind. Index arrays and noise are drawn once per
+the scenario states for the measurement's kind. An angle (a measurement with
+``noise="angle"``) is then wrapped to [-pi, pi), as a compass or an encoder reports a heading:
+always, noise or not, so the controller sees the same kind of value whatever the noise level
+(the record keeps the FMU's true, unwrapped output). Index arrays and noise are drawn once per
 episode, so a step costs one fancy-indexing read.
 """
 
@@ -17,9 +20,19 @@ from numpy.typing import NDArray
 from lbsc_fmi.binding.model import Measurement
 from lbsc_fmi.scenario.sensors import NOISE_KINDS, Sensors
 
-__all__ = ["SensorModel"]
+__all__ = ["SensorModel", "wrap_angle"]
 
 FloatArray = NDArray[np.float64]
+
+
+def wrap_angle(angle: FloatArray) -> FloatArray:
+    """``angle`` (rad) wrapped to [-pi, pi): ``pi`` itself becomes ``-pi``; an angle already
+    inside is returned as it is, to the bit."""
+    wrapped = np.mod(angle + np.pi, 2.0 * np.pi) - np.pi
+    # np.mod of a tiny negative number rounds to 2 pi itself: keep the interval half-open
+    wrapped = np.where(wrapped >= np.pi, wrapped - 2.0 * np.pi, wrapped)
+    out: FloatArray = np.where((angle >= -np.pi) & (angle < np.pi), angle, wrapped)
+    return out
 
 
 class SensorModel:
@@ -31,7 +44,8 @@ class SensorModel:
         self.sensors = sensors
         names = [m.name for m in measurements]
         n_out = len(names)
-        self.ideal = sensors.ideal
+        self._angles = np.array([j for j, m in enumerate(measurements) if m.noise == "angle"], int)
+        self.ideal = sensors.ideal and not self._angles.size
         source = np.repeat(np.arange(n_steps)[:, None], n_out, axis=1)
         remote = [j for j, m in enumerate(measurements) if m.remote]
         for fault in sensors.faults:
@@ -61,4 +75,6 @@ class SensorModel:
         y = history[self._source[k], self._cols]
         if self._noise is not None:
             y = y + self._noise[k]
+        if self._angles.size:  # y is a copy: fancy indexing or a sum
+            y[self._angles] = wrap_angle(y[self._angles])
         return y

@@ -1,9 +1,17 @@
-"""The figures of one run: per-phase tracking MAE (paper eq. 24), the range of each safety
-quantity, barrier violations, GP band coverage, compute times.
+"""The figures of one run: per-phase tracking MAE (paper eq. 24; for a problem with a
+set-point, its binding's ``tracked`` and ``reference``), the range of each safety quantity,
+barrier violations, GP band coverage, compute times.
 
 :func:`summarize` gives a :class:`RunSummary`; its :meth:`~RunSummary.to_dict` is the layout
 of the JSON outputs (``summary.json``, the reproduction report, a campaign's metrics), each
-range as a ``min_<q>`` and a ``max_<q>`` key."""
+range as a ``min_<q>`` and a ``max_<q>`` key. Without a set-point the keys stay, null:
+``tracked``, ``reference`` and every ``mae``.
+
+With a reference input u_ref (the scenario's active ``reference_input``) the summary also
+holds how much the controller departed from it, per controlled input
+(:mod:`lbsc_fmi.master.intervention`: the JSON key ``intervention``, after
+``qp_fallback_steps``); without one that key is absent, so the layout of such a run's JSON is
+what it always was."""
 
 from __future__ import annotations
 
@@ -17,16 +25,27 @@ from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.binding.registry import load_problem
 from lbsc_fmi.control.base import QpStatus
 from lbsc_fmi.master.cosim import RunResult
+from lbsc_fmi.master.intervention import (
+    ACTIVE_TOLERANCE,
+    InputIntervention,
+    Intervention,
+    input_intervention,
+    run_intervention,
+)
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.status import RunStatus
 from lbsc_fmi.master.truth import band_coverage, true_barrier_columns
 
 __all__ = [
+    "ACTIVE_TOLERANCE",
     "FmuRecord",
+    "InputIntervention",
+    "Intervention",
     "PhaseSummary",
     "Quantiles",
     "Range",
     "RunSummary",
+    "input_intervention",
     "range_items",
     "summarize",
 ]
@@ -69,7 +88,7 @@ class PhaseSummary:
     t_start: float
     t_end: float
     samples: int
-    mae: float | None
+    mae: float | None  # None: no step, or no set-point to track
     ranges: dict[str, Range]  # safety quantity -> its range over the phase
     safety_violation_steps: int
 
@@ -120,9 +139,9 @@ class RunSummary:
     steps: int
     steps_planned: int
     phases: tuple[PhaseSummary, ...]
-    tracked: str  # the tracked column
-    reference: float  # what it should be
-    mae: float | None
+    tracked: str | None  # the tracked column (None: the problem has no set-point)
+    reference: float | None  # what it should be
+    mae: float | None  # None: no step, or no set-point
     ranges: dict[str, Range]  # safety quantity -> its range over the whole run
     safety_violation_steps: int
     gp_coverage: dict[str, float | None]  # channel -> fraction of steps inside the band
@@ -132,13 +151,15 @@ class RunSummary:
     qp_time_us: Quantiles
     wall_time_s: float
     fmu: FmuRecord
+    intervention: Intervention | None = None  # None: the scenario has no reference input
 
     @property
     def completed(self) -> bool:
         return self.status == RunStatus.COMPLETED
 
     def to_dict(self) -> dict[str, Any]:
-        """The JSON layout: these keys in this order, the ranges as ``min_<q>``/``max_<q>``."""
+        """The JSON layout: these keys in this order, the ranges as ``min_<q>``/``max_<q>``,
+        ``intervention`` only with a reference input."""
         return {
             "problem": self.problem,
             "scenario": self.scenario,
@@ -160,6 +181,11 @@ class RunSummary:
             "safety_violation_steps": self.safety_violation_steps,
             "gp_coverage": dict(self.gp_coverage),
             "qp_fallback_steps": self.qp_fallback_steps,
+            **(
+                {"intervention": self.intervention.to_dict()}
+                if self.intervention is not None
+                else {}
+            ),
             "step_time_us": self.step_time_us.to_dict(),
             "step_cpu_us": self.step_cpu_us.to_dict(),
             "qp_time_us": self.qp_time_us.to_dict(),
@@ -195,13 +221,36 @@ def _ranges(
     return out
 
 
+@dataclass(frozen=True)
+class _Tracking:
+    """A run's tracked signal and its set-point."""
+
+    column: str
+    values: np.ndarray
+    reference: float
+
+
+def _tracking(binding: ProblemBinding, scenario: Any, traj: Trajectory) -> _Tracking | None:
+    """The tracked column and its set-point (None: the problem has none)."""
+    if binding.tracked is None or binding.reference is None:
+        return None
+    column = binding.tracked.column
+    return _Tracking(column, traj[column], float(binding.reference(scenario)))
+
+
+def _mae(tracking: _Tracking | None, mask: np.ndarray) -> float | None:
+    """Paper eq. 24 over the masked steps (None: no step, or no set-point)."""
+    if tracking is None or not mask.any():
+        return None
+    return _finite(np.mean(np.abs(tracking.values[mask] - tracking.reference)))
+
+
 def summarize(result: RunResult, problem: ProblemBinding | None = None) -> RunSummary:
     binding = load_problem(problem or result.problem or None)
     sc = result.scenario
     traj = result.trajectory
     t = traj["time"]
-    tracked = traj[binding.tracked.column]
-    reference = binding.reference(sc)
+    tracking = _tracking(binding, sc, traj)
     control = binding.control_problem(sc)
     derived = true_barrier_columns(binding, control, traj)  # h of each barrier, true state
     violated = np.zeros(traj.n, dtype=bool)
@@ -216,7 +265,7 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> RunSu
                 t_start=phase.start,
                 t_end=phase.end,
                 samples=int(mask.sum()),
-                mae=_finite(np.mean(np.abs(tracked[mask] - reference))) if mask.any() else None,
+                mae=_mae(tracking, mask),
                 ranges=_ranges(binding, traj, derived, mask),
                 safety_violation_steps=int(np.sum(violated[mask])),
             )
@@ -237,9 +286,9 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> RunSu
         steps=traj.n,
         steps_planned=sc.n_steps,
         phases=tuple(phases),
-        tracked=binding.tracked.column,
-        reference=reference,
-        mae=_finite(np.mean(np.abs(tracked - reference))) if traj.n else None,
+        tracked=tracking.column if tracking is not None else None,
+        reference=tracking.reference if tracking is not None else None,
+        mae=_mae(tracking, everything),
         ranges=_ranges(binding, traj, derived, everything),
         safety_violation_steps=int(np.sum(violated)),
         gp_coverage=band_coverage(traj, sc.design.gp.c_delta),
@@ -256,4 +305,5 @@ def summarize(result: RunResult, problem: ProblemBinding | None = None) -> RunSu
             token=result.fmu_token,
             fmi_version=result.fmi_version,
         ),
+        intervention=run_intervention(binding, sc, control, traj),
     )

@@ -36,7 +36,7 @@ from lbsc_fmi.errors import (
     NonFiniteOutputError,
 )
 from lbsc_fmi.plant.fast_io import StepIO, make_step_io
-from lbsc_fmi.plant.fmu_file import FmuFile, open_fmu
+from lbsc_fmi.plant.fmu_file import FmuFile, open_fmu, settable_before_initialization
 from lbsc_fmi.plant.fmu_logging import LogBuffer, fmi2_callbacks, status_label
 from lbsc_fmi.plant.ports import RealPort
 
@@ -46,8 +46,9 @@ __all__ = ["FmuFile", "FmuSlave", "RealPort", "StepIO", "open_fmu"]
 class FmuSlave:
     """One co-simulation instance of an FMU, with a clean life cycle.
 
-    ``FmuSlave(path)`` unpacks and instantiates; :meth:`initialize` sets parameters and start
-    time and leaves initialization mode; :meth:`step` advances one communication step;
+    ``FmuSlave(path)`` unpacks and instantiates; :meth:`initialize` sets start values
+    (parameters, inputs, an initial state) and start time and leaves initialization mode;
+    :meth:`step` advances one communication step;
     :meth:`reset` returns to the instantiated state; :meth:`close` terminates, frees the
     instance and deletes the unpacked files (also on errors, also when garbage collected).
 
@@ -126,8 +127,13 @@ class FmuSlave:
     def initialize(
         self, parameters: Mapping[str, float] | None = None, *, start_time: float = 0.0
     ) -> None:
-        """Set parameters (by name), enter and exit initialization mode at ``start_time``,
-        from a clean instance (see the class docstring)."""
+        """Set start values (by name), enter and exit initialization mode at ``start_time``,
+        from a clean instance (see the class docstring).
+
+        ``parameters`` are the start values of parameters and inputs, and of the initial state
+        of an FMU that takes it as start values: outputs, locals or continuous states whose
+        ``initial`` is exact or approx (FMI 2.0 and 3.0 both let a master set those before
+        initialization); FmuVariableError names any other variable."""
         self._log.clear()
         if self._broken:
             self._renew()
@@ -135,7 +141,7 @@ class FmuSlave:
             self.reset()
         self._used = True
         if parameters:
-            port = self.port(list(parameters), causality=("parameter", "input"))
+            port = self._start_port(list(parameters))
             port.values[:] = list(parameters.values())
             self._check(port.write, "setting parameters")
         if self.file.fmi_version == "2.0":
@@ -238,6 +244,24 @@ class FmuSlave:
                     + ", ".join(f"{v.name!r} (causality {v.causality})" for v in wrong)
                     + f"; settable causalities here: {', '.join(causality)}"
                 )
+        return RealPort(self, names, [v.valueReference for v in variables])
+
+    def _start_port(self, names: Sequence[str]) -> RealPort:
+        """The port of start values ``names`` (see :meth:`initialize`)."""
+        variables = self._resolve(names)
+        states = self.file.continuous_states
+        wrong = [v for v in variables if not settable_before_initialization(v, states)]
+        if wrong:
+            raise FmuVariableError(
+                f"{self.file.path.name}: cannot set "
+                + ", ".join(
+                    f"{v.name!r} (causality {v.causality}, variability {v.variability}, "
+                    f"initial {v.initial})"
+                    for v in wrong
+                )
+                + " before initialization; settable then: parameters, inputs, and outputs, "
+                "locals or continuous states with initial exact or approx"
+            )
         return RealPort(self, names, [v.valueReference for v in variables])
 
     def _resolve(self, names: Sequence[str]) -> list[ScalarVariable]:

@@ -27,7 +27,25 @@ from lxml.etree import XMLSyntaxError
 from lbsc_fmi.errors import FmuFileError
 from lbsc_fmi.plant.fmu_xml import Tag, decode, start_tags
 
-__all__ = ["TOOL", "FmuFile", "open_fmu", "read_fmu"]
+__all__ = [
+    "INITIAL_STATE_CAUSALITIES",
+    "INITIAL_STATE_VARIABILITIES",
+    "START_INITIALS",
+    "TOOL",
+    "FmuFile",
+    "open_fmu",
+    "read_fmu",
+    "settable_before_initialization",
+]
+
+#: The ``initial`` of a variable whose start value the FMU takes before initialization (FMI
+#: 2.0 and 3.0 alike: set in the instantiated state, before enterInitializationMode); one
+#: with ``calculated`` is computed at initialization and a start value would be ignored.
+START_INITIALS = ("exact", "approx")
+#: What an initial-state variable may be besides a continuous state: the causalities and
+#: variabilities of a state-like quantity a tool gives a start value
+INITIAL_STATE_CAUSALITIES = ("output", "local")
+INITIAL_STATE_VARIABILITIES = ("continuous", "discrete")
 
 _SUPPORTED = ("2.0", "3.0")
 #: The tool name of lbsc-fmi's own annotation in a model description.
@@ -59,10 +77,33 @@ class FmuFile:
         return {v.name: v for v in self.model_description.modelVariables}
 
     @property
+    def continuous_states(self) -> frozenset[str]:
+        """The names of the continuous states: the variables a ``derivative`` attribute
+        points at (FMI 2.0 Derivatives, FMI 3.0 ContinuousStateDerivative)."""
+        return frozenset(
+            v.derivative.name
+            for v in self.model_description.modelVariables
+            if isinstance(v.derivative, ScalarVariable)
+        )
+
+    @property
     def model_identifier(self) -> str:
         """The co-simulation interface's model identifier (else the model's one)."""
         cs = self.model_description.coSimulation
         return str(cs.modelIdentifier if cs is not None else self.model_description.modelIdentifier)
+
+
+def settable_before_initialization(variable: ScalarVariable, states: frozenset[str]) -> bool:
+    """Whether a master may set ``variable`` before initialization: a parameter or an input,
+    or an initial-state variable (an output, a local or one of the continuous ``states``,
+    continuous or discrete, whose ``initial`` is exact or approx)."""
+    if variable.causality in ("parameter", "input"):
+        return True
+    return (
+        (variable.causality in INITIAL_STATE_CAUSALITIES or variable.name in states)
+        and variable.variability in INITIAL_STATE_VARIABILITIES
+        and variable.initial in START_INITIALS
+    )
 
 
 def _unsafe_member(name: str) -> bool:

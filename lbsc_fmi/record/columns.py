@@ -51,7 +51,9 @@ FloatArray = NDArray[np.float64]
 #: The step's measured times (s) a column can hold, besides the fields of the Decision: the
 #: wall-clock and the CPU time of the controller's step.
 STEP_WALL, STEP_CPU = "step_wall", "step_cpu"
-_SOURCES = frozenset({STEP_WALL, STEP_CPU, *(f.name for f in dataclasses.fields(Decision))})
+_SOURCES = frozenset(
+    {STEP_WALL, STEP_CPU, "intervention", *(f.name for f in dataclasses.fields(Decision))}
+)
 
 
 @dataclass(frozen=True)

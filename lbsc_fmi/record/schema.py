@@ -2,7 +2,9 @@
 
 Row k holds the time, the plant's true outputs (the binding's measurements), the exogenous
 inputs, the controller's inputs, each barrier value and V as the controller computed them,
-the slacks and the safety residual, per learned channel the GP mean, sigma and the true model
+the slacks and the safety residual, per input the reference input u_ref and the decision's
+departure from it (``intervention_<input>`` = u - u_ref), whether the stability slack was
+traded against the input cost, per learned channel the GP mean, sigma and the true model
 error, the QP status and the step's compute times. Every user of the record asks this schema
 for a group by name (``schema.inputs`` is a slice, ``schema.qp_status`` an index).
 
@@ -85,6 +87,12 @@ TABLE: tuple[ColumnGroup, ...] = (
     _single("slack_safety"),
     _single("slack_stability"),
     _single("safety_residual"),
+    # the reference input (:mod:`lbsc_fmi.scenario.reference`) and how much u departs from it
+    ColumnGroup(
+        lambda p: p.inputs,
+        (_decided("u_ref", "u_ref_{}"), _decided("intervention", "intervention_{}")),
+    ),
+    _single("stability_traded", integer=True),
     ColumnGroup(
         lambda p: p.channels,
         (

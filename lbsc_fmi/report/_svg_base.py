@@ -93,6 +93,8 @@ class LegendItem:
     label: str
     style: int
     kind: str  # "line" | "band" | "bar" | "region" | "interval" | "marker"
+    colour: str | None = None  # a line's own colour and dash pattern instead of the style's
+    dash: str | None = None
 
 
 def legend(
@@ -113,6 +115,7 @@ def legend(
         if x > left and x + w > left + width:
             x, y = left, y + row_h
         colour, dash = style(item.style)
+        colour, dash = item.colour or colour, item.dash if item.dash is not None else dash
         if item.kind == "line":
             dash_attr = f' stroke-dasharray="{dash}"' if dash else ""
             parts.append(

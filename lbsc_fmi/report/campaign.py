@@ -18,8 +18,10 @@ from lbsc_fmi.report.figures import (
     gp_channels,
     gp_figure,
     phase_spans,
+    reference_caption,
     signal_figure,
 )
+from lbsc_fmi.report.intervention import InterventionRow, column_rows, intervention_rule
 from lbsc_fmi.report.layout import ReportLayout, campaign_layout, case_layout
 from lbsc_fmi.report.paper import mae_label
 from lbsc_fmi.report.safety import safety_figures
@@ -68,6 +70,10 @@ class TracedView:
     replay_href: str | None
     figures: list[Figure]
     stl: list[StlView] = dataclasses.field(default_factory=list)  # its STL requirements
+    # its departure from the reference input per controlled input (empty: no reference)
+    intervention: list[InterventionRow] = dataclasses.field(default_factory=list)
+    reference: str | None = None  # the reference input's kind
+    intervention_rule: str = ""  # what counts as an intervention
 
 
 @dataclass(frozen=True)
@@ -132,6 +138,10 @@ def _trace_figures(
     figures: list[Figure] = []
     plots = layout.traced if layout is not None else ()
     channel_labels = dict(layout.channel_labels) if layout is not None else {}
+    # u_ref beside each controlled input (None: the scenario has no reference input)
+    reference = layout.reference if layout is not None else None
+    inputs = {spec.column for spec in layout.inputs} if layout is not None else set()
+    late = case.outcome.scenario.get("coupling") == "jacobi"
     for k, spec in enumerate(plots):
         axis = spec.axis
         if "[" not in axis and spec.column in units:
@@ -140,8 +150,19 @@ def _trace_figures(
             figures += safety_figures(spec.title, runs, spec.column, axis, spec.lines, spans=spans)
             continue
         hlines = bound_lines(spec.lines, [(label, label) for label in spec.lines])
+        drawn = spec.column in inputs and f"u_ref_{spec.column}" in cols
+        ref = reference if drawn else None
         figures.append(
-            signal_figure(spec.title, runs, spec.column, axis, hlines=hlines, spans=spans)
+            signal_figure(
+                spec.title,
+                runs,
+                spec.column,
+                axis,
+                hlines=hlines,
+                spans=spans,
+                reference=ref,
+                caption=reference_caption(ref, late=late) if ref is not None else "",
+            )
         )
     c_delta = layout.c_delta if layout is not None else math.nan
     c = c_delta if math.isfinite(c_delta) else None
@@ -225,6 +246,33 @@ def _sort_key(row: ScenarioRow) -> tuple[int, int]:
     return _STATUS_ORDER.get(row.status, 4), row.index if row.index is not None else 0
 
 
+def _traced_view(
+    number: int,
+    case: TracedCase,
+    report: CampaignReport,
+    reqs: dict[str, RequirementResult],
+    safety: set[str],
+    units: dict[str, str],
+    catalogue: Catalogue | None,
+    signals: dict[str, str],
+) -> TracedView:
+    layout = case_layout(report.binding, case)
+    controller = case.outcome.controller or report.controller
+    rows = column_rows(controller, case.columns, layout)
+    return TracedView(
+        number=number,
+        reason=case.reason,
+        outcome=case.outcome,
+        margins=_margin_rows(case.outcome, reqs),
+        replay_href=relative_href(case.outcome.replay_file),
+        figures=_trace_figures(case, layout, report.controller, safety, units),
+        stl=_case_stl(case, catalogue, report.scenarios, signals, report.controller),
+        intervention=rows,
+        reference=layout.reference if layout is not None else None,
+        intervention_rule=intervention_rule(rows) if rows else "",
+    )
+
+
 def campaign_context(report: CampaignReport) -> dict[str, Any]:
     """Everything ``campaign.html`` renders."""
     reqs = {r.id: r for r in report.requirements}
@@ -238,17 +286,7 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
     catalogue = next(filter(None, map(case_catalogue, report.traced)), None)
     signals = signal_units(report.binding, layout, catalogue)
     traced = [
-        TracedView(
-            number=i,
-            reason=case.reason,
-            outcome=case.outcome,
-            margins=_margin_rows(case.outcome, reqs),
-            replay_href=relative_href(case.outcome.replay_file),
-            figures=_trace_figures(
-                case, case_layout(report.binding, case), report.controller, safety, units
-            ),
-            stl=_case_stl(case, catalogue, report.scenarios, signals, report.controller),
-        )
+        _traced_view(i, case, report, reqs, safety, units, catalogue, signals)
         for i, case in enumerate(report.traced, start=1)
     ]
     ids = list(reqs)
@@ -264,4 +302,10 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
         "traced": traced,
         "scenario_rows": rows,
         "mae_label": mae_label(layout) if layout else "",
+        # a set-point (an MAE column): the problem's, else whether any controller has an MAE
+        "tracking": (
+            layout.tracked is not None
+            if layout
+            else any(c.mae is not None for c in report.comparison)
+        ),
     }

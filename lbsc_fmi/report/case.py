@@ -12,6 +12,7 @@ from lbsc_fmi._files import atomic_write_text
 from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.report.campaign import _trace_figures
 from lbsc_fmi.report.figures import phase_spans
+from lbsc_fmi.report.intervention import column_rows, intervention_rule
 from lbsc_fmi.report.layout import ReportLayout
 from lbsc_fmi.report.stl import signal_units, stl_formulas, stl_requirements, stl_views
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
@@ -89,6 +90,7 @@ def case_context(
         run=o.controller,
     )
     reproduced = all(o.verdicts.get(rid) == ScenarioVerdict.FAIL for rid in failing)
+    intervention = column_rows(o.controller, case.columns, layout)  # empty: no u_ref
     return {
         "case": case,
         "outcome": o,
@@ -100,6 +102,9 @@ def case_context(
         "engine": engine,
         "failing": list(failing),
         "reproduced": reproduced,
+        "intervention": intervention,
+        "intervention_rule": intervention_rule(intervention) if intervention else "",
+        "reference": layout.reference if layout is not None else None,
     }
 
 

@@ -1,5 +1,6 @@
 """Trajectory figures shared by the campaign and the paper report: one signal of one or more
-runs against its bounds, and the GP band against the true model error."""
+runs against its bounds (with the reference input u_ref beside a controlled input), small
+multiples of a signal (one panel per run), and the GP band against the true model error."""
 
 from __future__ import annotations
 
@@ -19,12 +20,18 @@ __all__ = [
     "Figure",
     "gp_channels",
     "gp_figure",
+    "panel_figure",
     "phase_spans",
+    "reference_caption",
+    "reference_series",
     "signal_figure",
 ]
 
 Columns = Mapping[str, Sequence[float]]
 TIME_LABEL = "time t [s]"
+#: u_ref beside a run's input: a neutral dashed line, drawn over the input (where the filter
+#: does not intervene the two coincide, and the input shows through the gaps)
+REFERENCE_COLOUR, REFERENCE_DASH, REFERENCE_WIDTH = "#000000", "5 3", 1.6
 
 
 @dataclass(frozen=True)
@@ -66,6 +73,45 @@ def bound_lines(bounds: Mapping[str, Any], spec: Sequence[tuple[str, str]]) -> l
     return lines
 
 
+def reference_series(
+    cols: Columns, column: str, reference: str | None, *, style: int | None = None, who: str = ""
+) -> Series | None:
+    """The reference input u_ref of input ``column`` of one run (its ``u_ref_<column>``) as a
+    dashed line, labelled ``u_ref (<kind>)`` (None: no reference input, or not recorded).
+    Neutral grey; with ``style`` (several runs in one plot) that run's colour, and ``who``
+    added to the label."""
+    ref = f"u_ref_{column}"
+    if reference is None or ref not in cols or "time" not in cols:
+        return None
+    label = f"u_ref ({reference})" + (f", {who}" if who else "")
+    colour = None if style is not None else REFERENCE_COLOUR
+    return Series(
+        label,
+        cols["time"],
+        cols[ref],
+        style if style is not None else 0,
+        REFERENCE_WIDTH,
+        colour=colour,
+        dash=REFERENCE_DASH,
+    )
+
+
+def reference_caption(reference: str, *, late: bool = False) -> str:
+    """What the black dashed u_ref line is (``late``: the record is Jacobi-coupled, its input
+    column the decision one step late)."""
+    text = (
+        f"Black dashes: the reference input u_ref ({reference}), which a QP controller's "
+        "input stays closest to; where the controller does not intervene, the input lies "
+        "under them."
+    )
+    if late:
+        text += (
+            " Jacobi coupling: the input plotted is the one the plant ran with (the decision "
+            "of the step before), u_ref the one of the decision at that time."
+        )
+    return text
+
+
 def signal_figure(
     title: str,
     runs: Mapping[str, Columns],
@@ -76,16 +122,27 @@ def signal_figure(
     spans: Sequence[Span] = (),
     styles: Mapping[str, int] | None = None,
     caption: str = "",
+    reference: str | None = None,
 ) -> Figure:
-    """``column`` of every run against time (one series per run, labelled by its key)."""
+    """``column`` of every run against time (one series per run, labelled by its key);
+    ``reference``: the kind of the scenario's reference input, when ``column`` is a
+    controlled input and u_ref is to be drawn beside it (:func:`reference_series`)."""
     series = []
     missing = []
+    refs = []
     for i, (name, cols) in enumerate(runs.items()):
         if column not in cols or "time" not in cols:
             missing.append(name)
             continue
         style = styles.get(name, i) if styles else i
         series.append(Series(name, cols["time"], cols[column], style))
+        several = len(runs) > 1
+        ref = reference_series(
+            cols, column, reference, style=style if several else None, who=name if several else ""
+        )
+        if ref is not None:
+            refs.append(ref)
+    series += refs  # over the inputs
     if not series:
         return Figure(title, note=f"No column '{column}' was recorded; nothing to plot.")
     note = f"No column '{column}' recorded for: {', '.join(missing)}." if missing else None
@@ -93,6 +150,60 @@ def signal_figure(
         series, title=title, x_label=TIME_LABEL, y_label=y_label, hlines=hlines, spans=spans
     )
     return Figure(title, svg=svg, note=note, caption=caption)
+
+
+def panel_figure(
+    title: str,
+    runs: Mapping[str, Columns],
+    column: str,
+    y_label: str,
+    *,
+    hlines: Sequence[HLine] = (),
+    spans: Sequence[Span] = (),
+    styles: Mapping[str, int] | None = None,
+    caption: str = "",
+    reference: str | None = None,
+) -> Figure:
+    """Small multiples: one panel per run, stacked on a common time and value axis (for a
+    signal whose runs would hide each other in one plot, such as a chattering input);
+    ``reference``: the kind of the scenario's reference input, drawn in each panel beside
+    the input (``column`` a controlled input) as a dashed line with a legend."""
+    wanted = [column] + ([f"u_ref_{column}"] if reference is not None else [])
+    arrays = [
+        as_array(c[name])
+        for c in runs.values()
+        if column in c and "time" in c
+        for name in wanted
+        if name in c
+    ]
+    finite = [a[np.isfinite(a)] for a in arrays]
+    values = [float(v) for a in finite if len(a) for v in (a.min(), a.max())]
+    values += [h.y for h in hlines]
+    if not values:
+        return Figure(title, note=f"No column '{column}' was recorded; nothing to plot.")
+    lo, hi = min(values), max(values)
+    pad = 0.01 * (hi - lo) if hi > lo else 1.0
+    parts = []
+    for i, (name, cols) in enumerate(runs.items()):
+        if column not in cols or "time" not in cols:
+            continue
+        st = styles.get(name, i) if styles else i
+        ref = reference_series(cols, column, reference)
+        series = [Series(column if ref is not None else "", cols["time"], cols[column], st)]
+        parts.append(
+            line_plot(
+                series + ([ref] if ref is not None else []),
+                title=f"{title}: {name}",
+                x_label=TIME_LABEL,
+                y_label=y_label,
+                hlines=hlines,
+                spans=spans,
+                y_range=(lo - pad, hi + pad),
+                height=200,
+            )
+        )
+    note = "One panel per controller, on the same axes." if len(parts) > 1 else None
+    return Figure(title, svg="\n".join(parts), caption=" ".join(filter(None, (note, caption))))
 
 
 def gp_channels(columns: Columns) -> list[str]:

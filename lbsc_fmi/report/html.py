@@ -69,6 +69,11 @@ _KEY_NAMES = {
     "c_delta": "c_\u03b4 (GP band width in \u03c3)",
     "v_d": "v_d (desired speed)",
     "p99": "99th percentile",
+    # a run's departure from its reference input (the metrics' ``intervention``)
+    "active_fraction": "time active (fraction of the steps)",
+    "mean_abs": "mean |u \u2212 u_ref|",
+    "max_abs": "max |u \u2212 u_ref|",
+    "t_max": "time of the max [s]",
     "lbsc-fmi": "lbsc-fmi",
 }
 _KEY_UNITS = (("_us", "\u00b5s"), ("_ms", "ms"), ("_s", "s"), ("_mps", "m/s"), ("_m", "m"))
@@ -134,7 +139,7 @@ def spec_name(spec: PlotSpec) -> str:
 
 def column_names(layout: ReportLayout) -> dict[str, str]:
     """Column -> readable name with unit, for every signal the layout knows."""
-    specs = (*layout.context, layout.tracked, *layout.safety, *layout.inputs, layout.clf)
+    specs = (*layout.signals, layout.clf)
     names = {spec.column: spec_name(spec) for spec in specs}
     names["c_delta"] = _KEY_NAMES["c_delta"]
     return names

@@ -35,7 +35,8 @@ class ReportLayout:
     problem: str
     title: str
     context: tuple[PlotSpec, ...]  # the scenario's signals (the same in every run)
-    tracked: PlotSpec  # the tracked quantity against its reference (the MAE's)
+    tracked: PlotSpec | None  # the tracked quantity against its reference (the MAE's); None:
+    # the problem has no set-point (no tracked plot, no MAE)
     safety: tuple[PlotSpec, ...]  # each barrier's quantity against its bounds
     inputs: tuple[PlotSpec, ...]  # each controlled input against its bounds
     clf: PlotSpec
@@ -43,16 +44,28 @@ class ReportLayout:
     c_delta: float
     bounds: dict[str, Any]  # every number the plots are judged against, for the reader
     mae_figure: str = ""  # the reproduction report's title of the per-phase MAE chart
+    # the kind of the scenario's reference input u_ref (problem, signal, fmu): plotted beside
+    # each input, with the filter's intervention tabled; None: the scenario has none
+    reference: str | None = None
 
     @property
     def comparison(self) -> tuple[PlotSpec, ...]:
         """The per-controller figures, in the paper's order: inputs, tracked, safety."""
-        return (*self.inputs, self.tracked, *self.safety)
+        return (*self.inputs, *self._tracked, *self.safety)
 
     @property
     def traced(self) -> tuple[PlotSpec, ...]:
         """The figures of one traced case: safety first (what a reviewer looks for)."""
-        return (*self.safety, self.tracked, *self.inputs, self.clf)
+        return (*self.safety, *self._tracked, *self.inputs, self.clf)
+
+    @property
+    def signals(self) -> tuple[PlotSpec, ...]:
+        """Every signal plotted (context, tracked, safety, inputs), without the CLF."""
+        return (*self.context, *self._tracked, *self.safety, *self.inputs)
+
+    @property
+    def _tracked(self) -> tuple[PlotSpec, ...]:
+        return (self.tracked,) if self.tracked is not None else ()
 
 
 def _spec(binding: ProblemBinding, trace: Trace, scenario: ScenarioBase, what: str) -> PlotSpec:
@@ -87,8 +100,7 @@ def report_layout(binding: ProblemBinding, scenario: ScenarioBase) -> ReportLayo
     ]
     clf = problem.clf
     bounds: dict[str, Any] = {
-        trace.column: dict(trace.lines(scenario))
-        for trace in (binding.tracked, *binding.safety_traces)
+        trace.column: dict(trace.lines(scenario)) for trace in binding.plotted_traces
     }
     bounds.update({u.name: lines[u.name] for u in binding.inputs})
     bounds["c_delta"] = scenario.design.gp.c_delta
@@ -96,7 +108,11 @@ def report_layout(binding: ProblemBinding, scenario: ScenarioBase) -> ReportLayo
         problem=binding.name,
         title=binding.report_title or f"lbsc-fmi: {binding.title}",
         context=tuple(_spec(binding, t, scenario, "") for t in binding.context_traces),
-        tracked=_spec(binding, binding.tracked, scenario, "against its reference"),
+        tracked=(
+            _spec(binding, binding.tracked, scenario, "against its reference")
+            if binding.tracked is not None
+            else None
+        ),
         safety=tuple(
             _spec(binding, t, scenario, "against its bounds") for t in binding.safety_traces
         ),
@@ -106,7 +122,13 @@ def report_layout(binding: ProblemBinding, scenario: ScenarioBase) -> ReportLayo
         c_delta=scenario.design.gp.c_delta,
         bounds=bounds,
         mae_figure=binding.figure_titles.get("mae", ""),
+        reference=_reference_kind(scenario),
     )
+
+
+def _reference_kind(scenario: ScenarioBase) -> str | None:
+    reference = scenario.reference_input
+    return str(reference.kind) if reference is not None and reference.active else None
 
 
 def campaign_layout(report: CampaignReport) -> ReportLayout | None:

@@ -23,8 +23,10 @@ from lbsc_fmi.report.figures import (
     bound_lines,
     gp_channels,
     gp_figure,
+    reference_caption,
     signal_figure,
 )
+from lbsc_fmi.report.intervention import intervention_rule, summary_rows
 from lbsc_fmi.report.layout import PlotSpec, ReportLayout
 from lbsc_fmi.report.safety import panel_figure, safety_figures
 from lbsc_fmi.report.svg import BarSeries, Span, bar_chart
@@ -171,8 +173,11 @@ def _run_rows(runs: Mapping[str, PaperRun]) -> list[RunRow]:
 
 def _mae_chart(
     runs: Mapping[str, PaperRun], styles: Mapping[str, int], layout: ReportLayout
-) -> Figure:
+) -> Figure | None:
+    """The per-phase MAE bars (None: the problem has no set-point, so no MAE)."""
     tracked = layout.tracked
+    if tracked is None:
+        return None
     reference = ", ".join(tracked.lines) or "its reference"
     title = layout.mae_figure or f"MAE of {tracked.column} against {reference} per phase"
     phases: list[str] = []
@@ -191,8 +196,11 @@ def _mae_chart(
 
 
 def mae_label(layout: ReportLayout) -> str:
-    """``|tracked − reference| [unit]``: what the MAE measures, with the unit."""
+    """``|tracked − reference| [unit]``: what the MAE measures, with the unit ("": the
+    problem has no set-point)."""
     tracked = layout.tracked
+    if tracked is None:
+        return ""
     reference = next(iter(tracked.lines), "reference")
     unit = tracked.axis[tracked.axis.find("[") :] if "[" in tracked.axis else ""
     return f"|{tracked.column} \u2212 {reference}| {unit}".strip()
@@ -255,6 +263,8 @@ def paper_context(
             gp_figures.append(Figure("GP", note=f"The {gp_run.controller} run recorded no GP."))
 
     comparison: list[Figure] = []
+    reference = layout.reference  # u_ref drawn beside each input (None: no reference input)
+    late = provenance.get("coupling") == "jacobi"
     for spec in layout.inputs:  # the runs' inputs hide each other in one plot: one panel each
         hlines = bound_lines(spec.lines, [(label, label) for label in spec.lines])
         comparison.append(
@@ -266,9 +276,12 @@ def paper_context(
                 hlines=hlines,
                 spans=spans,
                 styles=styles,
+                caption=reference_caption(reference, late=late) if reference else "",
+                reference=reference,
             )
         )
-    comparison.append(_spec_figure(layout.tracked, columns, spans, styles))
+    if layout.tracked is not None:
+        comparison.append(_spec_figure(layout.tracked, columns, spans, styles))
     for spec in layout.safety:
         comparison += safety_figures(
             spec.figure_title,
@@ -279,14 +292,18 @@ def paper_context(
             spans=spans,
             styles=styles,
         )
-    comparison.append(_mae_chart(runs, styles, layout))
+    mae_chart = _mae_chart(runs, styles, layout)
+    if mae_chart is not None:
+        comparison.append(mae_chart)
     channels = list(dict.fromkeys(ch for r in _run_rows(runs) for ch in r.coverage))
+    intervention = summary_rows({name: run.summary for name, run in runs.items()}, columns)
     safety = [spec.column for spec in layout.safety]
     comfort = comfort_spec(layout.problem)
     return {
         "title": layout.title,
         "layout": layout,
         "mae_label": mae_label(layout),
+        "tracking": layout.tracked is not None,  # a set-point: MAE columns and chart
         "runs": runs,
         "bounds": layout.bounds,
         "claims": claim_rows(claims),
@@ -297,6 +314,10 @@ def paper_context(
         "gp_figures": gp_figures,
         "comparison_figures": comparison,
         "phase_rows": _phase_rows(runs, safety),
+        # the filter's departure from u_ref per controller and input (empty: no reference)
+        "intervention_rows": intervention,
+        "intervention_rule": intervention_rule(intervention) if intervention else "",
+        "reference": reference,
         "comfort": comfort,
         "comfort_rows": comfort_rows(runs, comfort),
         "run_rows": _run_rows(runs),

@@ -1,7 +1,8 @@
 """Figures of a safety quantity a reviewer has to read off: the unsafe regions beyond its
 bounds hatched, the violation intervals marked, the worst margin marked and stated, and a
 second panel zoomed around it when it is too small to see on the full axis; and small
-multiples (one panel per run) for signals whose runs would hide each other."""
+multiples (one panel per run) for signals whose runs would hide each other
+(:func:`~lbsc_fmi.report.figures.panel_figure`, here too for its callers)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from lbsc_fmi.report.downsample import as_array
-from lbsc_fmi.report.figures import TIME_LABEL, Columns, Figure, bound_lines
+from lbsc_fmi.report.figures import TIME_LABEL, Columns, Figure, bound_lines, panel_figure
 from lbsc_fmi.report.svg import HLine, Marker, Region, Series, Span, line_plot
 from lbsc_fmi.report.ticks import format_number
 
@@ -355,45 +356,3 @@ def _plot(
         return Figure(title, note=f"No column '{column}' was recorded; nothing to plot.")
     svg = line_plot(series, title=title, x_label=TIME_LABEL, y_label=y_label, **kwargs)
     return Figure(title, svg=svg, caption=caption)
-
-
-def panel_figure(
-    title: str,
-    runs: Mapping[str, Columns],
-    column: str,
-    y_label: str,
-    *,
-    hlines: Sequence[HLine] = (),
-    spans: Sequence[Span] = (),
-    styles: Mapping[str, int] | None = None,
-    caption: str = "",
-) -> Figure:
-    """Small multiples: one panel per run, stacked on a common time and value axis (for a
-    signal whose runs would hide each other in one plot, such as a chattering input)."""
-    arrays = [as_array(c[column]) for c in runs.values() if column in c and "time" in c]
-    finite = [a[np.isfinite(a)] for a in arrays]
-    values = [float(v) for a in finite if len(a) for v in (a.min(), a.max())]
-    values += [h.y for h in hlines]
-    if not values:
-        return Figure(title, note=f"No column '{column}' was recorded; nothing to plot.")
-    lo, hi = min(values), max(values)
-    pad = 0.01 * (hi - lo) if hi > lo else 1.0
-    parts = []
-    for i, (name, cols) in enumerate(runs.items()):
-        if column not in cols or "time" not in cols:
-            continue
-        st = styles.get(name, i) if styles else i
-        parts.append(
-            line_plot(
-                [Series("", cols["time"], cols[column], st)],
-                title=f"{title}: {name}",
-                x_label=TIME_LABEL,
-                y_label=y_label,
-                hlines=hlines,
-                spans=spans,
-                y_range=(lo - pad, hi + pad),
-                height=200,
-            )
-        )
-    note = "One panel per controller, on the same axes." if len(parts) > 1 else None
-    return Figure(title, svg="\n".join(parts), note=None, caption=(caption or note or ""))

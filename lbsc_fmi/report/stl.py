@@ -102,11 +102,11 @@ def signal_units(
         for v in (*binding.measurements, *binding.exogenous, *binding.inputs):
             if v.unit:
                 units[v.name] = v.unit
-        for trace in (binding.tracked, *binding.safety_traces, *binding.context_traces):
+        for trace in (*binding.plotted_traces, *binding.context_traces):
             if trace.unit:
                 units.setdefault(trace.column, trace.unit)
     if layout is not None:
-        for spec in (*layout.context, layout.tracked, *layout.safety, *layout.inputs):
+        for spec in layout.signals:
             if spec.axis.endswith("]") and "[" in spec.axis:
                 units.setdefault(spec.column, spec.axis[spec.axis.rfind("[") + 1 : -1])
     return units

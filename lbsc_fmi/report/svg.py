@@ -9,6 +9,7 @@ the plots still read when printed in grey.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -68,13 +69,21 @@ __all__ = [
 @dataclass(frozen=True)
 class Series:
     """One line. ``style`` indexes :data:`PALETTE` (default: the series' position); an empty
-    ``label`` leaves it out of the legend."""
+    ``label`` leaves it out of the legend; ``colour`` and ``dash`` (an SVG dash array, ""
+    solid) replace the style's (a neutral reference line beside a run's own)."""
 
     label: str
     x: Sequence[float] | FloatArray
     y: Sequence[float | None] | FloatArray
     style: int | None = None
     width: float = 1.5
+    colour: str | None = None
+    dash: str | None = None
+
+    def look(self, index: int) -> tuple[str, str]:
+        """Its colour and dash pattern (``index``: its position, the default style)."""
+        colour, dash = style(index if self.style is None else self.style)
+        return self.colour or colour, self.dash if self.dash is not None else dash
 
 
 @dataclass(frozen=True)
@@ -188,16 +197,16 @@ def _window(s: Series, x_range: tuple[float, float]) -> Series:
     sx, sy = as_array(s.x), as_array(s.y)
     keep = np.flatnonzero((sx >= x_range[0]) & (sx <= x_range[1]))
     if not len(keep):
-        return Series(s.label, sx[:0], sy[:0], s.style, s.width)
+        return dataclasses.replace(s, x=sx[:0], y=sy[:0])
     a, b = max(int(keep[0]) - 1, 0), min(int(keep[-1]) + 2, len(sx))
-    return Series(s.label, sx[a:b], sy[a:b], s.style, s.width)
+    return dataclasses.replace(s, x=sx[a:b], y=sy[a:b])
 
 
 def _lines(frame: Frame, series: Sequence[Series]) -> list[str]:
     out = []
     for i, s in enumerate(series):
         sx, sy = as_array(s.x), as_array(s.y)
-        colour, dash = style(i if s.style is None else s.style)
+        colour, dash = s.look(i)
         dash_attr = f' stroke-dasharray="{dash}"' if dash else ""
         for run in finite_runs(sx, sy):
             px, py = minmax_columns(frame.xs(sx[run]), frame.ys(sy[run]))
@@ -262,7 +271,7 @@ def line_plot(
     x_last = text_width(format_ticks(x_ticks)[-1], SMALL) / 2
     plot_w = width - left - max(ref_w + 12, x_last + 6, MIN_RIGHT)
     items = [
-        LegendItem(s.label, i if s.style is None else s.style, "line")
+        LegendItem(s.label, i if s.style is None else s.style, "line", s.colour, s.dash)
         for i, s in enumerate(series)
         if s.label
     ] + [LegendItem(b.label, b.style, "band") for b in bands if b.label]

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any, Literal, TypeVar, get_args
 
 from lbsc_fmi.scenario.design import ControllerDesign
+from lbsc_fmi.scenario.reference import ReferenceInput
 from lbsc_fmi.scenario.sensors import Sensors
 from lbsc_fmi.schema import spec
 
@@ -66,6 +67,8 @@ class ScenarioBase:
     design: ControllerDesign = dataclasses.field(default_factory=ControllerDesign)
     sensors: Sensors = dataclasses.field(default_factory=Sensors)
     phases: tuple[Phase, ...] = ()
+    # u_ref of every QP controller (none: u_ref = 0, the paper's min-norm input)
+    reference_input: ReferenceInput | None = None
 
     @property
     def n_steps(self) -> int:

@@ -94,6 +94,18 @@ class ControllerDesign:
         "(in L_sigma V's unit): the stability row no longer makes the input switch as the "
         "tracking error changes sign; none: the paper's |.|",
     )
+    input_cost: tuple[float, ...] | None = spec(
+        None,
+        gt=0.0,
+        doc="the diagonal of H in the QP's input cost 1/2 (u - u_ref)' H (u - u_ref), one "
+        "per input (in 1/input-unit^2); none: the problem's H",
+    )
+    clf_row: bool = spec(
+        True,
+        omit_default=True,
+        doc="false: leave the CLF row out of the QP (a pure safety filter of the reference "
+        "input: u = u_ref unless a barrier or bound needs otherwise)",
+    )
     barrier_margins: dict[str, float] = spec(  # noqa: RUF009 (spec returns a field)
         default_factory=dict,
         doc="lbsc: per barrier name, a margin in the barrier's unit its row keeps (h >= margin "

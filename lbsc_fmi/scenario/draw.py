@@ -106,13 +106,16 @@ def ranges_problems(space: Any) -> list[str]:
 def draw_sensors(draw: Draw, space: Any, duration: float, stuck_signal: str | None) -> Sensors:
     """Noise levels and at most one link fault (and one stuck sensor), from a space's
     ``noise_probability``, ``*_noise``, ``fault_probability``, ``dropout``, ``delay`` and
-    ``stuck_probability`` fields."""
+    ``stuck_probability`` fields. ``angle_noise`` is optional (a space without it draws no
+    angle noise); an empty range, e.g. its default (0, 0), draws nothing, so the other
+    choices are what they were without it."""
     sensors = Sensors()
     if draw.chance(space.noise_probability):
         sensors = Sensors(
             position_noise=draw.uniform(*space.position_noise),
             velocity_noise=draw.uniform(*space.velocity_noise),
             acceleration_noise=draw.uniform(*space.acceleration_noise),
+            angle_noise=draw.uniform(*getattr(space, "angle_noise", (0.0, 0.0))),
             seed=draw.integer(0, 2**31 - 1),
         )
     faults: list[Fault] = []

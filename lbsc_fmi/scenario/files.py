@@ -45,12 +45,22 @@ def scenario_from_dict(data: dict[str, Any], scenario_type: type[S], source: str
 def read_scenario_data(path: Path) -> dict[str, Any]:
     """A scenario file as plain data, CSV signals read in (relative to the file)."""
     data = read_toml(path, "scenario file")
-    exogenous = data.get("exogenous")
-    if isinstance(exogenous, dict):
-        for name, entry in list(exogenous.items()):
-            if isinstance(entry, dict) and entry.get("kind") == "csv":
-                exogenous[name] = read_csv_signal(entry, path.parent, f"{path}: exogenous.{name}")
+    _read_csv_signals(data.get("exogenous"), path, "exogenous")
+    reference = data.get("reference_input")
+    if isinstance(reference, dict):
+        _read_csv_signals(reference.get("signals"), path, "reference_input.signals")
+        fmu = reference.get("path")
+        if isinstance(fmu, str):  # the nominal controller FMU, relative to the file
+            reference["path"] = str((path.parent / fmu).resolve())
     return data
+
+
+def _read_csv_signals(signals: Any, path: Path, where: str) -> None:
+    """Each ``kind = "csv"`` entry of the table ``signals`` read into a table entry."""
+    if isinstance(signals, dict):
+        for name, entry in list(signals.items()):
+            if isinstance(entry, dict) and entry.get("kind") == "csv":
+                signals[name] = read_csv_signal(entry, path.parent, f"{path}: {where}.{name}")
 
 
 def scenario_to_dict(scenario: ScenarioBase) -> dict[str, Any]:

@@ -1,8 +1,10 @@
 """What the controller measures, as scenario data: noise levels per kind of quantity and faults.
 
-Which measured signal is a position, a velocity or an acceleration, and which arrive over a
-link (V2V, radar) that can drop out or lag, is the problem binding's business
+Which measured signal is a position, a velocity, an acceleration or an angle, and which arrive
+over a link (V2V, radar) that can drop out or lag, is the problem binding's business
 (:class:`lbsc_fmi.binding.Measurement`); the scenario states only the levels and the faults.
+An angle is measured as a compass or an encoder reports a heading: wrapped to [-pi, pi)
+(after its noise; :class:`lbsc_fmi.master.sensors.SensorModel`).
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ NOISE_KINDS = {
     "position": "position_noise",
     "velocity": "velocity_noise",
     "acceleration": "acceleration_noise",
+    "angle": "angle_noise",
 }
 
 
@@ -48,11 +51,15 @@ class Fault:
 
 @dataclass(frozen=True)
 class Sensors:
-    """Measurement noise (zero-mean Gaussian, standard deviations) and faults."""
+    """Measurement noise (zero-mean Gaussian, standard deviations) and faults.
+
+    ``angle_noise`` (added later than the others) is left out of a scenario's dump while it is
+    0, so scenarios without angles keep the content hashes that identify their results."""
 
     position_noise: float = spec(0.0, unit="m", ge=0.0)
     velocity_noise: float = spec(0.0, unit="m/s", ge=0.0)
     acceleration_noise: float = spec(0.0, unit="m/s2", ge=0.0)
+    angle_noise: float = spec(0.0, unit="rad", ge=0.0, omit_default=True)
     seed: int = spec(0, ge=0)
     faults: tuple[Fault, ...] = ()
 

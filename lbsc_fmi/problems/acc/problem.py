@@ -8,7 +8,8 @@ scenario states. One learned channel, ``ego``: the model error of v' (features t
 lead's acceleration ``v0'`` is not measured: it is a bounded disturbance ``|v0'| <= a_max``
 (the setting ``lead_accel_max``) that every row is made robust against.
 Barrier (relative degree 1): ``h = z - T_h v - (v0 - v)^2 / (2 c_d g)``; CLF ``V = (v - v_d)^2``;
-input bounds ``[-c_d m g, c_a m g]`` of the nominal mass.
+input bounds ``[-c_d m g, c_a m g]`` of the nominal mass. Reference input a scenario may name:
+``rolling_resistance``, the believed ``F_r(v)`` (CBF-CLF-Helper's ACC demo filters it).
 """
 
 from __future__ import annotations
@@ -75,6 +76,12 @@ class AccProblem(ControlAffineProblem):
             rate=design.clf_rate,
         )
         self._g = np.array([[0.0], [1.0 / self.mass], [0.0], [0.0]])
+        # u_ref a scenario may name: CBF-CLF-Helper's demo filters the force that holds the
+        # speed against the believed resistance, F_r(v)
+        v_index = _I["v"]
+        self.reference_inputs = {
+            "rolling_resistance": lambda t, y: (float(self._resistance(y[v_index])),),
+        }
 
     def state(self, y: FloatArray) -> FloatArray:
         x = np.empty((*np.shape(y)[:-1], 4))

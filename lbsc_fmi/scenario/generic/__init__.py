@@ -13,7 +13,12 @@ from lbsc_fmi.scenario.generic.rules import (
     with_defaults,
 )
 from lbsc_fmi.scenario.generic.scenario import GenericScenario, Setting
-from lbsc_fmi.scenario.generic.space import GenericGenerator, GenericSpace, SignalSpace
+from lbsc_fmi.scenario.generic.space import (
+    GenericGenerator,
+    GenericSpace,
+    SignalSpace,
+    generic_space_problems,
+)
 
 __all__ = [
     "GenericGenerator",
@@ -23,6 +28,7 @@ __all__ = [
     "SignalSpace",
     "generic_exogenous",
     "generic_scenario_problems",
+    "generic_space_problems",
     "generic_start_values",
     "with_defaults",
 ]

@@ -33,14 +33,23 @@ def generic_scenario_problems(
     parameters: Collection[str],
     exogenous: Collection[str],
     settings: Sequence[Setting],
+    initial_state: Collection[str] = (),
 ) -> list[str]:
     """What is wrong with ``scenario`` for a problem with these FMU ``parameters``,
-    ``exogenous`` inputs and ``settings``: every name it states must be one of them, every
-    exogenous input needs a signal, every setting without a default must be stated."""
+    ``exogenous`` inputs, ``settings`` and ``initial_state`` variables: every name it states
+    must be one of them, every exogenous input needs a signal, every setting without a default
+    must be stated."""
     out = []
     for name in scenario.parameters:
         if name not in parameters:
             out.append(f"parameters.{name}: not a parameter of this problem ({sorted(parameters)})")
+    for name in scenario.initial_state:
+        if name not in initial_state:
+            known = sorted(initial_state)
+            out.append(
+                f"initial_state.{name}: not an initial-state variable of this problem "
+                f"({known if known else 'it declares none: binding initial_state'})"
+            )
     for name in scenario.exogenous:
         if name not in exogenous:
             out.append(f"exogenous.{name}: not an exogenous input ({sorted(exogenous)})")
@@ -64,8 +73,10 @@ def with_defaults(scenario: GenericScenario, settings: Sequence[Setting]) -> Gen
 
 
 def generic_start_values(scenario: GenericScenario) -> dict[str, float]:
-    """``start_values`` of a generic-scenario problem: the FMU parameters the scenario sets."""
-    return dict(scenario.parameters)
+    """``start_values`` of a generic-scenario problem: the FMU parameters the scenario sets,
+    then its initial state (start values of outputs, locals or states); the FMU takes both
+    before its initialization."""
+    return {**scenario.parameters, **scenario.initial_state}
 
 
 def generic_exogenous(

@@ -1,14 +1,18 @@
 """Random scenarios of a generic-scenario problem (the campaign file's ``[space]`` table):
-FMU start values drawn uniformly from stated ranges, each named exogenous input a random
-profile of segments (ramps at drawn rates to drawn values, holds, optional sines), and the
-sensors. Used by any problem whose scenarios are :class:`GenericScenario` (the ACC benchmark,
-a user's problem)."""
+FMU parameters, the binding's settings and initial-state start values drawn uniformly from
+stated ranges, each named exogenous input a random profile of segments (ramps at drawn rates
+to drawn values, holds, optional sines), and the sensors. Used by any problem whose scenarios
+are :class:`GenericScenario` (the ACC benchmark, a user's problem).
+
+The fields added after the first campaigns ran (``settings``, ``initial_state``,
+``angle_noise``) are left out of the space's dump while unused and draw nothing then, so an
+older campaign keeps its id and draws the very same scenarios."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -18,9 +22,10 @@ from lbsc_fmi.scenario.generic.scenario import GenericScenario
 from lbsc_fmi.scenario.signals import Segment, Signal
 from lbsc_fmi.schema import spec
 
-__all__ = ["GenericGenerator", "GenericSpace", "SignalSpace"]
+__all__ = ["GenericGenerator", "GenericSpace", "SignalSpace", "generic_space_problems"]
 
 Range = tuple[float, float]
+_OMITTED = {"omit_default": True}  # schema.dump leaves the field out while it is empty
 
 
 @dataclass(frozen=True)
@@ -51,11 +56,15 @@ class SignalSpace:
 class GenericSpace:
     duration: float = spec(100.0, unit="s", gt=0.0)
     parameters: dict[str, Range] = dataclasses.field(default_factory=dict)
+    # the binding's settings and initial-state variables, by name (drawn uniformly)
+    settings: dict[str, Range] = dataclasses.field(default_factory=dict, metadata=_OMITTED)
+    initial_state: dict[str, Range] = dataclasses.field(default_factory=dict, metadata=_OMITTED)
     exogenous: dict[str, SignalSpace] = dataclasses.field(default_factory=dict)
     noise_probability: float = spec(0.0, ge=0.0, le=1.0)
     position_noise: Range = (0.0, 0.0)
     velocity_noise: Range = (0.0, 0.0)
     acceleration_noise: Range = (0.0, 0.0)
+    angle_noise: tuple[float, float] = spec((0.0, 0.0), unit="rad", ge=0.0, omit_default=True)
     fault_probability: float = spec(0.0, ge=0.0, le=1.0)
     dropout: Range = (0.1, 1.0)  # s
     delay: Range = (0.02, 0.2)  # s
@@ -63,6 +72,30 @@ class GenericSpace:
 
     def problems(self) -> list[str]:
         return ranges_problems(self)
+
+
+def generic_space_problems(
+    space: GenericSpace,
+    *,
+    parameters: Collection[str],
+    exogenous: Collection[str],
+    settings: Collection[str],
+    initial_state: Collection[str],
+) -> list[str]:
+    """What of ``space`` a problem with these FMU ``parameters``, ``exogenous`` inputs,
+    declared ``settings`` and ``initial_state`` variables does not have (each message names
+    the key, under ``space``)."""
+    out = []
+    for key, names, what in (
+        ("parameters", parameters, "an FMU parameter the binding declares"),
+        ("settings", settings, "a setting the binding declares"),
+        ("initial_state", initial_state, "an initial-state variable the binding declares"),
+        ("exogenous", exogenous, "an exogenous input of the binding"),
+    ):
+        for name in getattr(space, key):
+            if name not in names:
+                out.append(f"space.{key}.{name}: not {what} ({sorted(names)})")
+    return out
 
 
 def _profile(draw: Draw, space: SignalSpace, duration: float) -> Signal:
@@ -114,6 +147,13 @@ class GenericGenerator:
         parameters = dict(base.parameters)
         for key, (lo, hi) in space.parameters.items():
             parameters[key] = draw.uniform(lo, hi)
+        # after the parameters, before the signals: a space without them draws as it did
+        settings = dict(base.settings)
+        for key, (lo, hi) in space.settings.items():
+            settings[key] = draw.uniform(lo, hi)
+        initial_state = dict(base.initial_state)
+        for key, (lo, hi) in space.initial_state.items():
+            initial_state[key] = draw.uniform(lo, hi)
         exogenous = dict(base.exogenous)
         for key, signal_space in space.exogenous.items():
             exogenous[key] = _profile(draw, signal_space, space.duration)
@@ -123,6 +163,8 @@ class GenericGenerator:
             description="drawn by lbsc-fmi verify",
             duration=space.duration,
             parameters=parameters,
+            settings=settings,
+            initial_state=initial_state,
             exogenous=exogenous,
             sensors=sensors,
             phases=(Phase(name="episode", start=0.0, end=space.duration),),

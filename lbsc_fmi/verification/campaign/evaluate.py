@@ -75,16 +75,23 @@ class _Runner:
 
 
 def _metrics(result: RunResult, binding: ProblemBinding) -> dict[str, Any]:
-    """The outcome's figures of the run (plain data: they are stored as JSON)."""
+    """The outcome's figures of the run (plain data: they are stored as JSON); an MAE only
+    for a problem with a set-point, the departure from u_ref per input (``intervention``, as
+    in summary.json) only for a scenario with a reference input."""
     s = summarize(result, binding)
+    phases = [p.to_dict() for p in s.phases]
+    if s.tracked is None:  # nothing tracked: no MAE to show, not even an empty one
+        for phase in phases:
+            del phase["mae"]
     return {
-        "phases": [p.to_dict() for p in s.phases],
-        "mae": s.mae,
+        "phases": phases,
+        **({"mae": s.mae} if s.tracked is not None else {}),
         "safety_violation_steps": s.safety_violation_steps,
         "gp_coverage": dict(s.gp_coverage),
         "step_time_us": s.step_time_us.to_dict(),
         "steps": s.steps,
         **range_items(s.ranges),
+        **({"intervention": s.intervention.to_dict()} if s.intervention is not None else {}),
     }
 
 

@@ -67,6 +67,9 @@ def load_campaign(
         space: Any = load(binding.generator.space_type, space_data, "space")
     except ConfigError as exc:
         raise ConfigError(f"{path}: {exc}") from None
+    found = binding.space_problems(space)
+    if found:
+        raise ConfigError(f"{path}: " + "; ".join(found))
     if definition.problem is not None and definition.problem != binding.name:
         raise ConfigError(
             f"{path}: problem: the campaign is for {definition.problem!r}, not {binding.name!r}"

@@ -65,17 +65,24 @@ def stl_signals(catalogue: Catalogue, binding: ProblemBinding) -> tuple[str, ...
 
 
 def trace_columns(
-    binding: ProblemBinding, problem: ControlProblem, extra: Sequence[str] = ()
+    binding: ProblemBinding,
+    problem: ControlProblem,
+    extra: Sequence[str] = (),
+    *,
+    reference: bool = False,
 ) -> tuple[str, ...]:
     """The record columns a traced case keeps: what the report plots, and ``extra``: the
     signals the catalogue's STL formulas read (:func:`stl_signals`; the report draws their
-    robustness from them)."""
+    robustness from them); ``reference``: the scenario has a reference input, so also each
+    input's ``u_ref_<input>`` and ``intervention_<input>`` (plotted and tabled beside it)."""
     learned = (f"{k}_{ch}" for ch in problem.channel_names for k in ("mu", "sigma", "error"))
+    tracked = (binding.tracked.column,) if binding.tracked is not None else ()
     plotted = (
         "time",
         *(t.column for t in binding.safety_traces),
-        binding.tracked.column,
+        *tracked,
         *problem.input_names,
+        *(f"{k}_{u}" for u in problem.input_names for k in ("u_ref", "intervention") if reference),
         problem.clf.name,
         "slack_safety",
         "slack_stability",
@@ -98,7 +105,8 @@ def trace_arrays(
         clf_values(binding, problem, traj) if traj.n else np.zeros(0)
     )
     arrays: dict[str, Any] = {}
-    for name in trace_columns(binding, problem, extra):
+    reference = scenario.reference_input is not None and scenario.reference_input.active
+    for name in trace_columns(binding, problem, extra, reference=reference):
         if name in traj.index:
             arrays[name] = np.array(traj[name], dtype=np.float64)
         elif name in derived:

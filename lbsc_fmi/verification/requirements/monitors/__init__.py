@@ -1,9 +1,10 @@
 """Monitors: a recorded trajectory -> a signed robustness margin per requirement.
 
 ``margin >= 0`` holds, ``margin < 0`` is a violation; ``None`` means the requirement does not
-apply to this run (e.g. no stability slack to explain CLF departures for an MPC, nothing
-learned to cover). Every monitor reads the plant's TRUE outputs, never the measurements, and
-judges them by the problem's own barriers, CLF and input bounds.
+apply to this run (e.g. no stability slack to explain CLF departures for an MPC, no CLF row
+in a pure safety filter, nothing learned to cover): its verdict in that scenario is N/A.
+Every monitor reads the plant's TRUE outputs, never the measurements, and judges them by the
+problem's own barriers, CLF and input bounds.
 
 Each monitor is registered once (:data:`MONITORS`), as a :class:`MonitorKind`: its name, the
 frozen dataclass of its parameters (the catalogue loads a requirement's monitor-specific keys

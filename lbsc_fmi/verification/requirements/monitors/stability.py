@@ -1,4 +1,16 @@
-"""Stability: the CLF decays at its rate, departures explained by the stability slack."""
+"""Stability: the CLF decays at its rate, departures explained by the stability slack.
+
+Two clauses (STB-CLF's statement): over every step V decays at the CLF's rate up to what the
+recorded stability slack eta explains; and on a *free* step (no input bound, no barrier row
+active, no input-rate level binding) a positive eta is unexplained, unless the controller
+weighed the stability slack against the input cost on that step (the record's
+``stability_traded`` column is 1: a finite stability weight in the input cost's priority
+level, as in CBF-CLF-Helper's ACC demo), where the slack is a deliberate trade and only the
+first clause is judged. A record without that column (an older version's) counts as 0.
+
+No claim (``None``: not applicable) for a controller that records no stability slack (an
+MPC) or runs without a CLF row (design ``clf_row = false``: a safety filter of a reference
+input)."""
 
 from __future__ import annotations
 
@@ -7,12 +19,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from lbsc_fmi import numerics
+from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.master.truth import clf_values
+from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.schema import spec
 from lbsc_fmi.verification.requirements.monitors.base import MonitorContext, MonitorKind, time_at
 from lbsc_fmi.verification.requirements.monitors.learning import band_covers_all
 
-__all__ = ["KINDS", "ClfDecayParams"]
+__all__ = ["KINDS", "ClfDecayParams", "has_clf_row", "stability_traded"]
 
 
 @dataclass(frozen=True)
@@ -26,6 +40,8 @@ def _clf_steps(p: ClfDecayParams, ctx: MonitorContext) -> tuple[np.ndarray, np.n
     """Per step: the decay margin over the step (n - 1 values, inf where the premise does
     not hold) and the slack unexplained on a free step (n values, inf elsewhere)."""
     traj, sc = ctx.trajectory, ctx.scenario
+    if not has_clf_row(sc):
+        return None
     eta = traj["slack_stability"]
     if traj.n < 2 or not np.all(np.isfinite(eta)):
         return None
@@ -44,10 +60,27 @@ def _clf_steps(p: ClfDecayParams, ctx: MonitorContext) -> tuple[np.ndarray, np.n
     premise = band_covers_all(traj, sc.design.gp.c_delta)
     decay = np.where(premise[:-1], decay, np.inf)
     free &= premise
-    # on free steps the slack must be zero: nothing forced the controller to depart
+    # on free steps the slack must be zero: nothing forced the controller to depart, unless
+    # it traded the slack against the input cost there (then only the decay is judged)
     excess = eta - p.slack_tolerance
-    unexplained = np.where(free & (excess > 0.0), -h * excess, np.inf)
+    unexplained = np.where(free & ~stability_traded(traj) & (excess > 0.0), -h * excess, np.inf)
     return decay, unexplained
+
+
+def has_clf_row(scenario: ScenarioBase) -> bool:
+    """Whether the scenario's controller has a CLF row (design ``clf_row``, default true);
+    without one it is a pure safety filter of a reference input and claims no decay."""
+    return bool(getattr(scenario.design, "clf_row", True))
+
+
+def stability_traded(traj: Trajectory) -> np.ndarray:
+    """Per step, whether the controller weighed the stability slack against the input cost
+    (the record's ``stability_traded`` column is 1). A record without the column (made by an
+    older version) and a non-finite entry count as 0: not traded."""
+    if "stability_traded" not in traj.index:
+        return np.zeros(traj.n, dtype=bool)
+    column = traj["stability_traded"]
+    return np.isfinite(column) & (column > 0.5)
 
 
 def _rate_limited(ctx: MonitorContext, u: np.ndarray) -> np.ndarray:
@@ -76,7 +109,8 @@ def _clf_decay(p: ClfDecayParams, ctx: MonitorContext) -> float | None:
     if steps is None:
         return None
     decay, unexplained = steps
-    return float(min(decay.min(), unexplained.min()))
+    worst = float(min(decay.min(), unexplained.min()))
+    return worst if np.isfinite(worst) else None  # the premise held on no step: no claim
 
 
 def _clf_time(p: ClfDecayParams, ctx: MonitorContext) -> float | None:
@@ -92,7 +126,8 @@ KINDS = (
         "clf_decay",
         ClfDecayParams,
         _clf_decay,
-        "V decays at the CLF's rate, departures explained by the stability slack",
+        "V decays at the CLF's rate, departures explained by the stability slack (a "
+        "positive slack on a free step only where it was traded against the input cost)",
         _clf_time,
         traced=True,
     ),
