@@ -43,7 +43,8 @@ def filtered_scenario(fmu: Path, **design: object):
         "outputs": {"F_w": "force"},
         "parameters": {"kp": 0.8, "v_set": 24.0},
     }
-    data["design"].pop("input_rate_max")
+    for comfort in ("input_rate_max", "accel_max", "decel_max"):  # lbsc's comfort level
+        data["design"].pop(comfort)
     data["design"].update({"clf_row": False, **design})
     return binding, binding.scenario_from_dict(data)
 

@@ -8,7 +8,11 @@
   per step unless safety needs more (strict priorities: safety > input rate > stability >
   input cost). The paper's min-norm cost makes the input jump by about 2 c_delta sigma M
   whenever the robust CLF row's ``|L_sigma V|`` term changes sign (v4 crossing v_d); the rate
-  level removes that chatter without touching the safety rows.
+  level removes that chatter without touching the safety rows. With ``accel_max`` /
+  ``decel_max`` the same strict level (its own group ``accel``, weighted as the rate rows)
+  also bounds each learned channel's predicted acceleration ``a = B^+ (f + g u) + mu`` (the
+  nominal model plus the GP's mean error) to ``[-decel_max, accel_max]``: a ride-comfort
+  bound (ISO 15622's 2-s mean acceleration) that a barrier still overrides.
 * ``LBSC-N``: the ablation with K_eps = K_eta (equal priority, slacks traded 1:1).
 * ``CBF-CLF-QP`` (Ames et al. 2017): the same QP on the nominal model, nothing learned.
 """
@@ -23,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lbsc_fmi.control.base import Decision, QpStatus
-from lbsc_fmi.control.constraints import ErrorBound
+from lbsc_fmi.control.constraints import AffineModel, ErrorBound
 from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.kernel import StepKernel, step_kernel_of
 from lbsc_fmi.control.learning import ChannelLearners, warm_up
@@ -54,6 +58,8 @@ class LbscController:
         gp: GpDesign | None = None,
         input_rate_max: float | None = None,
         period: float | None = None,
+        accel_max: float | None = None,
+        decel_max: float | None = None,
         barrier_margins: dict[str, float] | None = None,
         input_delay: int = 0,
         clf_smoothing: float | None = None,
@@ -68,6 +74,8 @@ class LbscController:
         self.gp = gp
         self.input_rate_max = input_rate_max
         self.period = period
+        self.accel_max = accel_max
+        self.decel_max = decel_max
         self.barrier_margins = barrier_margins
         self.input_delay = input_delay
         self.clf_smoothing = clf_smoothing
@@ -87,6 +95,7 @@ class LbscController:
             warm_up(self.core_)
         design = self.gp or GpDesign()
         self.c_delta_ = design.c_delta if self.learn else 0.0
+        self.error_map_ = np.asarray(problem.error_map, dtype=np.float64)
         self.qp_ = self._build_qp(problem)
         self.u_zero_ = np.zeros(m)
         margins = dict(self.barrier_margins or {})
@@ -131,36 +140,60 @@ class LbscController:
         return np.diag(cost)
 
     def _build_qp(self, problem: ControlProblem) -> PriorityQP:
-        """The QP's groups: safety, the optional rate level, stability (without a CLF row: a
-        pure safety filter of u_ref); ``stability_bit_`` marks the stability group in a
-        solution's ``traded`` mask."""
+        """The QP's groups: safety, the optional comfort level (input rate, acceleration),
+        stability (without a CLF row: a pure safety filter of u_ref); ``stability_bit_``
+        marks the stability group in a solution's ``traded`` mask."""
         stability = [[("stability", self.K_eta)]] if self.clf_row else []
-        rate = self.input_rate_max
-        if rate is None:
+        comfort = self._comfort_groups(problem)
+        if not comfort:
             self.stability_bit_ = (1 << 1) if self.clf_row else 0
             groups = [("safety", self.K_eps), *(level[0] for level in stability)]
             return PriorityQP(groups, self.H_, problem.u_min, problem.u_max, core=self.core_)
-        period = self.period
-        if not (math.isfinite(rate) and rate > 0):
-            raise ConfigError(f"input_rate_max: must be finite and > 0, got {rate!r}")
-        if period is None or not (math.isfinite(period) and period > 0):
-            raise ConfigError(f"period: the rate level needs the control period, got {period!r}")
-        self.step_change_ = rate * period
-        eye = np.eye(len(problem.u_min))
-        self.rate_A_ = np.vstack([eye, -eye])  # the rows' matrix: the same every step
         # strict levels, declared (weights alone let the QP merge the safety and rate rows
         # into one level when their curvatures are alike: measured, an ACC scenario left the
         # safe set by 5 mm); the paper's weights within them keep the QP's fast path for the
         # steps where every row can hold
-        self.stability_bit_ = (1 << 2) if self.clf_row else 0
-        rate_weight = math.sqrt(self.K_eps * self.K_eta)
+        self.stability_bit_ = (1 << (1 + len(comfort))) if self.clf_row else 0
         return PriorityQP.from_priorities(
-            [[("safety", self.K_eps)], [("input_rate", rate_weight)], *stability],
+            [[("safety", self.K_eps)], comfort, *stability],
             self.H_,
             problem.u_min,
             problem.u_max,
             core=self.core_,
         )
+
+    def _comfort_groups(self, problem: ControlProblem) -> list[tuple[str, float]]:
+        """The comfort level's groups (checked): ``input_rate`` when the rate is bounded,
+        ``accel`` when an acceleration bound is; both weighted alike, so a conflict between
+        them is shared (both rows are in the input's unit)."""
+        weight = math.sqrt(self.K_eps * self.K_eta)
+        groups: list[tuple[str, float]] = []
+        rate = self.input_rate_max
+        if rate is not None:
+            period = self.period
+            if not (math.isfinite(rate) and rate > 0):
+                raise ConfigError(f"input_rate_max: must be finite and > 0, got {rate!r}")
+            if period is None or not (math.isfinite(period) and period > 0):
+                raise ConfigError(
+                    f"period: the rate level needs the control period, got {period!r}"
+                )
+            self.step_change_ = rate * period
+            eye = np.eye(len(problem.u_min))
+            self.rate_A_ = np.vstack([eye, -eye])  # the rows' matrix: the same every step
+            groups.append(("input_rate", weight))
+        self.accel_bounds_: list[tuple[float, float]] = []
+        for label, value, sign in (
+            ("accel_max", self.accel_max, 1.0),
+            ("decel_max", self.decel_max, -1.0),
+        ):
+            if value is None:
+                continue
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"{label}: must be finite and > 0, got {value!r}")
+            self.accel_bounds_.append((sign, float(value)))
+        if self.accel_bounds_:
+            groups.append(("accel", weight))
+        return groups
 
     def step(self, t: float, y: FloatArray, u_ref: FloatArray | None = None) -> Decision:
         """The decision at (t, y) with the reference input ``u_ref`` (None: 0):
@@ -196,14 +229,19 @@ class LbscController:
         else:
             ref = np.asarray(u_ref, dtype=np.float64)
             ref0 = float(ref[0])
+        # the acceleration rows need the model's f and g, which the kernel keeps to itself
+        accel = self._accel_rows(self.problem_.model(y), mu) if self.accel_bounds_ else None
         t0 = time.perf_counter()
         u_prev = float(self.u_prev_[0])
-        if self.input_rate_max is None:
+        if accel is not None:
+            solution = self._lean_comfort_solve(accel, A, b, nb, u_prev, ref0)
+        elif self.input_rate_max is None:
             if self.clf_row:
                 counts: tuple[int, ...] = (nb, 1)
                 al, bl = A, b
             else:
                 counts, al, bl = (nb,), A[:nb], b[:nb]
+            solution = self.qp_.solve_scalar(al, bl, counts, u_prev, ref0)
         else:
             step = self.step_change_
             lo, hi = -u_prev - step, u_prev - step
@@ -212,11 +250,66 @@ class LbscController:
                 al, bl = (*A[:nb], 1.0, -1.0, A[nb]), (*b[:nb], lo, hi, b[nb])
             else:
                 counts, al, bl = (nb, 2), (*A[:nb], 1.0, -1.0), (*b[:nb], lo, hi)
-        solution = self.qp_.solve_scalar(al, bl, counts, u_prev, ref0)
+            solution = self.qp_.solve_scalar(al, bl, counts, u_prev, ref0)
         qp_time = time.perf_counter() - t0
         ui = float(solution.u[0])
         residual = max([A[i] * ui + b[i] for i in range(nb)])
         return self._decision(solution, values[:nb], values[nb], residual, mu, sigma, qp_time, ref)
+
+    def _lean_comfort_solve(
+        self,
+        accel: tuple[list[list[float]], list[float]],
+        A: Sequence[float],
+        b: Sequence[float],
+        nb: int,
+        u_prev: float,
+        ref0: float,
+    ) -> QPResult:
+        """:meth:`_lean_step`'s solve with the acceleration rows ``accel`` (and the rate rows
+        when the rate is bounded): the rows as flat floats and counts, the groups in the QP's
+        order."""
+        acc_A, acc_b = accel
+        al: list[float] = list(A[:nb])
+        bl: list[float] = list(b[:nb])
+        counts = [nb]
+        if self.input_rate_max is not None:
+            step = self.step_change_
+            al += [1.0, -1.0]
+            bl += [-u_prev - step, u_prev - step]
+            counts.append(2)
+        al += [row[0] for row in acc_A]
+        bl += acc_b
+        counts.append(len(acc_b))
+        if self.clf_row:
+            al.append(A[nb])
+            bl.append(b[nb])
+            counts.append(1)
+        return self.qp_.solve_scalar(al, bl, tuple(counts), u_prev, ref0)
+
+    def _accel_rows(
+        self, model: AffineModel, mu: Sequence[float]
+    ) -> tuple[list[list[float]], list[float]]:
+        """The acceleration rows ``A u + b <= 0``, two per learned channel (one per stated
+        bound): the channel's predicted acceleration ``a = a0 + a1 u``, ``a0 = B^+ f + mu``
+        (the GP's mean error; 0 when nothing is learned), ``a1 = B^+ g``, within
+        ``[-decel_max, accel_max]``; each row divided by ``|a1|``, so its residual is in the
+        input's unit (for ACC: ``F_w <= F_r(v) + m (accel_max - mu)``) as the rate rows'. A
+        channel the input does not move has no rows (nothing the input can do)."""
+        emap = self.error_map_
+        a0 = (emap @ model.f).tolist()
+        a1 = (emap @ model.g).tolist()
+        rows: list[list[float]] = []
+        offsets: list[float] = []
+        for k, (gain, drift) in enumerate(zip(a1, a0, strict=True)):
+            norm = math.sqrt(sum(gi * gi for gi in gain))
+            if not norm > 0.0:
+                continue
+            learned = float(mu[k]) if self.learn else 0.0
+            accel = drift + learned
+            for sign, limit in self.accel_bounds_:
+                rows.append([sign * gi / norm for gi in gain])
+                offsets.append((sign * accel - limit) / norm)
+        return rows, offsets
 
     def _step(self, t: float, y: FloatArray, u_ref: FloatArray) -> Decision:
         problem = self.problem_
@@ -241,6 +334,10 @@ class LbscController:
         rows = [(A_s, b_s)]
         if self.input_rate_max is not None:
             rows.append(self._rate_rows())
+        if self.accel_bounds_:
+            acc_A, acc_b = self._accel_rows(model, mu)
+            m = len(problem.u_min)
+            rows.append((np.array(acc_A, dtype=np.float64).reshape(-1, m), np.array(acc_b)))
         if self.clf_row:
             rows.append((np.array([stability.A]), np.array([stability.b])))
         solution = self.qp_.solve(rows, fallback=self.u_prev_, u_ref=u_ref)

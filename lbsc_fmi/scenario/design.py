@@ -87,6 +87,25 @@ class ControllerDesign:
         doc="lbsc's comfort level: each input moves by at most this much per second (in the "
         "input's unit per s) unless safety needs more; none: the paper's formulation",
     )
+    accel_max: float | None = spec(
+        None,
+        unit="m/s2",
+        gt=0.0,
+        omit_default=True,
+        doc="lbsc's comfort level: each learned channel's predicted acceleration (the nominal "
+        "model plus the GP's mean error) stays at or below this unless safety needs more; in "
+        "the learned error's unit (an acceleration), so it bounds what the ride-comfort "
+        "requirement judges and follows a mass or resistance the model has wrong; none: no "
+        "bound",
+    )
+    decel_max: float | None = spec(
+        None,
+        unit="m/s2",
+        gt=0.0,
+        omit_default=True,
+        doc="lbsc's comfort level: the same for braking (the predicted acceleration stays at "
+        "or above -decel_max unless safety needs more); none: no bound",
+    )
     clf_smoothing: float | None = spec(
         None,
         gt=0.0,

@@ -1,6 +1,8 @@
 """What the ACC benchmark is expected to show, each checked against a run of the four
 controllers on a scenario (the published case by default): safety kept by LBSC under the
-stated model mismatch and lost by the nominal CBF-CLF-QP, the following distance, the GP band."""
+stated model mismatch and lost by the nominal CBF-CLF-QP, the following distance, the GP band,
+and (when the scenario's design states ``accel_max`` / ``decel_max``) lbsc's acceleration level
+holding COMF-ACCEL where the paper's LBSC does not."""
 
 from __future__ import annotations
 
@@ -64,4 +66,56 @@ def acc_claims(summaries: dict[str, RunSummary], runs: dict[str, Any]) -> list[d
             if coverage is not None
             else "the LBSC run recorded no GP prediction",
         )
+    comfort = _comfort_claim(runs)
+    if comfort is not None:
+        add(*comfort)
     return claims
+
+
+def _comfort_claim(runs: dict[str, Any]) -> tuple[str, bool | None, str, str] | None:
+    """lbsc's acceleration level against COMF-ACCEL (judged as the catalogue's monitor
+    judges it: ISO 15622's 2-s mean of the true acceleration, barrier-active windows not
+    judged), with lbsc-paper (no comfort level) for contrast; None when the scenario's design
+    has no acceleration bound."""
+    run = runs.get("lbsc")
+    if run is None or (run.scenario.design.accel_max, run.scenario.design.decel_max) == (
+        None,
+        None,
+    ):
+        return None
+    # imported here: the problem registry and the catalogue import this problem's package
+    from lbsc_fmi.binding.registry import load_problem
+    from lbsc_fmi.verification.requirements import monitors
+    from lbsc_fmi.verification.requirements.catalogue import load_catalogue
+
+    binding = load_problem("acc")
+    requirement = {r.id: r for r in load_catalogue(None, binding).requirement}["COMF-ACCEL"]
+    margins = {
+        name: monitors.margin(requirement, runs[name].trajectory, runs[name].scenario, binding)
+        for name in ("lbsc", "lbsc-paper")
+        if name in runs
+    }
+    mine = margins["lbsc"]
+    design = run.scenario.design
+    evidence = (
+        f"COMF-ACCEL margin (distance of the 2-s mean acceleration to the nearer bound): lbsc "
+        f"{_number(mine)} m/s2 with its level [-{_number(design.decel_max)}, "
+        f"{_number(design.accel_max)}] m/s2"
+        + (
+            f"; lbsc-paper (without) {_number(margins['lbsc-paper'])} m/s2"
+            if len(margins) > 1
+            else ""
+        )
+    )
+    return (
+        "lbsc's acceleration level keeps the 2-s mean acceleration within ISO 15622's "
+        "[-3.5, 2.0] m/s2 where no barrier binds (COMF-ACCEL)",
+        None if mine is None else mine >= 0.0,
+        evidence,
+        "the 2-s mean leaves the bounds by more than the level's margin: the learned error "
+        "lags the true one (a mass or resistance change faster than the GP follows)",
+    )
+
+
+def _number(value: float | None) -> str:
+    return "n/a" if value is None else f"{value:.3g}"

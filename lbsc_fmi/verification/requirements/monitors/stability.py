@@ -2,7 +2,8 @@
 
 Two clauses (STB-CLF's statement): over every step V decays at the CLF's rate up to what the
 recorded stability slack eta explains; and on a *free* step (no input bound, no barrier row
-active, no input-rate level binding) a positive eta is unexplained, unless the controller
+active, no comfort level binding: lbsc's input rate or acceleration bound) a positive eta is
+unexplained, unless the controller
 weighed the stability slack against the input cost on that step (the record's
 ``stability_traded`` column is 1: a finite stability weight in the input cost's priority
 level, as in CBF-CLF-Helper's ACC demo), where the slack is a deliberate trade and only the
@@ -20,7 +21,7 @@ import numpy as np
 
 from lbsc_fmi import numerics
 from lbsc_fmi.master.record import Trajectory
-from lbsc_fmi.master.truth import clf_values
+from lbsc_fmi.master.truth import clf_values, true_outputs
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.schema import spec
 from lbsc_fmi.verification.requirements.monitors.base import MonitorContext, MonitorKind, time_at
@@ -53,7 +54,7 @@ def _clf_steps(p: ClfDecayParams, ctx: MonitorContext) -> tuple[np.ndarray, np.n
     span = hi - lo
     saturated = np.any((u <= lo + 1e-9 * span) | (u >= hi - 1e-9 * span), axis=1)
     active = traj["safety_residual"] >= -p.active_tolerance
-    free = ~(saturated | active | _rate_limited(ctx, u))
+    free = ~(saturated | active | _rate_limited(ctx, u) | _accel_limited(ctx, u))
     # Lemma 2's premise: the true model error lies in the controller's uncertainty set. A
     # learning controller claims decay only while its GP band covers the true error (how
     # often it does is GP-COV's business); a nominal-model controller claims it always.
@@ -101,6 +102,42 @@ def _rate_limited(ctx: MonitorContext, u: np.ndarray) -> np.ndarray:
         limited[0] |= bound[0]
     else:
         limited[:] = bound
+    return limited
+
+
+def _accel_limited(ctx: MonitorContext, u: np.ndarray) -> np.ndarray:
+    """Per step, whether lbsc's acceleration bound (design ``accel_max`` / ``decel_max``) bound
+    the decision: the predicted acceleration of a learned channel, ``B^+ (f + g u) + mu`` at
+    the recorded outputs and mean error, at or beyond a stated limit (to 1e-6 of it). In a
+    Jacobi record the inputs are the decisions one step late."""
+    design = ctx.scenario.design
+    limits = [
+        (sign, float(value))
+        for sign, value in (
+            (1.0, getattr(design, "accel_max", None)),
+            (-1.0, getattr(design, "decel_max", None)),
+        )
+        if value is not None
+    ]
+    traj, problem = ctx.trajectory, ctx.problem
+    limited = np.zeros(len(u), dtype=bool)
+    names = [f"mu_{ch}" for ch in problem.channel_names]
+    if not limits or len(u) < 1 or not all(n in traj.index for n in names):
+        return limited
+    decisions = u
+    if ctx.scenario.coupling == "jacobi":  # decision k is the record's row k + 1
+        decisions = np.vstack([u[1:], u[-1:]])
+    Y = true_outputs(ctx.binding, traj)
+    mu = np.column_stack([np.nan_to_num(traj[n]) for n in names])
+    emap = np.asarray(problem.error_map, dtype=np.float64)
+    for k in range(len(u)):
+        model = problem.model(Y[k])
+        accel = emap @ (model.f + model.g @ decisions[k]) + mu[k]
+        limited[k] = any(
+            bool(np.any(sign * accel >= limit * (1.0 - 1e-6))) for sign, limit in limits
+        )
+    if ctx.scenario.coupling == "jacobi":
+        limited[-1] = False
     return limited
 
 
