@@ -19,6 +19,7 @@ from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.cosim import RunResult, run_episode
 from lbsc_fmi.master.summary import ACTIVE_TOLERANCE, RunSummary, summarize
 from lbsc_fmi.master.truth import true_barrier_columns
+from lbsc_fmi.report.ticks import format_number
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.settings import RunSettings
 
@@ -122,7 +123,7 @@ def format_phase_table(summaries: dict[str, RunSummary]) -> str:
         )
         for q in quantities:
             r = s.ranges[q]
-            row += f" {_num(r.min, '.2f'):>12} {_num(r.max, '.2f'):>12}"
+            row += f" {_sig(r.min):>12} {_sig(r.max):>12}"
         lines.append(row + f" {s.safety_violation_steps:>10}")
     return "\n".join(lines + _intervention_lines(summaries))
 
@@ -163,6 +164,11 @@ def _intervention_lines(summaries: dict[str, RunSummary]) -> list[str]:
 
 def _num(value: float | None, fmt: str) -> str:
     return "n/a" if value is None else format(value, fmt)
+
+
+def _sig(value: float | None) -> str:
+    """Three significant digits, as the report states them (0.00112, not 0.00), in ASCII."""
+    return "n/a" if value is None else format_number(value, 3).replace("\u2212", "-")
 
 
 def _columns(binding: ProblemBinding, result: RunResult) -> dict[str, list[float]]:

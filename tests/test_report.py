@@ -831,6 +831,7 @@ def test_ccc_linear_analysis_renders() -> None:
     dom = _parse(render_paper_report(_paper_runs(n=200), layout=LAYOUT, analysis=sections))
     section = _analysis_section(dom)
     assert len(list(section.iter("h3"))) == 3
-    assert len(section.findall(".//{http://www.w3.org/2000/svg}svg")) == 4  # one Bode per v*
+    # the Bode curves of the four v* coincide (to a pixel): one panel, not four copies
+    assert len(section.findall(".//{http://www.w3.org/2000/svg}svg")) == 1
     assert not [p for p in section.iter("p") if "note" in p.get("class", "")]
     assert "String stable" in _text(section)

@@ -125,3 +125,245 @@ def test_failing_campaign_prints(out: Path) -> None:
     assert "✗ failed" in flat  # the failing scenario's status, marked for black and white
     assert "Metrics of this run" in flat and "safety violation steps" in flat
     assert "null" not in flat
+
+
+# After load: every table no wider than its container, the page no wider than the window.
+_FIT_SCRIPT = """<script>
+window.addEventListener("load", () => {
+  const out = [];
+  document.querySelectorAll("table").forEach((t, i) => {
+    const box = t.parentElement;
+    if (t.scrollWidth > box.clientWidth + 1) {
+      out.push(`table ${i} (${t.id || t.className}) ${t.scrollWidth} > ${box.clientWidth}`);
+    }
+  });
+  const page = document.documentElement;
+  if (page.scrollWidth > window.innerWidth + 1) {
+    out.push(`page ${page.scrollWidth} > ${window.innerWidth}`);
+  }
+  const pre = document.createElement("pre");
+  pre.id = "fit-result";
+  pre.textContent = "FIT:" + JSON.stringify({width: window.innerWidth, overflow: out});
+  document.body.appendChild(pre);
+});
+</script>"""
+
+
+def _overflow(html: Path, width: int = 1400) -> list[str]:
+    """What overflows its box when ``html`` is laid out ``width`` px wide (empty: all fits)."""
+    probe = html.with_name(html.stem + "-fit.html")
+    probe.write_text(html.read_text().replace("</body>", _FIT_SCRIPT + "</body>"))
+    assert CHROMIUM is not None
+    proc = subprocess.run(
+        [
+            CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+            f"--window-size={width},2000", "--dump-dom", probe.resolve().as_uri(),
+        ],
+        capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    match = re.search(r"FIT:(\{.*?\})</pre>", proc.stdout.replace("&gt;", ">"))
+    assert match, proc.stdout[-2000:] + proc.stderr[-2000:]
+    result = json.loads(match.group(1))
+    assert result["width"] == width
+    return result["overflow"]
+
+
+def _wide_summary(controller: str, k: int, margin: float, upper: float) -> dict:
+    """A summary with what made the diff overflow (issue 22): long titles, verdict badges,
+    units, hashes and commands."""
+    requirements = [
+        {
+            "id": f"COMF-LONG-ID-{i}",
+            "title": "Ride comfort: windowed acceleration within ISO 15622's limits",
+            "verdict": "INCONCLUSIVE",
+            "n": 37,
+            "violations": k,
+            "worst_margin": margin - 0.01 * i,
+            "margin_unit": "m/s3",
+            "upper_bound": upper,
+        }
+        for i in range(6)
+    ]
+    counterexamples = [
+        {
+            "name": f"scenario-{i:05d}",
+            "key": f"{i:020x}",
+            "failed_requirements": ["COMF-LONG-ID-0", "COMF-LONG-ID-1"],
+            "replay_command": f"lbsc-fmi replay /a/long/path/counterexamples/{controller}-"
+            f"{i:040x}.toml",
+        }
+        for i in range(k)
+    ]
+    command = f"lbsc-fmi verify --problem acc --controller {controller}"
+    command += " --examples 37 --duration 20 --no-compare --no-progress --out /a/long/dir" * 2
+    return {
+        "title": f"lbsc-fmi verification of {controller} on acc (statistical, 37 scenarios)",
+        "controller": controller,
+        "verdict": "INCONCLUSIVE",
+        "requirements": requirements,
+        "scenarios": {"total": 40, "passed": 37 - k, "failed": k},
+        "counterexamples": counterexamples,
+        "provenance": {
+            "problem": "acc",
+            "catalogue_sha256": controller[0] * 64 if k else "c" * 64,
+            "command": command,
+        },
+    }
+
+
+def test_diff_report_fits_its_box_on_screen_and_in_print(out: Path) -> None:
+    dirs = []
+    for name, summary in (
+        ("old", _wide_summary("lbsc", 0, 0.07576, 0.0777)),
+        ("new", _wide_summary("lbsc-paper", 3, -0.04821, 0.2345)),
+    ):
+        (out / name).mkdir()
+        (out / name / "summary.json").write_text(json.dumps(summary))
+        dirs.append(str(out / name))
+    proc = _cli("report", "diff", *dirs, "--out", str(out / "diff"))
+    assert re.search(r"COMF-LONG-ID-0\s+INCONCLUSIVE\s+INCONCLUSIVE\s+worse", proc.stdout)
+    html = out / "diff" / "diff.html"
+    assert _overflow(html, 1400) == []
+    text, pages = _print(html)
+    assert 1 <= pages <= 10
+    flat = " ".join(text.split())
+    for header in ("Requirement", "Verdict", "Change", "Violations", "Worst", "Upper", "bound"):
+        assert header in flat, header
+    assert flat.count("Shift") >= 2  # both shift columns, the upper bound's the last
+    assert flat.count("+0.157") == 6  # every row's last cell: the upper bound's shift
+    assert "controller" in flat and "lbsc-paper" in flat
+
+
+# After load (issue 22, the reports' figures): every element no wider than its container, and
+# every SVG text inside its plot's viewBox (by the browser's own font metrics: a title cut at
+# the right shows here).
+_CUT_SCRIPT = """<script>
+window.addEventListener("load", () => {
+  const out = [];
+  document.querySelectorAll("body *").forEach((e) => {
+    const box = e.parentElement;
+    if (e instanceof SVGElement && !(e instanceof SVGSVGElement)) return;
+    if (box && box.clientWidth && e.getBoundingClientRect().width > box.clientWidth + 1) {
+      out.push(`${e.tagName}.${e.getAttribute("class")} wider than its container`);
+    }
+  });
+  document.querySelectorAll("svg.plot").forEach((svg) => {
+    const r = svg.getBoundingClientRect();
+    svg.querySelectorAll("text").forEach((t) => {
+      const b = t.getBoundingClientRect();
+      if (b.left < r.left - 1 || b.right > r.right + 1) out.push(`SVG text cut: ${t.textContent}`);
+    });
+  });
+  const pre = document.createElement("pre");
+  pre.textContent = "CUT:" + JSON.stringify(out);
+  document.body.appendChild(pre);
+});
+</script>"""
+
+
+def _cut(html: Path, width: int = 1400) -> list[str]:
+    """What is wider than its container, or cut off a plot, at ``width`` px (empty: none)."""
+    probe = html.with_name(html.stem + "-cut.html")
+    probe.write_text(html.read_text().replace("</body>", _CUT_SCRIPT + "</body>"))
+    assert CHROMIUM is not None
+    proc = subprocess.run(
+        [
+            CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
+            f"--window-size={width},2000", "--dump-dom", probe.resolve().as_uri(),
+        ],
+        capture_output=True, text=True, timeout=180,
+    )  # fmt: skip
+    match = re.search(r"CUT:(\[.*?\])</pre>", proc.stdout.replace("&gt;", ">"))
+    assert match, proc.stdout[-2000:] + proc.stderr[-2000:]
+    return list(json.loads(match.group(1).replace("&amp;", "&")))
+
+
+def _figures(html: str) -> list[tuple[str, str, str]]:
+    """(title, svg, caption) of each figure of a report with one plot."""
+    out = []
+    for fig in re.findall(r"<figure.*?</figure>", html, re.S):
+        svg = re.search(r"<svg.*?</svg>", fig, re.S)
+        title = re.search(r"<title>(.*?)</title>", fig, re.S)
+        caption = re.search(r"<figcaption[^>]*>(.*?)</figcaption>", fig, re.S)
+        if svg and title and fig.count("<svg") == 1:
+            out.append((title.group(1), svg.group(0), caption.group(1) if caption else ""))
+    return out
+
+
+def _ticks(svg: str, axis: str) -> list[str]:
+    return re.findall(rf'<g class="{axis}-tick"><text [^>]*>([^<]*)</text>', svg)
+
+
+def _rows(svg: str) -> dict[str, list[tuple[float, float]]]:
+    """Each violation row's run and intervals (data units)."""
+    rows = re.findall(r'class="violation-row" data-run="([^"]*)" data-intervals="([^"]*)"', svg)
+    return {
+        run: [(float(a), float(b)) for a, b in (p.split("/") for p in spans.split(";"))]
+        for run, spans in rows
+    }
+
+
+def _number(label: str) -> float:
+    return float(label.replace("\u2212", "-"))
+
+
+def test_acc_report_figures_zooms_and_violation_bars(out: Path) -> None:
+    proc = _cli("report", "--problem", "acc", "--out", str(out / "acc"))
+    # The command line's table states lbsc's smallest h with significant digits, as the
+    # report does (not "0.00").
+    line = next(x for x in proc.stdout.splitlines() if x.startswith("lbsc "))
+    assert " 0.00 " not in line and "0.00112" in line, line
+    path = out / "acc" / "report.html"
+    html = path.read_text()
+    figures = _figures(html)
+    main = [f for f in figures if f[0] == "Barrier h (true state) against its bounds"]
+    zooms = [f for f in figures if "zoom around the worst margin" in f[0]]
+    assert len(main) == 1 and len(zooms) >= 3
+    # Main plot: one violation row per controller that leaves the safe set, each labelled
+    # (no merged shading), on an axis that shows every worst violation.
+    violators = _rows(main[0][1])
+    assert {"lbsc-n", "cbf-clf-qp", "gpas"} <= set(violators)
+    assert "lbsc" not in violators and "lbsc-paper" not in violators
+    assert 'fill-opacity="0.10"' not in main[0][1]  # the old merged tint over the plot
+    assert "symmetric-log" in main[0][2]
+    y = [_number(t) for t in _ticks(main[0][1], "y")]
+    assert min(y) <= -100 and any(-1 < t < 0 for t in y)  # -120 m and -0.1 m both on it
+    for title, svg, caption in zooms:
+        # The caption states the axes' ranges as drawn (first and last tick labels).
+        xs, ys = _ticks(svg, "x"), _ticks(svg, "y")
+        m = re.match(r"Zoom of the plot above: (\S+)\u2013(\S+) s, (\S+)\u2013(\S+) m;", caption)
+        assert m, caption
+        assert m.groups() == (xs[0], xs[-1], ys[0], ys[-1]), (title, caption, xs, ys)
+        # Every controller that leaves the safe set inside the zoom's window has its bar.
+        x0, x1 = _number(xs[0]), _number(xs[-1])
+        expected = {
+            run for run, spans in violators.items() if any(b >= x0 and a <= x1 for a, b in spans)
+        }
+        assert set(_rows(svg)) == expected, title
+    # Nothing wider than its box at 1400 px, no SVG title cut at the right; in print every
+    # zoom title whole.
+    assert _cut(path, 1400) == []
+    text, _ = _print(path)
+    flat = " ".join(text.split())
+    for title, _svg, _caption in zooms:
+        assert title.replace("&#39;", "'") in flat, title
+
+
+def test_paper_report_magnitudes_units_and_page_breaks(out: Path) -> None:
+    path = out / "paper-figures" / "report.html"
+    _cli("report", "--paper", "--out", str(path.parent))
+    figures = _figures(path.read_text())
+    bode = [f for f in figures if "|G_i(j\u03c9)| at" in f[0]]
+    assert len(bode) == 1  # the operating points' curves coincide: one panel, not copies
+    assert "the same to" in bode[0][0]
+    assert _number(_ticks(bode[0][1], "y")[0]) == 0  # a magnitude's axis starts at 0
+    gp = [f for f in figures if "GP mean" in f[0]]
+    assert gp and all("model error d [m/s\u00b2]" in svg for _t, svg, _c in gp)
+    assert "channel units" not in path.read_text()
+    text, _ = _print(path)
+    pages = text.split("\f")
+    # The claims table (a small table) is not split: one page holds all its rows.
+    claims = [p for p in pages if "Evidence (this run)" in p]
+    assert len(claims) == 1
+    n = len(json.loads((path.parent / "summary.json").read_text())["claims"])
+    assert len(re.findall(r"REPRODUCED|MEASURED", claims[0])) == n  # one badge per row

@@ -247,3 +247,140 @@ def test_code_record_from_the_version_string_alone(monkeypatch):
     monkeypatch.setattr(lbsc_fmi, "__version__", "0.1.0")
     assert prov.code_record()["commit"] is None
     assert prov.code_version(prov.code_record()) == "0.1.0"
+
+
+def _req(rid: str, verdict: str, k: int, n: int, worst: float | None) -> dict:
+    return {**_requirement(rid, verdict, worst, 0.3), "violations": k, "n": n}
+
+
+def test_new_in_envelope_violations_are_worse_even_with_the_same_verdict():
+    # issue 22: COMF-JERK 0/37 -> 1/36 (margin +0.076 -> -0.048), COMF-ACCEL 0/36 -> 3/36
+    old = {
+        "requirements": [
+            _req("COMF-JERK", "INCONCLUSIVE", 0, 37, 0.076),
+            _req("COMF-ACCEL", "INCONCLUSIVE", 0, 36, 0.2),
+            _req("GROW", "FAIL", 2, 40, -0.1),  # the rate grows: 2/40 -> 3/30
+            _req("FALL", "FAIL", 3, 30, -0.1),  # the rate falls: 3/30 -> 3/40
+            _req("CROSS", "PASS", 0, 40, 0.01),  # the margin alone goes below 0
+            _req("HEAL", "INCONCLUSIVE", 2, 36, -0.3),  # violations vanish, margin >= 0
+            _req("MIXED", "FAIL", 1, 10, -0.1),  # more violations, margin back >= 0
+            _req("STILL", "FAIL", 3, 30, -0.1),  # nothing but the margin moves
+            _req("RANK", "FAIL", 1, 10, -0.1),  # FAIL -> INCONCLUSIVE: the verdict decides
+            _req("NA", "N/A", 0, 0, None),
+        ]
+    }
+    new = {
+        "requirements": [
+            _req("COMF-JERK", "INCONCLUSIVE", 1, 36, -0.048),
+            _req("COMF-ACCEL", "INCONCLUSIVE", 3, 36, 0.1),
+            _req("GROW", "FAIL", 3, 30, -0.1),
+            _req("FALL", "FAIL", 3, 40, -0.1),
+            _req("CROSS", "PASS", 0, 40, -0.01),
+            _req("HEAL", "INCONCLUSIVE", 0, 36, 0.1),
+            _req("MIXED", "FAIL", 2, 10, 0.1),
+            _req("STILL", "FAIL", 3, 30, -0.5),
+            _req("RANK", "INCONCLUSIVE", 5, 10, -0.2),
+            _req("NA", "N/A", 0, 0, None),
+        ]
+    }
+    diff = diff_summaries(old, new)
+    status = {r.id: r.status for r in diff.requirements}
+    assert status == {
+        "COMF-JERK": "worse",
+        "COMF-ACCEL": "worse",
+        "GROW": "worse",
+        "FALL": "better",
+        "CROSS": "worse",
+        "HEAL": "better",
+        "MIXED": "worse",
+        "STILL": "same",
+        "RANK": "better",
+        "NA": "same",
+    }
+    by_id = {r.id: r for r in diff.requirements}
+    jerk = by_id["COMF-JERK"].reasons
+    assert any("violations appear: 0/37 -> 1/36" in why for why in jerk)
+    assert any("worst margin" in why and "below 0" in why for why in jerk)
+    assert by_id["STILL"].reasons == () and by_id["RANK"].reasons == ()
+    assert {r.id for r in diff.regressions} == {"COMF-JERK", "COMF-ACCEL", "GROW", "CROSS", "MIXED"}
+
+    text = format_diff(diff)
+    assert re.search(r"COMF-JERK\s+INCONCLUSIVE\s+INCONCLUSIVE\s+worse", text)
+    assert re.search(r"COMF-ACCEL\s+INCONCLUSIVE\s+INCONCLUSIVE\s+worse", text)
+    assert "worse: in-envelope violations appear: 0/36 -> 3/36" in text
+    assert "worse / better: " in text and "from 0 or above to below 0" in text
+    page = render_diff(diff)
+    html5lib.HTMLParser(strict=False).parse(page)
+    assert 'id="change-rule"' in page and "in-envelope violations appear" in page
+    assert "5 for the worse" in page
+
+
+def test_provenance_names_the_controller_problem_catalogue_engine_and_core():
+    def summary(controller: str, **prov: object) -> dict:
+        base = copy.deepcopy(OLD)
+        base["controller"] = controller
+        base["mode"] = "statistical"
+        base["provenance"].update(
+            problem="acc",
+            core="compiled",
+            engine="native",
+            engine_emulation=None,
+            numerics={"blas": [{"library": "a.so"}, {"library": "b.so"}]},
+        )
+        base["provenance"].update(prov)
+        return base
+
+    same = diff_summaries(summary("lbsc"), summary("lbsc"))
+    assert same.provenance == ()
+    # the order the BLAS libraries were loaded in is no difference
+    shuffled = summary("lbsc", numerics={"blas": [{"library": "b.so"}, {"library": "a.so"}]})
+    assert diff_summaries(summary("lbsc"), shuffled).provenance == ()
+
+    diff = diff_summaries(
+        summary("lbsc"),
+        summary(
+            "lbsc-paper",
+            problem="ccc",
+            catalogue_sha256="d" * 64,
+            core="reference",
+            engine="libcosim",
+            engine_emulation="libcosim",
+            workers=4,
+        ),
+    )
+    changes = {c.field: c for c in diff.provenance}
+    assert (changes["controller"].old, changes["controller"].new) == ("lbsc", "lbsc-paper")
+    for field in (
+        "controller",
+        "problem",
+        "catalogue_sha256",
+        "core",
+        "engine",
+        "engine_emulation",
+    ):
+        assert changes[field].evidence, field
+    assert not changes["workers"].evidence
+    assert "mode" not in changes  # equal on both sides
+    page = render_diff(diff)
+    assert "6 evidence provenance difference(s)" in page
+    assert "controller: lbsc -> lbsc-paper" in format_diff(diff)
+    # a summary whose provenance lacks the coupling: the top level's, else gauss-seidel
+    old = {"controller": "lbsc", "coupling": "jacobi", "provenance": {}}
+    assert [c.field for c in diff_summaries(old, {"controller": "lbsc"}).provenance] == ["coupling"]
+
+
+@pytest.mark.slow
+def test_diff_of_two_controllers_names_the_controller(tmp_path, capsys):
+    a = _campaign(tmp_path, "a")
+    b = tmp_path / "b"
+    args = ["verify", "--problem", "acc", "--controller", "lbsc-paper", "--examples", "6"]
+    args += ["--duration", "12", "--no-compare", "--no-progress", "--workers", "2"]
+    main([*args, "--out", str(b)])
+    capsys.readouterr()
+    assert main(["report", "diff", str(a), str(b), "--out", str(tmp_path / "d")]) == 0
+    out = capsys.readouterr().out
+    assert "  controller: lbsc -> lbsc-paper" in out
+    assert "numerics.blas" not in out  # the same machine
+    page = (tmp_path / "d" / "diff.html").read_text()
+    match = re.search(r"(\d+) evidence provenance difference", page)
+    assert match and int(match.group(1)) >= 1

@@ -216,7 +216,10 @@ def test_the_report_sections(scenario: Any) -> None:
     assert [r[-1] for r in points.table_rows][::2] == ["yes", "yes"]
     assert points.table_rows[3][-1].startswith("no (needs V(B) = 55.99 m/s)")
     assert len(string.table_rows) == 4 * 3 and all(r[-1] == "yes" for r in string.table_rows)
-    assert len(string.figures) == 4
+    # one panel: the four operating points' |G_i| differ by less than a pixel (the title
+    # says by how much); the table keeps each point's peak
+    (svg,) = string.figures
+    assert "the same to" in "".join(ET.fromstring(svg).itertext())
     for svg in string.figures:
         assert inline_svg_problem(svg) is None
         root = ET.fromstring(svg)

@@ -186,6 +186,8 @@ class ProblemBinding(Generic[S]):
     context_traces: tuple[Trace[S], ...] = ()
     figure_titles: Mapping[str, str] = dataclasses.field(default_factory=dict)
     channel_labels: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    # the unit of each learned channel's model error (the GP plots' axis; none: unitless)
+    channel_units: Mapping[str, str] = dataclasses.field(default_factory=dict)
     claims: Callable[[Any, Any], list[dict[str, Any]]] | None = None
     report_title: str = ""
     # the reproduction report's problem-specific analysis: (this binding, scenario) -> sections

@@ -8,7 +8,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from lbsc_fmi.report._svg_axes import BOTTOM, TITLE_H, title_text, y_axis
+from lbsc_fmi.report._svg_axes import BOTTOM, TITLE_H, title_height, title_text, y_axis
 from lbsc_fmi.report._svg_base import (
     INK,
     MIN_LEFT,
@@ -159,14 +159,15 @@ def bar_chart(
     ).hexdigest()[:10]
     defs, pattern_ids = _patterns(styles, f"bars-{digest}")
     items = [LegendItem(s.label, st, "bar") for s, st in zip(series, styles, strict=True)]
-    legend_parts, legend_h = legend(items, left, plot_w, TITLE_H, pattern_ids)
-    top = TITLE_H + legend_h + 8
-    total_h = height + legend_h
+    title_h = title_height(title, width - left - 6)
+    legend_parts, legend_h = legend(items, left, plot_w, title_h, pattern_ids)
+    top = title_h + legend_h + 8
+    total_h = height + legend_h + title_h - TITLE_H
     frame = Frame(left, top, plot_w, total_h - top - BOTTOM, 0.0, 1.0, y_ticks[0], y_ticks[-1])
 
     out = svg_open(width, total_h, title)
     out.append(f"<defs>{''.join(defs)}</defs>")
-    out.append(title_text(left, title))
+    out.append(title_text(left, title, width - left - 6))
     out += legend_parts
     out += y_axis(frame, y_ticks, y_label)
     out += _bars(frame, groups, series, styles, pattern_ids, bar_w)

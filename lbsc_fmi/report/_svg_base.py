@@ -6,6 +6,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from lbsc_fmi.report._text import xml_escape
 from lbsc_fmi.report.downsample import FloatArray
 
@@ -178,6 +180,13 @@ class Frame:
     x1: float
     y0: float
     y1: float
+    #: a symmetric-log y axis: linear within +-linthresh, logarithmic beyond (None: linear)
+    linthresh: float | None = None
+
+    def _t(self, values: FloatArray) -> FloatArray:
+        if self.linthresh is None:
+            return values
+        return np.sign(values) * np.log10(1.0 + np.abs(values) / self.linthresh)
 
     @property
     def right(self) -> float:
@@ -191,13 +200,17 @@ class Frame:
         return self.left + (value - self.x0) / (self.x1 - self.x0) * self.width
 
     def y(self, value: float) -> float:
-        return self.top + (self.y1 - value) / (self.y1 - self.y0) * self.height
+        return float(self.ys(np.array([value], dtype=np.float64))[0])
 
     def xs(self, values: FloatArray) -> FloatArray:
         return self.left + (values - self.x0) / (self.x1 - self.x0) * self.width
 
     def ys(self, values: FloatArray) -> FloatArray:
-        return self.top + (self.y1 - values) / (self.y1 - self.y0) * self.height
+        if self.linthresh is None:
+            return self.top + (self.y1 - values) / (self.y1 - self.y0) * self.height
+        ends = self._t(np.array([self.y0, self.y1], dtype=np.float64))
+        v = self._t(np.asarray(values, dtype=np.float64))
+        return self.top + (ends[1] - v) / (ends[1] - ends[0]) * self.height
 
     def box(self) -> str:
         """The frame drawn around the plot area (drawn last, over the data's edges)."""

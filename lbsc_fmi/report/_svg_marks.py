@@ -17,8 +17,22 @@ from lbsc_fmi.report._svg_base import (
     text,
     text_width,
 )
+from lbsc_fmi.report._text import xml_escape
 
-__all__ = ["Marker", "Region", "clip_id", "draw_intervals", "draw_marker", "draw_regions"]
+__all__ = [
+    "ROW_H",
+    "Marker",
+    "Region",
+    "ViolationRow",
+    "clip_id",
+    "draw_intervals",
+    "draw_marker",
+    "draw_regions",
+    "draw_violation_rows",
+    "shown_rows",
+]
+
+ROW_H = 13.0  # one violation row under the plot
 
 
 @dataclass(frozen=True)
@@ -38,6 +52,51 @@ class Marker:
     y: float
     label: str
     legend: str = "worst margin"  # its legend entry
+
+
+@dataclass(frozen=True)
+class ViolationRow:
+    """One run's violation intervals, drawn as a thin bar in its colour in a row of its own
+    under the plot (labelled with ``label``, the run), so that runs never merge."""
+
+    label: str
+    intervals: tuple[tuple[float, float], ...]
+    colour: str
+
+
+def shown_rows(rows: Sequence[ViolationRow], x0: float, x1: float) -> list[ViolationRow]:
+    """The rows with an interval inside [``x0``, ``x1``] (the others have nothing to show)."""
+    return [r for r in rows if any(b >= x0 and a <= x1 for a, b in r.intervals)]
+
+
+def draw_violation_rows(frame: Frame, rows: Sequence[ViolationRow], top: float) -> list[str]:
+    """Under the plot from ``top``: per row, the run's name right-aligned in the left margin,
+    a faint track across the plot's width and a bar (at least 2 units wide, so that a
+    one-sample violation shows) over each violation interval."""
+    out = []
+    for k, row in enumerate(rows):
+        y = top + k * ROW_H
+        spans = ";".join(f"{a:g}/{b:g}" for a, b in row.intervals)  # for checks: data units
+        out.append(
+            f'<g class="violation-row" data-run="{xml_escape(row.label)}" data-intervals="{spans}">'
+            + text(frame.left - 6, y + 9, row.label, size=SMALL - 1, anchor="end")
+            + f'<rect x="{coord(frame.left)}" y="{coord(y + 4)}" width="{coord(frame.width)}" '
+            f'height="3" fill="#eee"/>'
+        )
+        for a, b in row.intervals:
+            a, b = max(a, frame.x0), min(b, frame.x1)
+            if b < a:
+                continue
+            pa, pb = frame.x(a), frame.x(b)
+            if pb - pa < 2:
+                pa, pb = (pa + pb) / 2 - 1, (pa + pb) / 2 + 1
+            out.append(
+                f'<rect class="violation-bar" x="{coord(pa)}" y="{coord(y + 1)}" '
+                f'width="{coord(pb - pa)}" height="9" fill="{row.colour}" stroke="{UNSAFE}" '
+                f'stroke-width="0.6"/>'
+            )
+        out.append("</g>")
+    return out
 
 
 def clip_id(frame: Frame, title: str) -> str:

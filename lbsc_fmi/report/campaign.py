@@ -176,6 +176,7 @@ def _trace_figures(
                 channel,
                 c,
                 spans=spans,
+                unit=layout.channel_units.get(channel, "") if layout is not None else "",
             )
         )
     return figures

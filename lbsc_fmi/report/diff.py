@@ -16,9 +16,11 @@ from typing import Any
 
 from lbsc_fmi._files import atomic_write_text
 from lbsc_fmi.errors import ConfigError
+from lbsc_fmi.report.diff_provenance import ProvenanceChange, provenance_changes
 from lbsc_fmi.verification.results.outcomes import Verdict
 
 __all__ = [
+    "CHANGE_RULE",
     "CampaignDiff",
     "CounterexampleRef",
     "ProvenanceChange",
@@ -31,21 +33,16 @@ __all__ = [
     "write_diff",
 ]
 
-# Provenance fields that name the evidence itself (shown first); everything else that differs
-# (machine, command, workers) is context. The date always differs and is left out.
-_EVIDENCE = (
-    "code_version",
-    "code.",
-    "fmu.",
-    "coupling",
-    "engine",
-    "catalogue_sha256",
-    "packages.",
-    "seeds.",
+#: The rule by which a requirement's change is called worse or better (also in the report).
+CHANGE_RULE = (
+    "A change of verdict between PASS, INCONCLUSIVE or NO COUNTEREXAMPLE, and FAIL decides: "
+    "towards FAIL is worse, away from it better. Otherwise (the same verdict, or one of equal "
+    "strength) the change is worse when in-envelope violations appear (0 before, more than 0 "
+    "now) or their rate k/n grows, or when the worst margin goes from 0 or above to below 0; "
+    "better when they vanish or their rate falls, or the worst margin goes from below 0 to 0 or "
+    "above; worse wins when both happen. A change to or from N/A is only changed; same means "
+    "none of these (the margins may still move)."
 )
-_IGNORED = ("date_utc",)
-# what a campaign from before the provenance recorded it ran under
-_ABSENT = {"coupling": "gauss-seidel", "engine": "native"}
 # worse/better between verdicts; N/A (nothing to judge) is only "changed"
 _RANK: dict[str, int] = {
     Verdict.PASS: 0,
@@ -75,18 +72,60 @@ class RequirementChange:
 
     @property
     def status(self) -> str:
-        """The verdict's change: added, removed, worse, better, changed (to or from N/A, or
-        between verdicts of equal strength) or same (the margins may still move)."""
+        """The requirement's change (:data:`CHANGE_RULE`): added, removed, worse, better,
+        changed (to or from N/A, or between verdicts of equal strength with no violation or
+        margin signal) or same (the margins may still move)."""
         if self.old_verdict is None:
             return "added"
         if self.new_verdict is None:
             return "removed"
-        if self.old_verdict == self.new_verdict:
-            return "same"
         old, new = _RANK.get(self.old_verdict), _RANK.get(self.new_verdict)
-        if old is None or new is None or old == new:
-            return "changed"
-        return "worse" if new > old else "better"
+        if old is None or new is None:
+            return "same" if self.old_verdict == self.new_verdict else "changed"
+        if old != new:
+            return "worse" if new > old else "better"
+        worse, better = self._signals()
+        if worse:
+            return "worse"
+        if better:
+            return "better"
+        return "same" if self.old_verdict == self.new_verdict else "changed"
+
+    def _signals(self) -> tuple[list[str], list[str]]:
+        """Why the violations and the worst margin make it worse, and why better."""
+        worse: list[str] = []
+        better: list[str] = []
+        k0, k1 = self.old_violations, self.new_violations
+        if k0 is not None and k1 is not None:
+            counts = (
+                f"in-envelope violations {k0}/{_scalar(self.old_n)} -> {k1}/{_scalar(self.new_n)}"
+            )
+            r0, r1 = _rate(k0, self.old_n), _rate(k1, self.new_n)
+            if k0 == 0 and k1 > 0:
+                worse.append(counts.replace("violations", "violations appear:", 1))
+            elif k0 > 0 and k1 == 0:
+                better.append(counts.replace("violations", "violations vanish:", 1))
+            elif r0 is not None and r1 is not None and r1 > r0:
+                worse.append(counts.replace("violations", "violation rate grows:", 1))
+            elif r0 is not None and r1 is not None and r1 < r0:
+                better.append(counts.replace("violations", "violation rate falls:", 1))
+        m0, m1 = self.old_worst_margin, self.new_worst_margin
+        if m0 is not None and m1 is not None:
+            margins = f"worst margin {_fmt(m0)} -> {_fmt(m1, self.margin_unit)}"
+            if m0 >= 0 > m1:
+                worse.append(margins + " (now below 0)")
+            elif m0 < 0 <= m1:
+                better.append(margins + " (now 0 or above)")
+        return worse, better
+
+    @property
+    def reasons(self) -> tuple[str, ...]:
+        """What made the status worse or better beyond the verdict (empty otherwise)."""
+        old, new = _RANK.get(self.old_verdict or ""), _RANK.get(self.new_verdict or "")
+        if old is None or new is None or old != new:
+            return ()
+        worse, better = self._signals()
+        return tuple(worse or better) if self.status in ("worse", "better") else ()
 
     @property
     def verdict_changed(self) -> bool:
@@ -109,14 +148,6 @@ class CounterexampleRef:
     name: str
     failed_requirements: tuple[str, ...]
     replay_command: str | None
-
-
-@dataclass(frozen=True)
-class ProvenanceChange:
-    field: str  # dotted path in the provenance, e.g. "fmu.sha256", "packages.numpy"
-    old: Any  # None: absent on that side
-    new: Any
-    evidence: bool  # code, FMU, coupling, engine, catalogue, packages, seeds (else: context)
 
 
 @dataclass(frozen=True)
@@ -158,6 +189,14 @@ def _shift(old: float | None, new: float | None) -> float | None:
     return None if old is None or new is None else new - old
 
 
+def _rate(k: int, n: int | None) -> float | None:
+    return k / n if n else None
+
+
+def _scalar(value: int | None) -> str:
+    return "?" if value is None else str(value)
+
+
 def _requirements(summary: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
     return {str(r["id"]): r for r in summary.get("requirements") or [] if "id" in r}
 
@@ -173,32 +212,6 @@ def _counterexamples(summary: Mapping[str, Any]) -> dict[str, CounterexampleRef]
             replay_command=c.get("replay_command"),
         )
     return out
-
-
-def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
-    if isinstance(value, Mapping):
-        out: dict[str, Any] = {}
-        for k, v in value.items():
-            out.update(_flatten(v, f"{prefix}{k}."))
-        return out
-    if isinstance(value, list):  # seeds of parallel searches: compared as one value
-        return {prefix[:-1]: json.dumps(value)}
-    return {prefix[:-1]: value}
-
-
-def _provenance(old: Mapping[str, Any], new: Mapping[str, Any]) -> tuple[ProvenanceChange, ...]:
-    a, b = {**_ABSENT, **_flatten(old)}, {**_ABSENT, **_flatten(new)}
-    changes = [
-        ProvenanceChange(
-            field=k,
-            old=a.get(k),
-            new=b.get(k),
-            evidence=k.startswith(_EVIDENCE),
-        )
-        for k in sorted(a.keys() | b.keys())
-        if k not in _IGNORED and a.get(k) != b.get(k)
-    ]
-    return tuple(sorted(changes, key=lambda c: not c.evidence))  # stable: evidence first
 
 
 def diff_summaries(
@@ -245,7 +258,7 @@ def diff_summaries(
         new_counterexamples=tuple(c for k, c in new_cx.items() if k not in old_cx),
         vanished_counterexamples=tuple(c for k, c in old_cx.items() if k not in new_cx),
         kept_counterexamples=len(old_cx.keys() & new_cx.keys()),
-        provenance=_provenance(old.get("provenance") or {}, new.get("provenance") or {}),
+        provenance=provenance_changes(old, new),
     )
 
 
@@ -300,6 +313,9 @@ def format_diff(diff: CampaignDiff) -> str:
             f"{r.id:<12} {r.old_verdict or '-':<13} {r.new_verdict or '-':<13} "
             f"{r.status:<8} {margin:<40} {upper:<24}"
         )
+        lines.extend(f"{'':<12} {r.status}: {why}" for why in r.reasons)
+    lines.append("")
+    lines.append(f"worse / better: {CHANGE_RULE}")
     lines.append("")
     lines.append(
         f"counterexamples: {len(diff.new_counterexamples)} new, "
@@ -330,7 +346,9 @@ def render_diff(diff: CampaignDiff) -> str:
     return (
         _environment()
         .get_template("diff.html")
-        .render(diff=diff, evidence=[p for p in diff.provenance if p.evidence])
+        .render(
+            diff=diff, evidence=[p for p in diff.provenance if p.evidence], change_rule=CHANGE_RULE
+        )
     )
 
 

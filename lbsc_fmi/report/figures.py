@@ -219,8 +219,10 @@ def gp_figure(
     *,
     spans: Sequence[Span] = (),
     caption: str = "",
+    unit: str = "",
 ) -> Figure:
-    """The GP mean of one channel with its mu +- c_delta sigma band against the true error."""
+    """The GP mean of one channel with its mu +- c_delta sigma band against the true error
+    (``unit``: the channel's, from the binding; the axis label's)."""
     needed = [f"mu_{channel}", f"sigma_{channel}", f"error_{channel}", "time"]
     absent = [c for c in needed if c not in columns]
     if absent:
@@ -258,7 +260,7 @@ def gp_figure(
         series,
         title=title,
         x_label=TIME_LABEL,
-        y_label="model error d (channel units)",
+        y_label=f"model error d [{unit}]" if unit else "model error d",
         bands=bands,
         spans=spans,
     )

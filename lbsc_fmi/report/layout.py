@@ -47,6 +47,7 @@ class ReportLayout:
     # the kind of the scenario's reference input u_ref (problem, signal, fmu): plotted beside
     # each input, with the filter's intervention tabled; None: the scenario has none
     reference: str | None = None
+    channel_units: dict[str, str] = field(default_factory=dict)  # learned channel -> unit
 
     @property
     def comparison(self) -> tuple[PlotSpec, ...]:
@@ -119,6 +120,7 @@ def report_layout(binding: ProblemBinding, scenario: ScenarioBase) -> ReportLayo
         inputs=tuple(inputs),
         clf=PlotSpec(clf.name, f"Lyapunov function {clf.name}", clf.name),
         channel_labels={ch: binding.channel_labels.get(ch, ch) for ch in problem.channel_names},
+        channel_units={ch: binding.channel_units.get(ch, "") for ch in problem.channel_names},
         c_delta=scenario.design.gp.c_delta,
         bounds=bounds,
         mae_figure=binding.figure_titles.get("mae", ""),

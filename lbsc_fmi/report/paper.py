@@ -257,6 +257,7 @@ def paper_context(
                     channel,
                     layout.c_delta,
                     spans=spans,
+                    unit=layout.channel_units.get(channel, ""),
                 )
             )
         if not gp_figures:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from lbsc_fmi.report._svg_axes import BOTTOM, TITLE_H, title_text, x_axis, y_axis
+from lbsc_fmi.report._svg_axes import BOTTOM, TITLE_H, title_height, title_text, x_axis, y_axis
 from lbsc_fmi.report._svg_bars import BarSeries, bar_chart
 from lbsc_fmi.report._svg_base import (
     MIN_LEFT,
@@ -36,12 +36,16 @@ from lbsc_fmi.report._svg_base import (
     text_width,
 )
 from lbsc_fmi.report._svg_marks import (
+    ROW_H,
     Marker,
     Region,
+    ViolationRow,
     clip_id,
     draw_intervals,
     draw_marker,
     draw_regions,
+    draw_violation_rows,
+    shown_rows,
 )
 from lbsc_fmi.report.downsample import (
     FloatArray,
@@ -50,10 +54,11 @@ from lbsc_fmi.report.downsample import (
     finite_runs,
     minmax_columns,
 )
-from lbsc_fmi.report.ticks import format_ticks, nice_ticks
+from lbsc_fmi.report.ticks import axis_ticks, axis_ticks_and_ends, format_ticks
 
 __all__ = [
     "PALETTE",
+    "WIDTH",
     "Band",
     "BarSeries",
     "HLine",
@@ -61,6 +66,8 @@ __all__ = [
     "Region",
     "Series",
     "Span",
+    "ViolationRow",
+    "axis_ticks",
     "bar_chart",
     "line_plot",
 ]
@@ -222,6 +229,50 @@ def _lines(frame: Frame, series: Sequence[Series]) -> list[str]:
     return out
 
 
+def _shows(s: Series, y_range: tuple[float, float]) -> bool:
+    """Whether ``s`` (already windowed to the x range) passes through ``y_range``."""
+    y = as_array(s.y)
+    y = y[np.isfinite(y)]
+    return bool(len(y)) and float(y.min()) <= y_range[1] and float(y.max()) >= y_range[0]
+
+
+def _y_extent(
+    ys: list[np.ndarray],
+    bands: Sequence[Band],
+    hlines: Sequence[HLine],
+    y_range: tuple[float, float] | None,
+) -> tuple[float, float]:
+    """The y range to tick: ``y_range`` as given, else every finite value, band and reference
+    line with 2 % headroom (a bound at the data's edge is not drawn on the frame)."""
+    if y_range is not None:
+        return y_range
+    uppers = [as_array(b.upper) for b in bands]
+    refs = np.array([h.y for h in hlines], dtype=np.float64)
+    lo, hi = _finite_extent([*ys, *uppers, refs]) or (0.0, 1.0)
+    pad = 0.02 * (hi - lo)
+    return lo - pad, hi + pad
+
+
+def _legend_items(
+    series: Sequence[Series],
+    bands: Sequence[Band],
+    regions: Sequence[Region],
+    intervals: bool,
+    rows: bool,
+    marker: Marker | None,
+) -> list[LegendItem]:
+    items = [
+        LegendItem(s.label, i if s.style is None else s.style, "line", s.colour, s.dash)
+        for i, s in enumerate(series)
+        if s.label
+    ] + [LegendItem(b.label, b.style, "band") for b in bands if b.label]
+    items += [LegendItem(r.label, 0, "region") for r in regions[:1] if r.label]
+    items += [LegendItem("violation intervals", 0, "interval")] if intervals else []
+    items += [LegendItem("violation intervals (per run, below)", 0, "interval")] if rows else []
+    items += [LegendItem(marker.legend, 0, "marker")] if marker is not None else []
+    return items
+
+
 def line_plot(
     series: Sequence[Series],
     *,
@@ -234,6 +285,8 @@ def line_plot(
     regions: Sequence[Region] = (),
     intervals: Sequence[tuple[float, float]] = (),
     marker: Marker | None = None,
+    violations: Sequence[ViolationRow] = (),
+    symlog: float | None = None,
     x_range: tuple[float, float] | None = None,
     y_range: tuple[float, float] | None = None,
     width: float = WIDTH,
@@ -245,49 +298,54 @@ def line_plot(
     ``y_range`` fix them instead: a zoomed panel, its data clipped to the plot area); long
     series are reduced to the minimum and maximum per pixel column. ``regions`` are hatched
     (unsafe: beyond a bound), ``intervals`` of x tinted and barred on the time axis (where a
-    bound is violated), ``marker`` a labelled point (the worst margin).
+    bound is violated), ``marker`` a labelled point (the worst margin); ``violations``: one
+    row per run under the plot, its violation intervals barred in its colour (the rows with
+    none inside the x range left out); ``symlog``: a symmetric-log y axis, linear within
+    +-``symlog`` (values decades apart all readable). With ``y_range``, the legend lists only
+    the series that show inside it.
     """
     if x_range is not None:  # the samples the (nice) zoomed axis shows
-        shown = nice_ticks(*x_range, target=max(3, int(width / 90)))
+        shown, _ = axis_ticks(x_range, None, width, height)
         series = [_window(s, (shown[0], shown[-1])) for s in series]
+    if y_range is not None:
+        series = [s if _shows(s, y_range) else dataclasses.replace(s, label="") for s in series]
     xs = [as_array(s.x) for s in series] + [as_array(b.x) for b in bands]
     ys = [as_array(s.y) for s in series] + [as_array(b.lower) for b in bands]
-    uppers = [as_array(b.upper) for b in bands]
-    refs = np.array([h.y for h in hlines], dtype=np.float64)
     x_ext = x_range or _finite_extent(xs) or (0.0, 1.0)
     has_data = any(finite_runs(x, y) for x, y in zip(xs, ys, strict=True))
     if y_range is not None:
-        lo, hi, pad = y_range[0], y_range[1], 0.0
-        hlines = [h for h in hlines if lo <= h.y <= hi]
-    else:
-        lo, hi = _finite_extent([*ys, *uppers, refs]) or (0.0, 1.0)
-        pad = 0.02 * (hi - lo)  # headroom: a bound at the data's edge is not drawn on the frame
-    y_ticks = nice_ticks(lo - pad, hi + pad, target=max(3, int(height / 60)))
-    x_ticks = nice_ticks(*x_ext, target=max(3, int(width / 90)))
+        hlines = [h for h in hlines if y_range[0] <= h.y <= y_range[1]]
+    x_ticks, y_ticks, y_labels, y_ends = axis_ticks_and_ends(
+        x_ext, _y_extent(ys, bands, hlines, y_range), symlog, width, height
+    )
 
     # Fixed minimum margins keep the plot areas of stacked figures aligned (same time axis).
-    left = max(MIN_LEFT, 34 + max(text_width(t, SMALL) for t in format_ticks(y_ticks)))
+    left = max(MIN_LEFT, 34 + max(text_width(t, SMALL) for t in y_labels))
     ref_w = max((text_width(h.label, SMALL) for h in hlines), default=0.0)
     x_last = text_width(format_ticks(x_ticks)[-1], SMALL) / 2
     plot_w = width - left - max(ref_w + 12, x_last + 6, MIN_RIGHT)
-    items = [
-        LegendItem(s.label, i if s.style is None else s.style, "line", s.colour, s.dash)
-        for i, s in enumerate(series)
-        if s.label
-    ] + [LegendItem(b.label, b.style, "band") for b in bands if b.label]
-    items += [LegendItem(r.label, 0, "region") for r in regions[:1] if r.label]
-    items += [LegendItem("violation intervals", 0, "interval")] if intervals else []
-    items += [LegendItem(marker.legend, 0, "marker")] if marker is not None else []
-    legend_parts, legend_h = legend(items, left, plot_w, TITLE_H)
+    rows = shown_rows(violations, x_ticks[0], x_ticks[-1])
+    items = _legend_items(series, bands, regions, bool(intervals), bool(rows), marker)
+    title_room = width - left - 6
+    title_h = title_height(title, title_room)
+    legend_parts, legend_h = legend(items, left, plot_w, title_h)
     strip_h = 15.0 if any(s.label for s in spans) else 0.0
-    top = TITLE_H + legend_h + strip_h + 6
-    total_h = height + legend_h + strip_h
+    rows_h = 18.0 + ROW_H * len(rows) if rows else 0.0
+    top = title_h + legend_h + strip_h + 6
+    total_h = height + legend_h + strip_h + rows_h + title_h - TITLE_H
     frame = Frame(
-        left, top, plot_w, total_h - top - BOTTOM, x_ticks[0], x_ticks[-1], y_ticks[0], y_ticks[-1]
+        left,
+        top,
+        plot_w,
+        total_h - top - BOTTOM - rows_h,
+        x_ticks[0],
+        x_ticks[-1],
+        *y_ends,
+        linthresh=symlog,
     )
 
     out = svg_open(width, total_h, title)
-    out.append(title_text(left, title))
+    out.append(title_text(left, title, title_room))
     out += legend_parts
     cid = clip_id(frame, title)
     out.append(
@@ -297,8 +355,18 @@ def line_plot(
     out += _spans(frame, spans)
     out += draw_regions(frame, regions, f"{cid}-unsafe")
     out += draw_intervals(frame, intervals)
-    out += y_axis(frame, y_ticks, y_label)
+    out += y_axis(frame, y_ticks, y_label, y_labels)
     out += x_axis(frame, x_ticks, x_label)
+    if rows:
+        out.append(
+            text(
+                frame.left,
+                frame.bottom + BOTTOM + 10,
+                "violation intervals per run (beyond a bound):",
+                size=SMALL - 1,
+            )
+        )
+        out += draw_violation_rows(frame, rows, frame.bottom + BOTTOM + 14)
     out += [f'<g clip-path="url(#{cid})">', *_bands(frame, bands), "</g>"]
     out += _hlines(frame, hlines)
     out += [f'<g clip-path="url(#{cid})">', *_lines(frame, series), "</g>"]

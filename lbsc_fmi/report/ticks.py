@@ -6,7 +6,16 @@ import math
 from collections.abc import Sequence
 from itertools import pairwise
 
-__all__ = ["format_number", "format_ticks", "nice_step", "nice_ticks"]
+__all__ = [
+    "axis_ticks",
+    "axis_ticks_and_ends",
+    "format_number",
+    "format_ticks",
+    "nice_step",
+    "nice_ticks",
+    "symlog_labels",
+    "symlog_ticks",
+]
 
 _MANTISSAS = (1.0, 2.0, 2.5, 5.0, 10.0)
 MINUS = "\u2212"
@@ -41,6 +50,23 @@ def nice_ticks(lo: float, hi: float, target: int = 5) -> list[float]:
     last = math.ceil(hi / step - 1e-9)
     digits = _decimals(step) + 2
     return [round(k * step, digits) + 0.0 for k in range(first, last + 1)]
+
+
+def symlog_ticks(lo: float, hi: float, linthresh: float, every: int = 1) -> list[float]:
+    """Ticks of a symmetric-log axis inside [``lo``, ``hi``]: 0 and +-``linthresh`` times
+    every ``every``-th power of ten from 10."""
+    out = [0.0] if lo <= 0 <= hi else []
+    for sign, end in ((-1.0, -lo), (1.0, hi)):
+        k = 1  # +-linthresh itself would crowd 0's label
+        while linthresh * 10.0**k <= end * (1 + 1e-9):
+            out.append(sign * round(linthresh * 10.0**k, 12))
+            k += max(every, 1)
+    return sorted(out)
+
+
+def symlog_labels(ticks: Sequence[float]) -> list[str]:
+    """Labels of symmetric-log ticks (decades apart: each with its own decimals)."""
+    return [format_number(t, 1) for t in ticks]
 
 
 def _decimals(step: float) -> int:
@@ -87,3 +113,36 @@ def format_number(value: float | None, digits: int = 3) -> str:
         decimals = max(0, digits - 1 - magnitude)
         return _minus(f"{value:.{decimals}f}")
     return _minus(f"{value:.{digits - 1}e}")
+
+
+def axis_ticks(
+    x_range: tuple[float, float], y_range: tuple[float, float] | None, width: float, height: float
+) -> tuple[list[float], list[float]]:
+    """The x and y ticks :func:`~lbsc_fmi.report.svg.line_plot` draws for these ranges (the axes run from the first
+    tick to the last): a caption stating a plot's ranges takes them from here."""
+    x_ticks = nice_ticks(*x_range, target=max(3, int(width / 90)))
+    y_ticks = nice_ticks(*y_range, target=max(3, int(height / 60))) if y_range else []
+    return x_ticks, y_ticks
+
+
+def _symlog_ticks(ends: tuple[float, float], linthresh: float, height: float) -> list[float]:
+    """Symmetric-log ticks, every decade or every few (labels at least 20 units apart)."""
+    span = sum(math.log10(1 + abs(e) / linthresh) for e in ends if e != 0) or 1.0
+    every = max(1, math.ceil(20.0 / max(height - 90, 60) * span))
+    return symlog_ticks(*ends, linthresh, every)
+
+
+def axis_ticks_and_ends(
+    x_ext: tuple[float, float],
+    y_ext: tuple[float, float],
+    symlog: float | None,
+    width: float,
+    height: float,
+) -> tuple[list[float], list[float], list[str], tuple[float, float]]:
+    """x ticks, y ticks, y tick labels and the y axis' ends (the ticks' for a linear axis,
+    the extent itself for a symmetric-log one)."""
+    x_ticks, y_ticks = axis_ticks(x_ext, y_ext, width, height)
+    if symlog is None:
+        return x_ticks, y_ticks, format_ticks(y_ticks), (y_ticks[0], y_ticks[-1])
+    y_ticks = _symlog_ticks(y_ext, symlog, height)
+    return x_ticks, y_ticks, symlog_labels(y_ticks), y_ext

@@ -117,6 +117,7 @@ def binding() -> ProblemBinding[GenericScenario]:
         scenario_problems=_problems,
         context_traces=(Trace("v_lead", "Speed of the lead car", "m/s"),),
         channel_labels={"ego": "the car's acceleration"},
+        channel_units={"ego": "m/s2"},  # the model error of v'
         claims=acc_claims,
         report_title="LBSC on adaptive cruise control (Ames et al. 2014)",
     )

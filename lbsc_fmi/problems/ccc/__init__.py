@@ -103,6 +103,7 @@ def binding() -> ProblemBinding[CccScenario]:
             "mae": "Fig. 4 (d) MAE of v4 \u2212 v_d per phase",
         },
         channel_labels={"car4": "car 4", "car3": "car 3"},
+        channel_units={"car4": "m/s2", "car3": "m/s2"},  # the model errors of v4', v3'
         claims=paper_claims,
         analysis=linear_analysis,
         report_title="LBSC paper reproduction: connected cruise control (paper Sec. V)",

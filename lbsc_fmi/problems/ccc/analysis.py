@@ -25,6 +25,8 @@ __all__ = ["eigenvalue_text", "linear_analysis"]
 
 #: The frequency range the Bode plots show [rad/s].
 PLOT_RANGE = (1e-3, 1e2)
+#: Operating points whose |G| curves differ by at most this (about a pixel) share one panel.
+SAME_CURVE = 1e-2
 
 
 def linear_analysis(binding: ProblemBinding, scenario: CccScenario) -> list[AnalysisSection]:
@@ -121,7 +123,25 @@ def _string_stability(points: Sequence[PointAnalysis]) -> AnalysisSection:
         + _verdict(points)
         + "The plant has one M, k_b and k_p for every car, so the three drivers' curves coincide."
     )
-    figures = tuple(_bode(p) for p in points)
+    spread = _bode_spread(points)
+    if len(points) > 1 and spread <= SAME_CURVE:
+        # Curves the eye cannot tell apart at every point: one panel, not copies of it.
+        others = ", ".join(_speed(p.point.speed) for p in points[1:])
+        text += (
+            f" The curves at the {len(points)} operating points differ by at most "
+            f"{spread:.2g} in |G| over the plotted \u03c9 (under a pixel; F_r'(v*) is the "
+            f"only term that changes with v*): one panel shows v* = "
+            f"{_speed(points[0].point.speed)} m/s for them all, the table each point's peak."
+        )
+        figures: tuple[str, ...] = (
+            _bode(
+                points[0],
+                f"v* = {_speed(points[0].point.speed)} m/s (at {others} m/s the same to "
+                f"{spread:.2g})",
+            ),
+        )
+    else:
+        figures = tuple(_bode(p) for p in points)
     header = (
         "v* [m/s]",
         "Car",
@@ -152,12 +172,28 @@ def _verdict(points: Sequence[PointAnalysis]) -> str:
     return "At every operating point the chain is string stable: every peak is at most 1. "
 
 
-def _bode(p: PointAnalysis) -> str:
+def _bode_spread(points: Sequence[PointAnalysis]) -> float:
+    """The largest difference in |G| between the operating points' curves (same car, same
+    frequency) over the plotted range; inf when their frequency grids differ."""
+    spread = 0.0
+    for p in points[1:]:
+        for g, g0 in zip(p.gains, points[0].gains, strict=False):
+            if g.omega.shape != g0.omega.shape or not np.allclose(g.omega, g0.omega):
+                return math.inf
+            keep = (g.omega >= PLOT_RANGE[0]) & (g.omega <= PLOT_RANGE[1])
+            diff = np.abs(g.magnitude[keep] - g0.magnitude[keep])
+            spread = max(spread, float(diff.max()) if len(diff) else 0.0)
+    return spread
+
+
+def _bode(p: PointAnalysis, where: str = "") -> str:
     from lbsc_fmi.report.svg import HLine, Series, line_plot
 
     series = []
+    peaks = []
     for g in p.gains:
         keep = (g.omega >= PLOT_RANGE[0]) & (g.omega <= PLOT_RANGE[1])
+        peaks += [float(np.nanmax(g.magnitude[keep]))] if keep.any() else []
         series.append(
             Series(
                 f"car {g.car} / car {g.follows} (from {g.input})",
@@ -167,10 +203,12 @@ def _bode(p: PointAnalysis) -> str:
         )
     return line_plot(
         series,
-        title=f"|G_i(j\u03c9)| at v* = {_speed(p.point.speed)} m/s",
+        title=f"|G_i(j\u03c9)| at {where or f'v* = {_speed(p.point.speed)} m/s'}",
         x_label="log10 \u03c9 [rad/s]",
         y_label="|G_i(j\u03c9)|",
         hlines=[HLine(1.0, "|G| = 1")],
+        # a magnitude: the axis starts at 0 (and shows the line |G| = 1)
+        y_range=(0.0, 1.05 * max([1.0, *peaks])),
         height=260,
     )
 
