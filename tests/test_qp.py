@@ -28,6 +28,7 @@ import pytest
 import quadprog
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
+from qp_oracles import oracle_optimum, slack_qp
 
 import lbsc_fmi.control.qp.outcome as qp_outcome
 import lbsc_fmi.control.qp.stage as qp_stage
@@ -649,61 +650,16 @@ def test_two_inputs_against_cvxopt() -> None:
         res = qp.solve(data)
         assert res.ok
         # reference: variables (u1, u2, s1, s2), explicit slacks
-        P = np.zeros((4, 4))
-        P[:2, :2] = H
-        P[2, 2], P[3, 3] = 2 * K[0], 2 * K[1]
-        Gi, h = [], []
-        for j, (A, b) in enumerate(data):
-            for i in range(A.shape[0]):
-                row = np.zeros(4)
-                row[:2] = A[i]
-                row[2 + j] = -1.0
-                Gi.append(row)
-                h.append(-b[i])
-        for j in range(2):
-            row = np.zeros(4)
-            row[2 + j] = -1.0
-            Gi.append(row)
-            h.append(0.0)
-        for i in range(2):
-            e = np.zeros(4)
-            e[i] = 1.0
-            Gi += [e, -e]
-            h += [hi[i], -lo[i]]
-        sol = cvxopt.solvers.qp(
-            cvxopt.matrix(P),
-            cvxopt.matrix(np.zeros(4)),
-            cvxopt.matrix(np.array(Gi)),
-            cvxopt.matrix(np.array(h)),
-            options=options,
-        )
-        if sol["status"] == "optimal":
-            x = np.array(sol["x"]).ravel()
-        else:  # the oracle failed (seen: "unknown" under another CPU's BLAS), not the solver:
-            x = _second_oracle(P, np.array(Gi), np.array(h))  # ask another one
-            if x is None:
-                discarded.append(sol["status"])
-                continue
+        P, p, G, h = slack_qp(data, H, K, lo, hi)
+        x, status = oracle_optimum(cvxopt, P, p, G, h, options)
+        if x is None:  # both oracles failed (not the solver)
+            discarded.append(status)
+            continue
         ref_obj = 0.5 * x @ P @ x  # at the oracle's (interior-point, approximate) optimum
         assert res.objective <= ref_obj * (1 + 1e-8) + 1e-9
         assert res.objective >= ref_obj * (1 - 1e-6) - 1e-9
         assert np.allclose(res.u, x[:2], atol=1e-4)
     assert len(discarded) <= 4, f"both oracles failed on {len(discarded)} of 200: {discarded}"
-
-
-def _second_oracle(P: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
-    """min 1/2 x'Px s.t. Gx <= h by SciPy's SLSQP (tight tolerances), None if it fails."""
-    from scipy.optimize import minimize
-
-    res = minimize(
-        lambda x: 0.5 * x @ P @ x,
-        np.zeros(P.shape[0]),
-        jac=lambda x: P @ x,
-        constraints=[{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G}],
-        method="SLSQP",
-        options={"ftol": 1e-14, "maxiter": 500},
-    )
-    return np.asarray(res.x) if res.success and np.all(G @ res.x <= h + 1e-9) else None
 
 
 def test_two_inputs_strict_priority() -> None:

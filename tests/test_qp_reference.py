@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from qp_oracles import oracle_optimum, slack_qp
 
 from lbsc_fmi.control.qp import PriorityQP, QPResult
 from lbsc_fmi.errors import ConfigError
@@ -457,21 +458,6 @@ def test_weighted_level_near_a_u_ref_far_from_the_centre(
 # --------------------------------------------------------------------- m = 2 against CVXOPT
 
 
-def _second_oracle(P: np.ndarray, p: np.ndarray, G: np.ndarray, h: np.ndarray) -> np.ndarray | None:
-    """min 1/2 x'Px + p'x s.t. Gx <= h by SciPy's SLSQP (tight tolerances), None if it fails."""
-    from scipy.optimize import minimize
-
-    res = minimize(
-        lambda x: 0.5 * x @ P @ x + p @ x,
-        np.zeros(P.shape[0]),
-        jac=lambda x: P @ x + p,
-        constraints=[{"type": "ineq", "fun": lambda x: h - G @ x, "jac": lambda x: -G}],
-        method="SLSQP",
-        options={"ftol": 1e-14, "maxiter": 500},
-    )
-    return np.asarray(res.x) if res.success and np.all(G @ res.x <= h + 1e-9) else None
-
-
 @pytest.mark.numerics
 def test_two_inputs_with_u_ref_against_cvxopt() -> None:
     """Weighted levels (weights 0.01..100 against H ~ 1) with u_ref inside and outside the
@@ -495,39 +481,10 @@ def test_two_inputs_with_u_ref_against_cvxopt() -> None:
             data.append((rng.normal(size=(k, 2)), rng.normal(size=k) * 3.0))
         res = PriorityQP([("a", K[0]), ("b", K[1])], H, lo, hi).solve(data, u_ref=u_ref)
         assert res.ok
-        P = np.zeros((4, 4))
-        P[:2, :2] = H
-        P[2, 2], P[3, 3] = 2 * K[0], 2 * K[1]
-        p = np.zeros(4)
-        p[:2] = -H @ u_ref
-        Gi, h = [], []
-        for j, (A, b) in enumerate(data):
-            for r in range(A.shape[0]):
-                row = np.zeros(4)
-                row[:2], row[2 + j] = A[r], -1.0
-                Gi.append(row)
-                h.append(-b[r])
-        for j in range(2):
-            row = np.zeros(4)
-            row[2 + j] = -1.0
-            Gi.append(row)
-            h.append(0.0)
-        for c in range(2):
-            e = np.zeros(4)
-            e[c] = 1.0
-            Gi += [e, -e]
-            h += [hi[c], -lo[c]]
-        G, hv = np.array(Gi), np.array(h)
-        sol = cvxopt.solvers.qp(
-            cvxopt.matrix(P), cvxopt.matrix(p), cvxopt.matrix(G), cvxopt.matrix(hv), options=options
-        )
-        x = (
-            np.array(sol["x"]).ravel()
-            if sol["status"] == "optimal"
-            else _second_oracle(P, p, G, hv)
-        )
+        P, p, G, h = slack_qp(data, H, K, lo, hi, u_ref)
+        x, status = oracle_optimum(cvxopt, P, p, G, h, options)
         if x is None:
-            discarded.append(sol["status"])
+            discarded.append(status)
             continue
         ref_obj = 0.5 * x @ P @ x + p @ x + 0.5 * u_ref @ H @ u_ref
         scale = 1.0 + 0.5 * u_ref @ H @ u_ref

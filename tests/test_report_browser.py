@@ -149,10 +149,11 @@ window.addEventListener("load", () => {
 </script>"""
 
 
-def _overflow(html: Path, width: int = 1400) -> list[str]:
-    """What overflows its box when ``html`` is laid out ``width`` px wide (empty: all fits)."""
-    probe = html.with_name(html.stem + "-fit.html")
-    probe.write_text(html.read_text().replace("</body>", _FIT_SCRIPT + "</body>"))
+def _probe(html: Path, script: str, tag: str, width: int) -> str:
+    """Lay ``html`` out ``width`` px wide with ``script`` injected (it appends a <pre> with
+    ``tag:`` and a JSON value) and return that JSON text."""
+    probe = html.with_name(f"{html.stem}-{tag.lower()}.html")
+    probe.write_text(html.read_text().replace("</body>", script + "</body>"))
     assert CHROMIUM is not None
     proc = subprocess.run(
         [
@@ -161,11 +162,16 @@ def _overflow(html: Path, width: int = 1400) -> list[str]:
         ],
         capture_output=True, text=True, timeout=180,
     )  # fmt: skip
-    match = re.search(r"FIT:(\{.*?\})</pre>", proc.stdout.replace("&gt;", ">"))
+    match = re.search(tag + r":([\[{].*?[\]}])</pre>", proc.stdout.replace("&gt;", ">"))
     assert match, proc.stdout[-2000:] + proc.stderr[-2000:]
-    result = json.loads(match.group(1))
+    return match.group(1).replace("&amp;", "&")
+
+
+def _overflow(html: Path, width: int = 1400) -> list[str]:
+    """What overflows its box when ``html`` is laid out ``width`` px wide (empty: all fits)."""
+    result = json.loads(_probe(html, _FIT_SCRIPT, "FIT", width))
     assert result["width"] == width
-    return result["overflow"]
+    return list(result["overflow"])
 
 
 def _wide_summary(controller: str, k: int, margin: float, upper: float) -> dict:
@@ -263,19 +269,7 @@ window.addEventListener("load", () => {
 
 def _cut(html: Path, width: int = 1400) -> list[str]:
     """What is wider than its container, or cut off a plot, at ``width`` px (empty: none)."""
-    probe = html.with_name(html.stem + "-cut.html")
-    probe.write_text(html.read_text().replace("</body>", _CUT_SCRIPT + "</body>"))
-    assert CHROMIUM is not None
-    proc = subprocess.run(
-        [
-            CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-            f"--window-size={width},2000", "--dump-dom", probe.resolve().as_uri(),
-        ],
-        capture_output=True, text=True, timeout=180,
-    )  # fmt: skip
-    match = re.search(r"CUT:(\[.*?\])</pre>", proc.stdout.replace("&gt;", ">"))
-    assert match, proc.stdout[-2000:] + proc.stderr[-2000:]
-    return list(json.loads(match.group(1).replace("&amp;", "&")))
+    return list(json.loads(_probe(html, _CUT_SCRIPT, "CUT", width)))
 
 
 def _figures(html: str) -> list[tuple[str, str, str]]:
