@@ -23,6 +23,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from qp_oracles import oracle_optimum, slack_qp
+from test_qp import CORES, MODES  # the m = 1 solvers and the cores, as test_qp runs them
 
 from lbsc_fmi.control.qp import PriorityQP, QPResult
 from lbsc_fmi.errors import ConfigError
@@ -38,16 +39,6 @@ EPS = 2.0**-52
 
 Groups = list[tuple[list[float], list[float]]]
 ExactRows = list[tuple[Fraction, Fraction]]
-
-MODES = pytest.mark.parametrize(
-    ("scalar_exact", "core"),
-    [
-        pytest.param(True, "reference", id="closed-form"),
-        pytest.param(False, "reference", id="quadprog"),
-        pytest.param(True, "compiled", id="compiled"),
-    ],
-)
-CORES = pytest.mark.parametrize("core", ["reference", "compiled"])
 
 
 # --------------------------------------------------------------------- exact reference, m = 1
