@@ -370,9 +370,10 @@ def paper_episode() -> tuple[Any, Any, np.ndarray, list[Any]]:
         y0s.append(np.array(y0, dtype=float))
         init(self, problem, design, y0, core)
 
-    def recording_observe(self, features, errors):  # type: ignore[no-untyped-def]
+    def recording_observe(self, features, errors, data_age=None):  # type: ignore[no-untyped-def]
+        assert data_age is None  # the paper's sensors are exact
         steps.append(([tuple(map(float, f)) for f in features], [float(e) for e in errors]))
-        observe(self, features, errors)
+        observe(self, features, errors, data_age)
 
     binding = load_problem("ccc")
     scenario = binding.load_scenario()

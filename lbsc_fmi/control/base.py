@@ -82,6 +82,14 @@ class Controller(Protocol):
 
     def start(self, problem: ControlProblem) -> Controller: ...
 
-    def step(self, t: float, y: FloatArray, u_ref: FloatArray | None = None) -> Decision:
-        """The decision at (t, y); ``u_ref`` the reference input of this step (None: 0)."""
+    def step(
+        self,
+        t: float,
+        y: FloatArray,
+        u_ref: FloatArray | None = None,
+        data_age: FloatArray | None = None,
+    ) -> Decision:
+        """The decision at (t, y); ``u_ref`` the reference input of this step (None: 0);
+        ``data_age`` each measurement's known age in s (None: all fresh; a learning controller
+        takes it into account, :mod:`lbsc_fmi.control.staleness`)."""
         ...

@@ -74,14 +74,20 @@ class GpasController:
         cost += d.smoothness_weight * ((steps * scale) ** 2).sum(axis=(1, 2))
         return cost
 
-    def step(self, t: float, y: FloatArray, u_ref: FloatArray | None = None) -> Decision:
+    def step(
+        self,
+        t: float,
+        y: FloatArray,
+        u_ref: FloatArray | None = None,
+        data_age: FloatArray | None = None,
+    ) -> Decision:
         """The plan's first input. GPAS is not a QP filter: a reference input is recorded
         (for the report's comparison) but does not enter its sampled cost."""
         problem = self.problem_
         if self.learners_ is None:
             self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y, core=self.core)
         learners = self.learners_
-        learners.observe_and_predict(t, y, self.u_prev_, problem.model(y))
+        learners.observe_and_predict(t, y, self.u_prev_, problem.model(y), data_age)
         t0 = time.perf_counter()
         if self._since_plan >= self.replan_every_ or self._since_plan < 0:
             self._replan(t, y)

@@ -195,15 +195,24 @@ class LbscController:
             groups.append(("accel", weight))
         return groups
 
-    def step(self, t: float, y: FloatArray, u_ref: FloatArray | None = None) -> Decision:
-        """The decision at (t, y) with the reference input ``u_ref`` (None: 0):
-        :meth:`_lean_step` on the compiled core with a problem kernel, else :meth:`_step`
-        (the rows assembled in Python)."""
+    def step(
+        self,
+        t: float,
+        y: FloatArray,
+        u_ref: FloatArray | None = None,
+        data_age: FloatArray | None = None,
+    ) -> Decision:
+        """The decision at (t, y) with the reference input ``u_ref`` (None: 0) and the
+        measurements' ages ``data_age`` (None: fresh): :meth:`_lean_step` on the compiled
+        core with a problem kernel, else :meth:`_step` (the rows assembled in Python)."""
         if self.kernel_ is not None:
-            return self._lean_step(t, y, u_ref)
-        return self._step(t, y, self.u_zero_ if u_ref is None else np.asarray(u_ref, np.float64))
+            return self._lean_step(t, y, u_ref, data_age)
+        ref = self.u_zero_ if u_ref is None else np.asarray(u_ref, np.float64)
+        return self._step(t, y, ref, data_age)
 
-    def _lean_step(self, t: float, y: FloatArray, u_ref: FloatArray | None) -> Decision:
+    def _lean_step(
+        self, t: float, y: FloatArray, u_ref: FloatArray | None, data_age: FloatArray | None
+    ) -> Decision:
         """One decision in a few foreign calls (m = 1): the kernel's model, learning data
         and rows, the compiled GPs, one compiled QP solve; the same decision as
         :meth:`_step` (tests/test_core_agreement.py)."""
@@ -217,7 +226,7 @@ class LbscController:
                     self.problem_, self.gp or GpDesign(), y, core="compiled"
                 )
             errors, features = kernel.learning_data(t, float(self.u_applied_[0]))
-            learners.observe_values(features, errors)
+            learners.observe_values(features, errors, data_age)
             mu, sigma = learners.mu.tolist(), learners.sigma.tolist()
             A, b, values = kernel.rows(mu, sigma)
         else:
@@ -311,14 +320,16 @@ class LbscController:
                 offsets.append((sign * accel - limit) / norm)
         return rows, offsets
 
-    def _step(self, t: float, y: FloatArray, u_ref: FloatArray) -> Decision:
+    def _step(
+        self, t: float, y: FloatArray, u_ref: FloatArray, data_age: FloatArray | None
+    ) -> Decision:
         problem = self.problem_
         model = problem.model(y)
         if self.learn:
             if self.learners_ is None:
                 self.learners_ = ChannelLearners(problem, self.gp or GpDesign(), y, core=self.core_)
             learners = self.learners_
-            learners.observe_and_predict(t, y, self.u_applied_, model)
+            learners.observe_and_predict(t, y, self.u_applied_, model, data_age)
             mu, sigma = learners.mu.tolist(), learners.sigma.tolist()
             bound = ErrorBound(mu, sigma, self.c_delta_)
         else:

@@ -14,6 +14,12 @@ from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.gp import SlidingWindowGP
 from lbsc_fmi.control.gp.codes import RefitFlag
 from lbsc_fmi.control.problem import ControlProblem, model_error
+from lbsc_fmi.control.staleness import (
+    channel_ages,
+    channel_dependence,
+    staleness_widening,
+    window_of,
+)
 from lbsc_fmi.control.targets import differenced_channels, midpoint_target
 from lbsc_fmi.scenario.design import GpDesign
 
@@ -120,22 +126,33 @@ class ChannelLearners:
         # sample (t, y) they difference against
         self._differenced = differenced_channels(problem)
         self._previous: tuple[float, FloatArray] | None = None
+        # stale link data (lbsc_fmi.control.staleness): which measurements each channel
+        # depends on, probed at y0 on the first stale step
+        self._y0 = np.array(y0, dtype=np.float64)
+        self._dependence: NDArray[np.bool_] | None = None
 
     def observe_and_predict(
-        self, t: float, y: FloatArray, u_applied: FloatArray, model: AffineModel
+        self,
+        t: float,
+        y: FloatArray,
+        u_applied: FloatArray,
+        model: AffineModel,
+        data_age: FloatArray | None = None,
     ) -> None:
         """Add the observation at (t, y) to every channel, then predict there (into mu, sigma).
 
         sigma is the predictive standard deviation sqrt(latent variance + noise variance).
         If the new observation lies outside mu +- c_delta sigma, the hyper-parameters are
         refitted at once (the model error changed) and the prediction is made again.
+        ``data_age``: each measurement's age (s), None when all are fresh (see
+        :mod:`lbsc_fmi.control.staleness`; channels learned from differences ignore it).
         """
         features = self.problem.features(t, y)
         if self._differenced:
             self._observe_differenced(t, y, u_applied, model, features)
             return
         errors = model_error(self.problem, model, y, u_applied).tolist()
-        self.observe_values(features, errors)
+        self.observe_values(features, errors, data_age)
 
     def _observe_differenced(
         self,
@@ -170,11 +187,18 @@ class ChannelLearners:
             self.sigma[j] = math.sqrt(latent * latent + gp.noise_variance_)
 
     def observe_values(
-        self, features: Sequence[Sequence[float] | FloatArray], errors: Sequence[float]
+        self,
+        features: Sequence[Sequence[float] | FloatArray],
+        errors: Sequence[float],
+        data_age: FloatArray | None = None,
     ) -> None:
         """Add observation ``(features[j], errors[j])`` to channel j and predict there (into
         ``mu``, ``sigma``), refitting on the first full window or a surprise (see
-        :meth:`observe_and_predict`). Tuples of floats are the cheapest input."""
+        :meth:`observe_and_predict`). Tuples of floats are the cheapest input. ``data_age``:
+        as in :meth:`observe_and_predict`."""
+        if data_age is not None:
+            self._observe_stale(features, errors, data_age)
+            return
         if self._windows is not None:
             flags = self._observe_all(
                 self._windows, features, errors, self._band, self._surprise, self.mu, self.sigma
@@ -188,6 +212,37 @@ class ChannelLearners:
             observed = float(errors[j])
             mu, latent = gp.update_predict(x, observed)
             self._settle(j, gp, x, observed, mu, latent)
+
+    def _observe_stale(
+        self,
+        features: Sequence[Sequence[float] | FloatArray],
+        errors: Sequence[float],
+        data_age: FloatArray,
+    ) -> None:
+        """:meth:`observe_values` when some measurements are old (module
+        :mod:`lbsc_fmi.control.staleness`): a stale channel observes its target at the time it
+        describes, if newer than its window's latest, and predicts for now with a widened
+        band."""
+        if self._dependence is None:
+            self._dependence = channel_dependence(self.problem, self._y0)
+        ages = channel_ages(self._dependence, data_age)
+        for j, (gp, x) in enumerate(zip(self.gps, features, strict=True)):
+            observed, age = float(errors[j]), ages[j]
+            if not age > 0.0:
+                mu, latent = gp.update_predict(x, observed)
+                self._settle(j, gp, x, observed, mu, latent)
+                continue
+            described = float(x[0]) - age  # the first feature is time
+            seen = gp.X_[: gp.n_obs_, 0]
+            if not len(seen) or described > float(seen.max()):
+                past = [described, *(float(v) for v in x[1:])]
+                mu, latent = gp.update_predict(past, observed)
+                self._settle(j, gp, past, observed, mu, latent)
+            mu, latent = gp.predict(x)
+            window, means = window_of(gp)
+            widening = staleness_widening(window[:, 0].tolist(), means.tolist(), age)
+            self.mu[j] = float(mu)
+            self.sigma[j] = math.sqrt(latent * latent + gp.noise_variance_) + widening / self._band
 
     def _after_update(
         self, j: int, x: Sequence[float] | FloatArray, observed: float, flag: int

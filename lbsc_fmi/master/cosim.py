@@ -22,6 +22,7 @@ cleanly: the status and reason are recorded with the step, and the rows so far a
 from __future__ import annotations
 
 import gc
+import inspect
 import itertools
 import math
 import time as _time
@@ -152,6 +153,9 @@ def run_episode(
     previous: NDArray[np.float64] | None = None  # jacobi: the decision of the step before
     exogenous = exo_values.shape[1] > 0
     decided: list[tuple[NDArray[np.float64], Decision, float, float]] = []
+    u_ref: NDArray[np.float64] | None = None  # without a reference source: 0
+    # a controller written without ``data_age`` gets its measurements as they are
+    takes_age = "data_age" in inspect.signature(controller.step).parameters
     k = 0
     # Single-threaded BLAS: the controller's matrices are tiny, and BLAS worker threads stall
     # (hundreds of ms) whenever the other cores are busy, e.g. with parallel campaign workers.
@@ -186,13 +190,15 @@ def run_episode(
                         k,
                     )
                     break
+            age = sensors.data_age(k) if takes_age else None  # None: every one fresh
             t0, c0 = wall(), cpu()
             try:
-                d = (
-                    controller.step(times[k], y)
-                    if reference is None
-                    else controller.step(times[k], y, u_ref)
-                )
+                if age is not None:
+                    d = controller.step(times[k], y, u_ref, data_age=age)
+                elif reference is None:
+                    d = controller.step(times[k], y)
+                else:
+                    d = controller.step(times[k], y, u_ref)
             except Exception as exc:
                 status, reason, failed = (
                     RunStatus.CONTROLLER_ERROR,
