@@ -249,7 +249,9 @@ window.addEventListener("load", () => {
   document.querySelectorAll("body *").forEach((e) => {
     const box = e.parentElement;
     if (e instanceof SVGElement && !(e instanceof SVGSVGElement)) return;
-    if (box && box.clientWidth && e.getBoundingClientRect().width > box.clientWidth + 1) {
+    // its widest fragment: a table flowing over columns is several boxes side by side
+    const width = Math.max(0, ...Array.from(e.getClientRects(), (r) => r.width));
+    if (box && box.clientWidth && width > box.clientWidth + 1) {
       out.push(`${e.tagName}.${e.getAttribute("class")} wider than its container`);
     }
   });
@@ -361,3 +363,129 @@ def test_paper_report_magnitudes_units_and_page_breaks(out: Path) -> None:
     assert len(claims) == 1
     n = len(json.loads((path.parent / "summary.json").read_text())["claims"])
     assert len(re.findall(r"REPRODUCED|MEASURED", claims[0])) == n  # one badge per row
+
+
+# After load: each requirement mark of each plot (its case, the plot's title, the ids it
+# marks) and whether it lies whole inside its plot.
+_MARK_SCRIPT = """<script>
+window.addEventListener("load", () => {
+  const out = [];
+  document.querySelectorAll("svg.plot").forEach((svg) => {
+    const r = svg.getBoundingClientRect();
+    const title = svg.querySelector("title").textContent;
+    const article = svg.closest("article");
+    svg.querySelectorAll("g.requirement-mark").forEach((g) => {
+      const b = g.getBoundingClientRect();
+      const inside = b.width > 0 && b.left >= r.left - 1 && b.right <= r.right + 1
+        && b.top >= r.top - 1 && b.bottom <= r.bottom + 1;
+      out.push({case: article ? article.id : "", title: title,
+                ids: g.dataset.requirement.split(" "), inside: inside});
+    });
+  });
+  const pre = document.createElement("pre");
+  pre.textContent = "MARKS:" + JSON.stringify(out);
+  document.body.appendChild(pre);
+});
+</script>"""
+QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
+#: the printable width of an A4 page at 96 px/inch: 210 mm less the 2 x 12 mm margins
+PRINT_WIDTH = 703
+
+
+def _print_layout(html: Path) -> Path:
+    """A copy of ``html`` whose print rules apply on screen: laid out PRINT_WIDTH px wide, it
+    is what a page holds."""
+    copy = html.with_name(f"{html.stem}-as-printed.html")
+    copy.write_text(html.read_text().replace("@media print", "@media all"))
+    return copy
+
+
+def _judged_titles(failed: list[str]) -> dict[str, str]:
+    """Requirement id -> the title of the plot its violation is to be marked on (those with
+    a plot in a cbf-clf-qp case: no GP plot)."""
+    from lbsc_fmi.problems.ccc import binding, paper_scenario
+    from lbsc_fmi.report.judged import GP_PLOTS, judged_column
+    from lbsc_fmi.report.layout import report_layout
+    from lbsc_fmi.verification.requirements.catalogue import load_catalogue
+
+    layout = report_layout(binding(), paper_scenario())
+    titles = {spec.column: spec.title for spec in layout.traced}
+    reqs = {r.id: r for r in load_catalogue(None, binding()).requirement}
+    judged = {rid: judged_column(reqs[rid], layout) for rid in failed}
+    return {rid: titles[c] for rid, c in judged.items() if c is not None and c != GP_PLOTS}
+
+
+@pytest.fixture(scope="module")
+def ccc_pages(out: Path) -> tuple[Path, Path, dict, str]:
+    """A small ccc campaign of cbf-clf-qp (it violates the CLF decay and the wheel force's
+    comfort) and the page of its first counterexample, replayed: (report, case page, its
+    summary, the replay's output)."""
+    d = out / "ccc"
+    _cli(
+        "verify", "--controller", "cbf-clf-qp", "--campaign", str(QUICK), "--examples", "6",
+        "--duration", "20", "--no-compare", "--no-progress", "--workers", "1", "--out", str(d),
+        ok=(1,),
+    )  # fmt: skip
+    summary = json.loads((d / "summary.json").read_text())
+    first = summary["counterexamples"][0]["replay_file"]
+    proc = _cli("replay", str(d / first), "--out", str(d / "case"), ok=(1,))
+    return d / "report.html", d / "case" / "case.html", summary, proc.stdout
+
+
+def test_campaign_pages_fit_on_screen_and_in_print(ccc_pages: tuple) -> None:
+    report, case, _summary, _ = ccc_pages
+    for html in (report, case):
+        assert _cut(html, 1400) == [], html.name
+        assert _cut(_print_layout(html), PRINT_WIDTH) == [], html.name
+
+
+def test_each_violation_is_marked_on_its_plot_in_the_browser(ccc_pages: tuple) -> None:
+    report, case, summary, replay = ccc_pages
+    failed = dict(re.findall(r"^\s+(\S+)\s+(fail)\s+margin", replay, re.M))
+    marks = json.loads(_probe(case, _MARK_SCRIPT, "MARKS", 1400))
+    expected = _judged_titles(list(failed))
+    assert {"STB-CLF", "COMF-CHATTER"} & set(expected), expected  # not only barriers
+    for rid, title in expected.items():
+        on = [m for m in marks if rid in m["ids"]]
+        assert [m["title"] for m in on] == [title] and on[0]["inside"], (rid, on)
+    # the campaign report: every traced counterexample's violations, each on its plot
+    marks = json.loads(_probe(report, _MARK_SCRIPT, "MARKS", 1400))
+    number = {c["key"]: i for i, c in enumerate(summary["traced"], start=1)}
+    checked = 0
+    for c in summary["counterexamples"]:
+        if c["key"] not in number:
+            continue
+        mine = [m for m in marks if m["case"] == f"case-{number[c['key']]}"]
+        for rid, title in _judged_titles(c["failed_requirements"]).items():
+            on = [m for m in mine if rid in m["ids"]]
+            assert [m["title"] for m in on] == [title] and on[0]["inside"], (c["name"], rid)
+            checked += 1
+    assert checked >= 2
+
+
+def test_printed_case_carries_its_scenario_and_pages_stay_few(ccc_pages: tuple) -> None:
+    import tomllib
+
+    from lbsc_fmi.report.html import _scalar
+
+    report, case, summary, _ = ccc_pages
+    text, pages = _print(case)
+    flat = " ".join(text.split())
+    scenario = tomllib.loads(
+        (case.parent.parent / summary["counterexamples"][0]["replay_file"]).read_text()
+    )
+    assert "Scenario data" in flat and "(collapsed" not in flat
+    assert f"plant \u203a M {_scalar(scenario['plant']['M'])}" in flat  # 1486, not 1486.18...
+    # Bound: its margins, 5 trajectory plots (headway with its zoom), 3 STL requirements with
+    # 7 plots and its data (metrics and scenario, in three columns) hold in 6 pages.
+    assert 3 <= pages <= 6, pages
+    text, pages = _print(report)
+    # Bound: the title and the requirements (15 long rows) take 5 pages, the outcomes,
+    # provenance and notes 3, each traced case (about 8 plots, its margins and data) 3.5 as
+    # its plots flow and its data fills three columns: 22 for this campaign's 4 cases, where the
+    # old print (every section and case on a page of its own, data tables unbroken) took 26.
+    traced = len(summary["traced"])
+    assert pages <= 8 + 3.5 * traced, (pages, traced)
+    flat = " ".join(text.split())
+    assert "The worst case of each requirement violated inside its envelope" in flat
+    assert scenario["name"] in flat

@@ -23,11 +23,13 @@ __all__ = [
     "ROW_H",
     "Marker",
     "Region",
+    "RequirementMark",
     "ViolationRow",
     "clip_id",
     "draw_intervals",
     "draw_marker",
     "draw_regions",
+    "draw_requirement_marks",
     "draw_violation_rows",
     "shown_rows",
 ]
@@ -52,6 +54,17 @@ class Marker:
     y: float
     label: str
     legend: str = "worst margin"  # its legend entry
+
+
+@dataclass(frozen=True)
+class RequirementMark:
+    """A violated requirement on the plot of the signal it judges: a dashed vertical line at
+    its worst instant ``x`` (None: it has no one instant, or it is not known) and its label."""
+
+    requirement: str
+    x: float | None
+    margin: float
+    label: str
 
 
 @dataclass(frozen=True)
@@ -169,3 +182,32 @@ def draw_marker(frame: Frame, marker: Marker | None) -> list[str]:
         marker_glyph(cx, cy),
         text(lx, ly, marker.label, size=SMALL, anchor=anchor, extra=halo),
     ]
+
+
+def draw_requirement_marks(frame: Frame, marks: Sequence[RequirementMark]) -> list[str]:
+    """Each mark a dashed vertical line at its instant (inside the time axis) with its label at
+    the top of the plot area, one label line below the other; a mark with no instant is its
+    label alone, at the top right."""
+    out = []
+    halo = ' stroke="#fff" stroke-width="4" paint-order="stroke" font-weight="bold"'
+    for k, mark in enumerate(marks):
+        y = frame.top + SMALL + 3 + k * (SMALL + 4)
+        attrs = (
+            f'class="requirement-mark" data-requirement="{xml_escape(mark.requirement)}" '
+            f'data-margin="{mark.margin:.6g}"'
+        )
+        if mark.x is None or not (frame.x0 <= mark.x <= frame.x1):
+            label = text(frame.right - 6, y, mark.label, size=SMALL, anchor="end", extra=halo)
+            out.append(f"<g {attrs}>{label}</g>")
+            continue
+        cx = frame.x(mark.x)
+        right = cx + 6 + text_width(mark.label, SMALL) <= frame.right - 4
+        lx, anchor = (cx + 6, "start") if right else (cx - 6, "end")
+        out.append(
+            f'<g {attrs} data-time="{mark.x:.6g}"><path d="M{coord(cx)} {coord(frame.top)}'
+            f'V{coord(frame.bottom)}" stroke="{UNSAFE}" stroke-width="1.4" '
+            f'stroke-dasharray="6 3" fill="none"/>'
+            + text(lx, y, mark.label, size=SMALL, anchor=anchor, extra=halo)
+            + "</g>"
+        )
+    return out

@@ -4,7 +4,6 @@ traced cases with their figures, the compact scenario table."""
 from __future__ import annotations
 
 import dataclasses
-import math
 import posixpath
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -12,21 +11,14 @@ from typing import Any
 from urllib.parse import quote, urlsplit
 
 from lbsc_fmi.report._units import pretty_unit
-from lbsc_fmi.report.figures import (
-    Figure,
-    bound_lines,
-    gp_channels,
-    gp_figure,
-    phase_spans,
-    reference_caption,
-    signal_figure,
-)
+from lbsc_fmi.report.figures import Figure, phase_spans
 from lbsc_fmi.report.intervention import InterventionRow, column_rows, intervention_rule
-from lbsc_fmi.report.layout import ReportLayout, campaign_layout, case_layout
+from lbsc_fmi.report.layout import campaign_layout, case_layout
 from lbsc_fmi.report.paper import mae_label
-from lbsc_fmi.report.safety import safety_figures
 from lbsc_fmi.report.stl import StlView, signal_units, stl_requirements, stl_views
 from lbsc_fmi.report.summary import exit_code, overall_verdict, verdict_line
+from lbsc_fmi.report.traced import case_marks, trace_figures
+from lbsc_fmi.report.worst_cases import MAX_TRACED, worst_cases
 from lbsc_fmi.verification.campaign.tracing import JudgedCase, worst
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
 from lbsc_fmi.verification.results.outcomes import (
@@ -120,68 +112,6 @@ def _margin_rows(outcome: ScenarioOutcome, reqs: dict[str, RequirementResult]) -
     return rows
 
 
-def _trace_figures(
-    case: TracedCase,
-    layout: ReportLayout | None,
-    controller: str,
-    safety: set[str] | None = None,
-    units: dict[str, str] | None = None,
-) -> list[Figure]:
-    """The case's plots: each safety quantity with its worst margin marked (and zoomed when
-    small), then the others (``safety``: their columns; None: the first plot, as the layout
-    orders them); ``units``: column -> unit for axes the layout gave none."""
-    safety = safety or set()
-    units = units or {}
-    cols = case.columns
-    spans = phase_spans(case.outcome.scenario.get("phases") or [])
-    runs = {case.outcome.controller or controller: cols}
-    figures: list[Figure] = []
-    plots = layout.traced if layout is not None else ()
-    channel_labels = dict(layout.channel_labels) if layout is not None else {}
-    # u_ref beside each controlled input (None: the scenario has no reference input)
-    reference = layout.reference if layout is not None else None
-    inputs = {spec.column for spec in layout.inputs} if layout is not None else set()
-    late = case.outcome.scenario.get("coupling") == "jacobi"
-    for k, spec in enumerate(plots):
-        axis = spec.axis
-        if "[" not in axis and spec.column in units:
-            axis = f"{axis} [{units[spec.column]}]"
-        if spec.column in safety or (not safety and k == 0):
-            figures += safety_figures(spec.title, runs, spec.column, axis, spec.lines, spans=spans)
-            continue
-        hlines = bound_lines(spec.lines, [(label, label) for label in spec.lines])
-        drawn = spec.column in inputs and f"u_ref_{spec.column}" in cols
-        ref = reference if drawn else None
-        figures.append(
-            signal_figure(
-                spec.title,
-                runs,
-                spec.column,
-                axis,
-                hlines=hlines,
-                spans=spans,
-                reference=ref,
-                caption=reference_caption(ref, late=late) if ref is not None else "",
-            )
-        )
-    c_delta = layout.c_delta if layout is not None else math.nan
-    c = c_delta if math.isfinite(c_delta) else None
-    for channel in gp_channels(cols):
-        label = channel_labels.get(channel, channel)
-        figures.append(
-            gp_figure(
-                f"GP of {label}: mean \u03bc and band "
-                f"\u03bc \u00b1 c_\u03b4\u03c3 against the true model error",
-                cols,
-                channel,
-                c,
-                spans=spans,
-                unit=layout.channel_units.get(channel, "") if layout is not None else "",
-            )
-        )
-    return figures
-
-
 def case_catalogue(case: TracedCase) -> Catalogue | None:
     """The catalogue that judged a traced case (None: not known)."""
     return case.catalogue if isinstance(case, JudgedCase) else None
@@ -260,13 +190,14 @@ def _traced_view(
     layout = case_layout(report.binding, case)
     controller = case.outcome.controller or report.controller
     rows = column_rows(controller, case.columns, layout)
+    marks = case_marks(case, case_catalogue(case) or catalogue, layout, report.binding)
     return TracedView(
         number=number,
         reason=case.reason,
         outcome=case.outcome,
         margins=_margin_rows(case.outcome, reqs),
         replay_href=relative_href(case.outcome.replay_file),
-        figures=_trace_figures(case, layout, report.controller, safety, units),
+        figures=trace_figures(case, layout, report.controller, safety, units, marks),
         stl=_case_stl(case, catalogue, report.scenarios, signals, report.controller),
         intervention=rows,
         reference=layout.reference if layout is not None else None,
@@ -302,6 +233,8 @@ def campaign_context(report: CampaignReport) -> dict[str, Any]:
         "counts": report.counts(),
         "traced": traced,
         "scenario_rows": rows,
+        "worst_cases": worst_cases(report),
+        "max_traced": MAX_TRACED,
         "mae_label": mae_label(layout) if layout else "",
         # a set-point (an MAE column): the problem's, else whether any controller has an MAE
         "tracking": (

@@ -10,11 +10,11 @@ from typing import Any
 
 from lbsc_fmi._files import atomic_write_text
 from lbsc_fmi.binding.model import ProblemBinding
-from lbsc_fmi.report.campaign import _trace_figures
 from lbsc_fmi.report.figures import phase_spans
 from lbsc_fmi.report.intervention import column_rows, intervention_rule
 from lbsc_fmi.report.layout import ReportLayout
 from lbsc_fmi.report.stl import signal_units, stl_formulas, stl_requirements, stl_views
+from lbsc_fmi.report.traced import case_marks, trace_figures
 from lbsc_fmi.verification.requirements.catalogue import Catalogue
 from lbsc_fmi.verification.results.outcomes import ScenarioVerdict, TracedCase
 
@@ -95,7 +95,14 @@ def case_context(
         "case": case,
         "outcome": o,
         "margins": rows,
-        "figures": _trace_figures(case, layout, o.controller, safety, units),
+        "figures": trace_figures(
+            case,
+            layout,
+            o.controller,
+            safety,
+            units,
+            case_marks(case, catalogue, layout, binding, times),
+        ),
         "stl": stl,
         "source": source,
         "coupling": o.scenario.get("coupling", "gauss-seidel"),

@@ -13,7 +13,7 @@ import numpy as np
 
 from lbsc_fmi.master.truth import fraction_inside
 from lbsc_fmi.report.downsample import as_array
-from lbsc_fmi.report.svg import Band, HLine, Series, Span, line_plot
+from lbsc_fmi.report.svg import Band, HLine, RequirementMark, Series, Span, line_plot
 from lbsc_fmi.report.ticks import format_number
 
 __all__ = [
@@ -32,6 +32,7 @@ TIME_LABEL = "time t [s]"
 #: u_ref beside a run's input: a neutral dashed line, drawn over the input (where the filter
 #: does not intervene the two coincide, and the input shows through the gaps)
 REFERENCE_COLOUR, REFERENCE_DASH, REFERENCE_WIDTH = "#000000", "5 3", 1.6
+NO_GP = "This controller has no GP: it learns nothing, so there is no GP mean or band to plot."
 
 
 @dataclass(frozen=True)
@@ -123,10 +124,12 @@ def signal_figure(
     styles: Mapping[str, int] | None = None,
     caption: str = "",
     reference: str | None = None,
+    requirements: Sequence[RequirementMark] = (),
 ) -> Figure:
     """``column`` of every run against time (one series per run, labelled by its key);
     ``reference``: the kind of the scenario's reference input, when ``column`` is a
-    controlled input and u_ref is to be drawn beside it (:func:`reference_series`)."""
+    controlled input and u_ref is to be drawn beside it (:func:`reference_series`);
+    ``requirements``: the violated requirements judged on it, marked."""
     series = []
     missing = []
     refs = []
@@ -147,7 +150,13 @@ def signal_figure(
         return Figure(title, note=f"No column '{column}' was recorded; nothing to plot.")
     note = f"No column '{column}' recorded for: {', '.join(missing)}." if missing else None
     svg = line_plot(
-        series, title=title, x_label=TIME_LABEL, y_label=y_label, hlines=hlines, spans=spans
+        series,
+        title=title,
+        x_label=TIME_LABEL,
+        y_label=y_label,
+        hlines=hlines,
+        spans=spans,
+        requirements=requirements,
     )
     return Figure(title, svg=svg, note=note, caption=caption)
 
@@ -220,9 +229,11 @@ def gp_figure(
     spans: Sequence[Span] = (),
     caption: str = "",
     unit: str = "",
+    requirements: Sequence[RequirementMark] = (),
 ) -> Figure:
     """The GP mean of one channel with its mu +- c_delta sigma band against the true error
-    (``unit``: the channel's, from the binding; the axis label's)."""
+    (``unit``: the channel's, from the binding; the axis label's; ``requirements``: the
+    violated requirements judged on it, marked)."""
     needed = [f"mu_{channel}", f"sigma_{channel}", f"error_{channel}", "time"]
     absent = [c for c in needed if c not in columns]
     if absent:
@@ -263,6 +274,7 @@ def gp_figure(
         y_label=f"model error d [{unit}]" if unit else "model error d",
         bands=bands,
         spans=spans,
+        requirements=requirements,
     )
     note = None if c_delta is not None else "c_delta unknown (no bound given): band not drawn."
     return Figure(title, svg=svg, note=note, caption=caption)

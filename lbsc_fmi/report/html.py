@@ -113,8 +113,36 @@ def _scalar(value: Any) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
     if isinstance(value, float):
-        return repr(value) if math.isfinite(value) else format_number(value)
+        return _data_number(value)
     return str(value)
+
+
+def _exact(value: Any) -> str:
+    """As :func:`_scalar`, a float with every digit (a diff's values, data attributes)."""
+    if isinstance(value, float) and math.isfinite(value):
+        return repr(value)
+    return _scalar(value)
+
+
+def _data_number(value: float) -> str:
+    """A number of the data tables (scenario, metrics, provenance) to four significant digits,
+    without trailing zeros (0.015, 1650, 7.173); summary.json keeps every digit."""
+    if not math.isfinite(value):
+        return format_number(value)
+    text = f"{value:.4g}"
+    return format_number(value, 4) if "e" in text else text.replace("-", "\u2212")
+
+
+def _flat(value: Any, path: tuple[str, ...] = ()) -> list[tuple[str, Any]]:
+    """Nested data as (path, leaf) rows, ``design › GP › window``: a case's data as
+    one narrow table that flows over columns and pages (nested tables cannot)."""
+    if isinstance(value, Mapping) and value:
+        items = [(_key_name(k), v) for k, v in value.items()]
+    elif isinstance(value, list | tuple) and value and not _is_scalar_list(value):
+        items = [(str(i), v) for i, v in enumerate(value, start=1)]
+    else:
+        return [(" › ".join(path), value)]
+    return [row for key, item in items for row in _flat(item, (*path, key))]
 
 
 def _is_scalar_list(value: Any) -> bool:
@@ -162,6 +190,8 @@ def _environment() -> Environment:
         margin=_margin,
         slug=_slug,
         scalar=_scalar,
+        exact=_exact,
+        flat=_flat,
         key_name=_key_name,
         spec_name=spec_name,
         unit=pretty_unit,

@@ -9,6 +9,9 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 
+import numpy as np
+
+from lbsc_fmi.report.downsample import as_array
 from lbsc_fmi.report.figures import Columns, Figure, bound_lines, panel_figure
 from lbsc_fmi.report.margins import (
     ZOOM_BELOW,
@@ -25,6 +28,7 @@ from lbsc_fmi.report.svg import (
     HLine,
     Marker,
     Region,
+    RequirementMark,
     Span,
     ViolationRow,
 )
@@ -58,10 +62,12 @@ def safety_figures(
     spans: Sequence[Span] = (),
     styles: Mapping[str, int] | None = None,
     zoom: bool = True,
+    requirements: Sequence[RequirementMark] = (),
 ) -> list[Figure]:
     """A safety quantity against its bounds: the unsafe regions hatched, the violation
     intervals marked, the worst margin marked and stated, and (when it is too small to see on
-    the full axis, or a violation) a second panel zoomed around it."""
+    the full axis, or a violation) a second panel zoomed around it; ``requirements``: the
+    violated requirements judged on it, marked on the full plot."""
     lower, upper = bound_pair(lines)
     unit = _unit(y_label)
     hlines = bound_lines(lines, [(k, k) for k in lines])
@@ -82,6 +88,12 @@ def safety_figures(
             f"{unit}, logarithmic beyond) so that every run's worst violation shows beside a "
             "deep one; the zooms below show them on linear axes."
         )
+    focus, far = _focus(runs, column, lower, upper)
+    for side, bound in far:
+        caption += (
+            f" The {side} bound {bound:g} {unit} lies far from every sample and is left off "
+            "the y axis, so that the range up to it does not flatten the samples."
+        )
     main = plot(
         title,
         runs,
@@ -95,6 +107,8 @@ def safety_figures(
         violations=rows,
         marker=marker,
         symlog=symlog,
+        requirements=requirements,
+        y_range=focus,
     )
     figures = [main]
     if not zoom or worst is None or worst.margin is None or main.svg is None:
@@ -133,6 +147,34 @@ def _symlog(
     if min(depths) >= ZOOM_BELOW * value_span(runs, column, hlines):
         return None
     return float(10.0 ** (math.floor(math.log10(min(depths))) - 1))
+
+
+def _focus(
+    runs: Mapping[str, Columns], column: str, lower: float | None, upper: float | None
+) -> tuple[tuple[float, float] | None, list[tuple[str, float]]]:
+    """For two bounds: the y range of the samples and the bounds near them, and the bounds
+    left off (side, value): a bound further from every sample than the samples' own spread
+    would take most of the axis, beside which a shallow violation of the other is a pixel.
+    (None, []): the full range."""
+    if lower is None or upper is None:
+        return None, []
+    ys = [as_array(c[column]) for c in runs.values() if column in c]
+    ys = [y[np.isfinite(y)] for y in ys]
+    ys = [y for y in ys if len(y)]
+    if not ys:
+        return None, []
+    lo, hi = min(float(y.min()) for y in ys), max(float(y.max()) for y in ys)
+    spread = max(hi - lo, 1e-3 * (upper - lower))
+    far = [("min", lower)] if lo - lower > spread else []
+    far += [("max", upper)] if upper - hi > spread else []
+    if not far:
+        return None, []
+    lo, hi = (
+        min(lo, lower) if lo - lower <= spread else lo,
+        max(hi, upper) if upper - hi <= spread else hi,
+    )
+    pad = 0.05 * (hi - lo)
+    return (lo - pad, hi + pad), far
 
 
 def _unsafe_regions(lower: float | None, upper: float | None) -> list[Region]:

@@ -39,11 +39,13 @@ from lbsc_fmi.report._svg_marks import (
     ROW_H,
     Marker,
     Region,
+    RequirementMark,
     ViolationRow,
     clip_id,
     draw_intervals,
     draw_marker,
     draw_regions,
+    draw_requirement_marks,
     draw_violation_rows,
     shown_rows,
 )
@@ -64,6 +66,7 @@ __all__ = [
     "HLine",
     "Marker",
     "Region",
+    "RequirementMark",
     "Series",
     "Span",
     "ViolationRow",
@@ -286,6 +289,7 @@ def line_plot(
     intervals: Sequence[tuple[float, float]] = (),
     marker: Marker | None = None,
     violations: Sequence[ViolationRow] = (),
+    requirements: Sequence[RequirementMark] = (),
     symlog: float | None = None,
     x_range: tuple[float, float] | None = None,
     y_range: tuple[float, float] | None = None,
@@ -300,7 +304,8 @@ def line_plot(
     (unsafe: beyond a bound), ``intervals`` of x tinted and barred on the time axis (where a
     bound is violated), ``marker`` a labelled point (the worst margin); ``violations``: one
     row per run under the plot, its violation intervals barred in its colour (the rows with
-    none inside the x range left out); ``symlog``: a symmetric-log y axis, linear within
+    none inside the x range left out); ``requirements``: the violated requirements judged on
+    this signal, each at its worst instant; ``symlog``: a symmetric-log y axis, linear within
     +-``symlog`` (values decades apart all readable). With ``y_range``, the legend lists only
     the series that show inside it.
     """
@@ -371,6 +376,7 @@ def line_plot(
     out += _hlines(frame, hlines)
     out += [f'<g clip-path="url(#{cid})">', *_lines(frame, series), "</g>"]
     out += draw_marker(frame, marker)
+    out += draw_requirement_marks(frame, requirements)
     if not has_data:
         out.append(
             text(left + plot_w / 2, top + frame.height / 2, "no finite data", anchor="middle")

@@ -1,6 +1,7 @@
 """The scenarios the report plots: the counterexamples first (the worst first, see
 :func:`worst_first`: the command line suggests the same one), then the worst case of each
-safety and stability requirement, :data:`MAX_TRACED` at most. Their columns come from the
+violated requirement (any monitor), then of each safety and stability requirement,
+:data:`MAX_TRACED` at most. Their columns come from the
 trajectory kept from the evaluation (:mod:`.kept`) when there is one; a scenario without a
 kept trajectory (or one that lacks a signal an STL requirement reads) is re-run
 (deterministic) to record them. Each case carries the catalogue that judged it
@@ -170,14 +171,22 @@ def traced_cases(
             reason = f"counterexample (shrunk by hypothesis) of {violated}"
             traced.append(draw(o, reason))
             seen.add(o.key)
-    for req in catalogue.requirement:
-        if not MONITORS[req.monitor].traced:
-            continue
-        case = worst(outcomes, req.id)
+    # every violated requirement's worst case (whatever its monitor), then the worst case of
+    # each traced requirement that holds everywhere
+    worst_cases = [(req.id, worst(outcomes, req.id)) for req in catalogue.requirement]
+    broken = [(rid, c) for rid, c in worst_cases if _violated(c, rid)]
+    holding = [
+        (req.id, c)
+        for req, (_, c) in zip(catalogue.requirement, worst_cases, strict=True)
+        if MONITORS[req.monitor].traced and not _violated(c, req.id)
+    ]
+    for rid, case in (*broken, *holding):
         if case is not None and case.key not in seen and len(traced) < MAX_TRACED:
-            failed = case.verdicts.get(req.id) == ScenarioVerdict.FAIL
-            kind = "counterexample" if failed else "worst case"
-            reason = f"{kind}: smallest margin of {req.id}"
-            traced.append(draw(case, reason))
+            kind = "counterexample" if _violated(case, rid) else "worst case"
+            traced.append(draw(case, f"{kind}: smallest margin of {rid}"))
             seen.add(case.key)
     return tuple(traced)
+
+
+def _violated(case: ScenarioOutcome | None, requirement_id: str) -> bool:
+    return case is not None and case.verdicts.get(requirement_id) == ScenarioVerdict.FAIL
