@@ -339,10 +339,15 @@ def test_acc_report_figures_zooms_and_violation_bars(out: Path) -> None:
     # Nothing wider than its box at 1400 px, no SVG title cut at the right; in print every
     # zoom title whole.
     assert _cut(path, 1400) == []
-    text, _ = _print(path)
+    text, pages = _print(path)
     flat = " ".join(text.split())
     for title, _svg, _caption in zooms:
         assert title.replace("&#39;", "'") in flat, title
+    # Sections flow in print: the short claims table and the scenario inputs share a page
+    # (a page per section printed 12 half-empty pages).
+    first = text.split("\f")[0]
+    assert "Claims" in first and "Scenario inputs" in first, first[:400]
+    assert pages <= 10, pages
 
 
 def test_paper_report_magnitudes_units_and_page_breaks(out: Path) -> None:
