@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from lbsc_fmi.binding.registry import load_problem
+from lbsc_fmi.control.accel import acceleration_rows
 from lbsc_fmi.control.lbsc import LbscController
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
@@ -95,3 +96,29 @@ def test_a_barrier_still_overrides_the_level():
 def test_a_bad_bound_is_named(key, value):
     with pytest.raises(ConfigError, match=key):
         LbscController(**{key: value}).start(ACC.control_problem(SCENARIO))
+
+
+def test_acceleration_rows_in_closed_form():
+    # channel 0 is moved by the input (gain 1/2000 per N), channel 1 is not: rows for 0 only
+    emap = [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0]]
+    f, g, mu = [3.0, -0.25, 1.0, 0.5], [[0.0], [5e-4], [0.0], [0.0]], [0.1, -0.2]
+    rows, offsets = acceleration_rows(emap, [(1.0, 1.8), (-1.0, 3.5)], f, g, mu)
+    assert rows == [[1.0], [-1.0]]
+    a0 = -0.25 + 0.1
+    assert offsets == pytest.approx([(a0 - 1.8) / 5e-4, (-a0 - 3.5) / 5e-4], rel=1e-15)
+    # the ACC model: F_w <= F_r(v) + m (accel_max - mu), and the braking side
+    problem = ACC.control_problem(SCENARIO)
+    y = np.array([0.0, 20.0, 80.0, 0.3, -1.0, 0.0])[: len(ACC.measurement_names)]
+    model = problem.model(y)
+    controller = LbscController(accel_max=1.8, decel_max=3.5).start(problem)
+    rows, offsets = acceleration_rows(
+        controller.error_rows_, controller.accel_bounds_, model.f.tolist(), model.g.tolist(), [0.2]
+    )
+    s = SCENARIO.settings
+    mass, resistance = (
+        s["nominal_m"],
+        s["nominal_f0"] + s["nominal_f1"] * 20 + s["nominal_f2"] * 400,
+    )
+    assert rows == [[1.0], [-1.0]]
+    assert -offsets[0] == pytest.approx(resistance + mass * (1.8 - 0.2), rel=1e-12)  # F_w <= ..
+    assert offsets[1] == pytest.approx(resistance - mass * (0.2 + 3.5), rel=1e-12)  # F_w >= ..

@@ -70,6 +70,17 @@ class StepKernel(Protocol):
         ``mu +- c_delta sigma``; ``values`` = (h_1, ..., V)."""
         ...
 
+    def model_parts(
+        self,
+    ) -> tuple[
+        tuple[float, ...],
+        tuple[tuple[float, ...], ...],
+        tuple[tuple[float, ...], ...],
+        tuple[tuple[float, ...], ...],
+    ]:
+        """``(f, g, B, J_f)`` of the last :meth:`at`, as tuples (g, B, J_f by rows)."""
+        ...
+
 
 def load_extension(name: str) -> ModuleType | None:
     """The extension module ``name``, or None when it is not built here (the caller then

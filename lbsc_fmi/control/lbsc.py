@@ -26,8 +26,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from lbsc_fmi.control.accel import acceleration_rows
 from lbsc_fmi.control.base import Decision, QpStatus
-from lbsc_fmi.control.constraints import AffineModel, ErrorBound
+from lbsc_fmi.control.constraints import ErrorBound
 from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.kernel import StepKernel, step_kernel_of
 from lbsc_fmi.control.learning import ChannelLearners, warm_up
@@ -96,6 +97,7 @@ class LbscController:
         design = self.gp or GpDesign()
         self.c_delta_ = design.c_delta if self.learn else 0.0
         self.error_map_ = np.asarray(problem.error_map, dtype=np.float64)
+        self.error_rows_ = self.error_map_.tolist()  # by rows, for the acceleration rows
         self.qp_ = self._build_qp(problem)
         self.u_zero_ = np.zeros(m)
         margins = dict(self.barrier_margins or {})
@@ -238,8 +240,10 @@ class LbscController:
         else:
             ref = np.asarray(u_ref, dtype=np.float64)
             ref0 = float(ref[0])
-        # the acceleration rows need the model's f and g, which the kernel keeps to itself
-        accel = self._accel_rows(self.problem_.model(y), mu) if self.accel_bounds_ else None
+        accel = None
+        if self.accel_bounds_:  # the acceleration rows: the kernel's f and g at this y
+            f, g, _B, _J = kernel.model_parts()
+            accel = acceleration_rows(self.error_rows_, self.accel_bounds_, f, g, self._learned(mu))
         t0 = time.perf_counter()
         u_prev = float(self.u_prev_[0])
         if accel is not None:
@@ -295,30 +299,9 @@ class LbscController:
             counts.append(1)
         return self.qp_.solve_scalar(al, bl, tuple(counts), u_prev, ref0)
 
-    def _accel_rows(
-        self, model: AffineModel, mu: Sequence[float]
-    ) -> tuple[list[list[float]], list[float]]:
-        """The acceleration rows ``A u + b <= 0``, two per learned channel (one per stated
-        bound): the channel's predicted acceleration ``a = a0 + a1 u``, ``a0 = B^+ f + mu``
-        (the GP's mean error; 0 when nothing is learned), ``a1 = B^+ g``, within
-        ``[-decel_max, accel_max]``; each row divided by ``|a1|``, so its residual is in the
-        input's unit (for ACC: ``F_w <= F_r(v) + m (accel_max - mu)``) as the rate rows'. A
-        channel the input does not move has no rows (nothing the input can do)."""
-        emap = self.error_map_
-        a0 = (emap @ model.f).tolist()
-        a1 = (emap @ model.g).tolist()
-        rows: list[list[float]] = []
-        offsets: list[float] = []
-        for k, (gain, drift) in enumerate(zip(a1, a0, strict=True)):
-            norm = math.sqrt(sum(gi * gi for gi in gain))
-            if not norm > 0.0:
-                continue
-            learned = float(mu[k]) if self.learn else 0.0
-            accel = drift + learned
-            for sign, limit in self.accel_bounds_:
-                rows.append([sign * gi / norm for gi in gain])
-                offsets.append((sign * accel - limit) / norm)
-        return rows, offsets
+    def _learned(self, mu: Sequence[float]) -> Sequence[float]:
+        """The GP's mean error per channel, 0 when nothing is learned (mu is then NaN)."""
+        return mu if self.learn else self._zeros
 
     def _step(
         self, t: float, y: FloatArray, u_ref: FloatArray, data_age: FloatArray | None
@@ -346,7 +329,13 @@ class LbscController:
         if self.input_rate_max is not None:
             rows.append(self._rate_rows())
         if self.accel_bounds_:
-            acc_A, acc_b = self._accel_rows(model, mu)
+            acc_A, acc_b = acceleration_rows(
+                self.error_rows_,
+                self.accel_bounds_,
+                model.f.tolist(),
+                model.g.tolist(),
+                self._learned(mu),
+            )
             m = len(problem.u_min)
             rows.append((np.array(acc_A, dtype=np.float64).reshape(-1, m), np.array(acc_b)))
         if self.clf_row:

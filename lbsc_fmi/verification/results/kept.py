@@ -4,8 +4,8 @@ A worker returns, with each outcome of the controller under verification, the co
 report would draw of its run (:func:`trace_arrays`: float64, the values the run recorded, with
 every signal an STL formula may read: the report draws an STL requirement's robustness). The
 campaign keeps them only for the outcomes that may still be drawn (:class:`Keeper`: the worst
-failing one and the smallest margin of each traced requirement so far, ties kept), written
-compressed beside the result store (``traces/<key>.npz``, atomically: a killed campaign leaves
+failing one, the smallest margin of each traced requirement and of each violated one so far,
+ties kept), written compressed beside the result store (``traces/<key>.npz``, atomically: a killed campaign leaves
 either the whole file or none). The report reads a kept file instead of re-running the
 scenario; a scenario without one (a store from before, a resumed campaign) is re-run as
 before, so keeping is an optimisation that never changes what is drawn.
@@ -177,7 +177,8 @@ class Keeper:
     """Keeps the kept file of every outcome that may still be drawn, and of no other.
 
     The roles mirror :func:`.tracing.traced_cases`: the worst failing outcome (worst_first's
-    order) and, per traced requirement, the smallest judged margin. An outcome that ties or
+    order), per traced requirement the smallest judged margin, and per other requirement the
+    smallest margin among the outcomes that violate it. An outcome that ties or
     beats a role's holder is kept; one beaten in every role it held is deleted. Only files
     this keeper wrote are ever deleted (a resumed campaign's earlier files stay).
     ``every_failure`` (search mode, whose shrunk counterexamples are drawn however small
@@ -201,10 +202,15 @@ class Keeper:
             ranks["failing"] = rank
             if self._every_failure:
                 ranks[f"failure:{outcome.key}"] = 0  # its own role: never beaten
-        for rid in self._traced:
+        for rid in self._ids:
             m = outcome.margins.get(rid)
-            if outcome.verdicts.get(rid) in JUDGED and m is not None:
+            verdict = outcome.verdicts.get(rid)
+            if m is None or verdict not in JUDGED:
+                continue
+            if rid in self._traced:
                 ranks[rid] = m
+            elif verdict == ScenarioVerdict.FAIL:  # a violated requirement's worst is drawn
+                ranks[f"violated:{rid}"] = m
         return ranks
 
     def offer(self, outcome: ScenarioOutcome, arrays: dict[str, Any] | None) -> bool:
