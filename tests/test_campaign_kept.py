@@ -139,6 +139,29 @@ def test_the_keeper_keeps_only_what_may_still_be_drawn(tmp_path):
     assert read_kept(tmp_path, "a") is None and read_kept(None, "e") is None
 
 
+def test_the_keeper_keeps_the_worst_violation_of_an_untraced_requirement(tmp_path):
+    # COMF-CHATTER's monitor draws no trajectory of its own, but a violated requirement's
+    # worst case is drawn (tracing.traced_cases): its run is kept, a holding one's is not
+    keeper = Keeper(tmp_path, load_catalogue(None, CCC))
+    arrays = {"time": np.zeros(2)}
+
+    def chatter(key: str, margin: float, safety: float) -> ScenarioOutcome:
+        margins = {"COMF-CHATTER": margin, "SAF-H1": safety}
+        verdicts = {rid: "fail" if m < 0 else "pass" for rid, m in margins.items()}
+        failed = min(margins.values()) < 0
+        return ScenarioOutcome(
+            key=key, name=key, controller="lbsc", status="failed" if failed else "passed",
+            scenario={}, margins=margins, verdicts=verdicts,
+        )  # fmt: skip
+
+    # the worst failing run (SAF-H1 comes first in the catalogue) and SAF-H1's smallest margin
+    assert keeper.offer(chatter("unsafe", 10.0, -0.1), arrays)
+    assert not keeper.offer(chatter("calm", 50.0, 0.5), arrays)  # holds: nothing to draw
+    assert keeper.offer(chatter("worst", -3000.0, 0.5), arrays)  # COMF-CHATTER's worst
+    assert not keeper.offer(chatter("milder", -100.0, 0.5), arrays)
+    assert sorted(p.stem for p in tmp_path.glob("*.npz")) == ["unsafe", "worst"]
+
+
 def test_a_search_keeps_every_failure_until_it_knows_its_counterexamples(tmp_path):
     keeper = Keeper(tmp_path, load_catalogue(None, CCC), every_failure=True)
     arrays = {"time": np.zeros(2)}

@@ -14,10 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from quick_campaign import quick_campaign
 from test_report import PAPER
 
 from lbsc_fmi.problems.ccc import binding
-from lbsc_fmi.report import write_campaign_report
 from lbsc_fmi.report.figures import NO_GP
 from lbsc_fmi.report.html import _scalar
 from lbsc_fmi.report.judged import GP_PLOTS, judged_column
@@ -25,7 +25,6 @@ from lbsc_fmi.report.layout import ReportLayout, case_layout, report_layout
 from lbsc_fmi.report.safety import safety_figures
 from lbsc_fmi.report.traced import learns
 from lbsc_fmi.report.worst_cases import MAX_TRACED, worst_cases
-from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
 from lbsc_fmi.verification.requirements.catalogue import load_catalogue
 from lbsc_fmi.verification.results.outcomes import (
     CampaignReport,
@@ -33,7 +32,6 @@ from lbsc_fmi.verification.results.outcomes import (
     ScenarioVerdict,
 )
 
-QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
 CCC = binding()
 CATALOGUE = load_catalogue(None, CCC)
 MARK = re.compile(r'<g class="requirement-mark" data-requirement="([^"]+)" data-margin="([^"]+)"')
@@ -44,12 +42,7 @@ def campaign(tmp_path_factory: pytest.TempPathFactory) -> tuple[CampaignReport, 
     """A real small campaign of cbf-clf-qp (it violates the CLF decay and the comfort
     requirements) and its report."""
     out = tmp_path_factory.mktemp("pages") / "c"
-    options = CampaignOptions(
-        controller="cbf-clf-qp", out=out, campaign=QUICK, examples=6, duration=20.0,
-        compare=False, progress=False, workers=1,
-    )  # fmt: skip
-    report = run_campaign(options)
-    html = Path(write_campaign_report(report, out)["html"]).read_text()
+    report, html = quick_campaign(out)
     return report, html, out
 
 

@@ -8,26 +8,23 @@ from __future__ import annotations
 import json
 import re
 import sqlite3
-from pathlib import Path
 
 import numpy as np
 import pytest
 from markupsafe import escape
+from quick_campaign import quick_campaign
 
 from lbsc_fmi.problems.ccc import binding
-from lbsc_fmi.report import write_campaign_report
 from lbsc_fmi.report.campaign import campaign_context
 from lbsc_fmi.report.case import render_case
 from lbsc_fmi.report.layout import case_layout
 from lbsc_fmi.report.stl import node_text, stl_requirements
-from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
 from lbsc_fmi.verification.campaign.tracing import JudgedCase, worst
 from lbsc_fmi.verification.requirements.catalogue import load_catalogue
 from lbsc_fmi.verification.requirements.monitors.temporal import signal_names
 from lbsc_fmi.verification.requirements.stl import parse_formula
 from lbsc_fmi.verification.results.kept import read_kept, stl_signals
 
-QUICK = Path(__file__).parent / "data" / "quick_campaign.toml"
 CCC = binding()
 CATALOGUE = load_catalogue(None, CCC)
 STL = stl_requirements(CATALOGUE)
@@ -39,12 +36,7 @@ def campaign(tmp_path_factory: pytest.TempPathFactory):
     """A real small campaign (6 scenarios of 20 s: STL-RECOVER looks 10 s ahead) and its
     report, with the margins the result store holds."""
     out = tmp_path_factory.mktemp("stl") / "c"
-    options = CampaignOptions(
-        controller="cbf-clf-qp", out=out, campaign=QUICK, examples=6, duration=20.0,
-        compare=False, progress=False, workers=1,
-    )  # fmt: skip
-    report = run_campaign(options)
-    html = Path(write_campaign_report(report, out)["html"]).read_text()
+    report, html = quick_campaign(out)
     with sqlite3.connect(out / "results.sqlite") as db:
         stored = {
             key: json.loads(text)["margins"]

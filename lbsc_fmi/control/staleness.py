@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 
 from lbsc_fmi.control.problem import ControlProblem, model_error
 
-__all__ = ["channel_ages", "channel_dependence", "staleness_widening"]
+__all__ = ["channel_ages", "channel_dependence", "staleness_widening", "window_of"]
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
