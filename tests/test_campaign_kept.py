@@ -230,3 +230,31 @@ def test_verify_core_on_the_command_line(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_:
         main([*argv, "--core", "fast", "--out", str(tmp_path / "w")])
     assert exit_.value.code == 2 and "--core: invalid choice: 'fast'" in capsys.readouterr().err
+
+
+def test_a_violated_untraced_requirement_is_traced_before_holding_ones(monkeypatch):
+    # A fails SAF-H1 (the worst failing run), B only COMF-CHATTER (its monitor draws no
+    # trajectory of its own); C0..C5 hold the smallest margins of six traced requirements.
+    # With at most MAX_TRACED cases, B is drawn before the holding ones' worst cases.
+    import lbsc_fmi.verification.campaign.tracing as tracing
+
+    catalogue = load_catalogue(None, CCC)
+    traced_ids = [r.id for r in catalogue.requirement if tracing.MONITORS[r.monitor].traced]
+    assert len(traced_ids) >= tracing.MAX_TRACED
+
+    def outcome(key: str, margins: dict[str, float]) -> ScenarioOutcome:
+        full = {rid: margins.get(rid, 100.0) for rid in [*traced_ids, "COMF-CHATTER"]}
+        verdicts = {rid: "fail" if m < 0 else "pass" for rid, m in full.items()}
+        failed = min(full.values()) < 0
+        return ScenarioOutcome(
+            key=key, name=key, controller="lbsc", status="failed" if failed else "passed",
+            scenario={}, margins=full, verdicts=verdicts,
+        )  # fmt: skip
+
+    outcomes = [outcome("A", {"SAF-H1": -1.0}), outcome("B", {"COMF-CHATTER": -3000.0})]
+    outcomes += [outcome(f"C{i}", {rid: 0.5}) for i, rid in enumerate(traced_ids[1:7])]
+    monkeypatch.setattr(tracing, "trace", lambda o, _c, reason, *_a, **_k: (o.key, reason))
+    cases = tracing.traced_cases(catalogue, outcomes, [], CCC, RunSettings())
+    keys = [key for key, _reason in cases]  # type: ignore[misc]
+    assert keys[:2] == ["A", "B"] and len(keys) == tracing.MAX_TRACED
+    assert dict(cases)["B"] == "counterexample: smallest margin of COMF-CHATTER"  # type: ignore[arg-type]

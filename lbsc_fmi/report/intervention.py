@@ -16,6 +16,7 @@ import numpy as np
 from lbsc_fmi.control.base import QpStatus
 from lbsc_fmi.master.intervention import ACTIVE_TOLERANCE, InputIntervention, input_intervention
 from lbsc_fmi.report.downsample import as_array
+from lbsc_fmi.report.margins import axis_unit
 from lbsc_fmi.report.ticks import format_number
 
 if TYPE_CHECKING:
@@ -83,10 +84,6 @@ def summary_rows(
     return rows
 
 
-def _unit(axis: str) -> str:
-    return axis[axis.rfind("[") + 1 : -1] if axis.endswith("]") and "[" in axis else ""
-
-
 def column_rows(
     controller: str, columns: Mapping[str, Sequence[float]], layout: ReportLayout | None
 ) -> list[InterventionRow]:
@@ -108,7 +105,7 @@ def column_rows(
             float(spec.lines.get("min", -math.inf)),
             float(spec.lines.get("max", math.inf)),
             as_array(u_ref) if u_ref is not None else np.zeros(len(change)),
-            _unit(spec.axis),
+            axis_unit(spec.axis),
         )
         rows.append(_row(controller, spec.column, figures, filters(columns)))
     return rows

@@ -15,7 +15,7 @@ from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.master.record import Trajectory
 from lbsc_fmi.report._units import pretty_unit
 from lbsc_fmi.report.layout import ReportLayout
-from lbsc_fmi.report.margins import _t, bound_pair, worst_point
+from lbsc_fmi.report.margins import bound_pair, format_time, worst_point
 from lbsc_fmi.report.svg import RequirementMark
 from lbsc_fmi.report.ticks import format_number
 from lbsc_fmi.verification.requirements.catalogue import Catalogue, Requirement
@@ -113,7 +113,7 @@ def _barrier_time(
 def _label(ids: list[str], req: Requirement, margin: float, t: float | None) -> str:
     value = f"{', '.join(ids)} violated: {format_number(margin)} {pretty_unit(req.unit, '')}"
     if t is not None:
-        return f"{value.strip()} at t = {_t(t)} s"
+        return f"{value.strip()} at t = {format_time(t)} s"
     if MONITORS[req.monitor].worst is None:
         return f"{value.strip()} (over the run)"  # no one instant: a fraction of the run
     return f"{value.strip()} (its instant: see the replay)"

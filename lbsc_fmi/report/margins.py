@@ -13,7 +13,16 @@ from lbsc_fmi.report.downsample import as_array
 from lbsc_fmi.report.figures import Columns
 from lbsc_fmi.report.ticks import format_number
 
-__all__ = ["ZOOM_BELOW", "ZOOM_HEIGHT", "Worst", "bound_pair", "violation_intervals", "worst_point"]
+__all__ = [
+    "ZOOM_BELOW",
+    "ZOOM_HEIGHT",
+    "Worst",
+    "axis_unit",
+    "bound_pair",
+    "format_time",
+    "violation_intervals",
+    "worst_point",
+]
 
 
 #: A worst margin below this fraction of the plotted range gets a zoomed panel of its own.
@@ -23,11 +32,13 @@ ZOOM_HEIGHT = 230.0
 _Bounds = tuple[float | None, float | None]  # (lower, upper); None: no such bound
 
 
-def _unit(y_label: str) -> str:
+def axis_unit(y_label: str) -> str:
+    """The unit in an axis label's brackets (``"headway [m]"``: ``"m"``; none: "")."""
     return y_label[y_label.find("[") + 1 : y_label.rfind("]")] if "[" in y_label else ""
 
 
-def _t(value: float) -> str:
+def format_time(value: float) -> str:
+    """A time (or a duration) in s for a caption: 4 significant digits from 1 s up, 3 below."""
     return format_number(value, 4) if abs(value) >= 1 else format_number(value, 3)
 
 

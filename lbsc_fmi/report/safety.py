@@ -16,9 +16,9 @@ from lbsc_fmi.report.figures import Columns, Figure, bound_lines, panel_figure
 from lbsc_fmi.report.margins import (
     ZOOM_BELOW,
     Worst,
-    _t,
-    _unit,
+    axis_unit,
     bound_pair,
+    format_time,
     violation_intervals,
     worst_point,
 )
@@ -46,10 +46,12 @@ __all__ = [
 
 def _interval_text(name: str, intervals: Sequence[tuple[float, float]], unit_s: str) -> str:
     total = sum(b - a for a, b in intervals)
-    shown = ", ".join(f"{_t(a)}\u2013{_t(b)}" for a, b in intervals[:4])
+    shown = ", ".join(f"{format_time(a)}\u2013{format_time(b)}" for a, b in intervals[:4])
     more = f" and {len(intervals) - 4} more" if len(intervals) > 4 else ""
     who = f"{name}: " if name else ""
-    return f"{who}{len(intervals)} interval(s), {_t(total)} {unit_s} in all ({shown}{more} s)"
+    return (
+        f"{who}{len(intervals)} interval(s), {format_time(total)} {unit_s} in all ({shown}{more} s)"
+    )
 
 
 def safety_figures(
@@ -69,7 +71,7 @@ def safety_figures(
     the full axis, or a violation) a second panel zoomed around it; ``requirements``: the
     violated requirements judged on it, marked on the full plot."""
     lower, upper = bound_pair(lines)
-    unit = _unit(y_label)
+    unit = axis_unit(y_label)
     hlines = bound_lines(lines, [(k, k) for k in lines])
     regions = _unsafe_regions(lower, upper)
     worst = worst_point(runs, column, lower, upper)
@@ -220,7 +222,7 @@ def _margins_per_run(
     return (
         "Worst margin per run: "
         + "; ".join(
-            f"{n} {format_number(w.margin)} {unit} at t = {_t(w.time)} s"
+            f"{n} {format_number(w.margin)} {unit} at t = {format_time(w.time)} s"
             for n, w in each
             if w is not None and w.margin is not None
         )
@@ -238,15 +240,15 @@ def _describe_worst(
     if worst.margin is not None:
         caption += (
             f"Worst margin{who}: {format_number(worst.margin)} {unit} at t = "
-            f"{_t(worst.time)} s ({value} against {worst.side} "
+            f"{format_time(worst.time)} s ({value} against {worst.side} "
             f"{format_number(worst.bound, 5)})."
         )
-        label = f"{format_number(worst.margin)} {unit} at t = {_t(worst.time)} s"
+        label = f"{format_number(worst.margin)} {unit} at t = {format_time(worst.time)} s"
     else:
         caption = (
             f"No fixed bound for {column} (its safe set depends on the state: see the "
-            f"requirement's margin). Its minimum{who}: {value} at t = {_t(worst.time)} s."
+            f"requirement's margin). Its minimum{who}: {value} at t = {format_time(worst.time)} s."
         )
-        label = f"min {format_number(worst.value)} {unit} at t = {_t(worst.time)} s"
+        label = f"min {format_number(worst.value)} {unit} at t = {format_time(worst.time)} s"
     legend = "worst margin" if worst.margin is not None else f"minimum of {column}"
     return caption, Marker(worst.time, worst.value, label, legend)

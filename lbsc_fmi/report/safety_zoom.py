@@ -10,7 +10,15 @@ import numpy as np
 
 from lbsc_fmi.report.downsample import as_array
 from lbsc_fmi.report.figures import TIME_LABEL, Columns, Figure
-from lbsc_fmi.report.margins import ZOOM_BELOW, ZOOM_HEIGHT, Worst, _Bounds, _t, _unit, worst_point
+from lbsc_fmi.report.margins import (
+    ZOOM_BELOW,
+    ZOOM_HEIGHT,
+    Worst,
+    _Bounds,
+    axis_unit,
+    format_time,
+    worst_point,
+)
 from lbsc_fmi.report.svg import (
     WIDTH,
     HLine,
@@ -38,7 +46,7 @@ def zoom_figures(
     regions: Sequence[Region],
     rows: Sequence[ViolationRow],
 ) -> list[Figure]:
-    unit = _unit(y_label)
+    unit = axis_unit(y_label)
     span = value_span(runs, column, hlines)
     # One zoomed panel per run and bound whose worst margin is too small to read on the full
     # axis (both bounds of a two-sided constraint can be violated in one run).
@@ -46,7 +54,7 @@ def zoom_figures(
     figures = []
     for name in runs:
         for mine in _small_margins(runs, name, column, sides, span):
-            label = f"{format_number(mine.margin)} {unit} at t = {_t(mine.time)} s"
+            label = f"{format_number(mine.margin)} {unit} at t = {format_time(mine.time)} s"
             figures.append(
                 _zoom(
                     title if len(runs) == 1 else f"{title} ({name})",
@@ -104,10 +112,8 @@ def _zoom(
     assert worst.bound is not None and worst.margin is not None
     lo, hi = min(worst.value, worst.bound), max(worst.value, worst.bound)
     pad = max(1.5 * abs(worst.margin), 1e-4 * max(abs(worst.bound), 1.0))
-    unit = _unit(y_label)
-    zoom_title = (
-        f"{title}: zoom around the worst margin to the {worst.side} bound (t = {_t(worst.time)} s)"
-    )
+    unit = axis_unit(y_label)
+    zoom_title = f"{title}: zoom around the worst margin to the {worst.side} bound (t = {format_time(worst.time)} s)"
     # The caption states the axes' ranges as drawn (after rounding to ticks), from the same
     # ticks the plot takes.
     x_ticks, y_ticks = axis_ticks(x_range, (lo - pad, hi + pad), WIDTH, ZOOM_HEIGHT)

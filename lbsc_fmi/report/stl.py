@@ -21,6 +21,7 @@ from lbsc_fmi.binding.model import ProblemBinding
 from lbsc_fmi.report._units import pretty_unit
 from lbsc_fmi.report.figures import TIME_LABEL, Columns, Figure
 from lbsc_fmi.report.layout import ReportLayout
+from lbsc_fmi.report.margins import format_time
 from lbsc_fmi.report.safety import ZOOM_BELOW
 from lbsc_fmi.report.svg import HLine, Marker, Region, Series, Span, line_plot
 from lbsc_fmi.report.ticks import format_number
@@ -170,10 +171,6 @@ def _thresholds(tree: Node, name: str) -> list[HLine]:
     return [HLine(value, text.replace("-", "\u2212")) for value, text in lines.items()]
 
 
-def _t(value: float) -> str:
-    return format_number(value, 4)
-
-
 def _with_unit(value: float | None, unit: str) -> str:
     return f"{format_number(value)} {pretty_unit(unit)}".strip()
 
@@ -230,7 +227,7 @@ def _robustness_figures(
     marker = Marker(
         decision.t,
         decision.at_start,
-        f"\u03c1(0) = {shown}, decided at t = {_t(decision.t)} s",
+        f"\u03c1(0) = {shown}, decided at t = {format_time(decision.t)} s",
         "the sample deciding \u03c1(0)",
     )
     title = f"{req.id}: robustness \u03c1 of the formula over time"
@@ -248,14 +245,14 @@ def _robustness_figures(
     verdict = "satisfied" if decision.at_start >= 0 else "violated"
     caption = (
         f"The margin is \u03c1 at t = 0: {shown}, {verdict} (the monitor stored "
-        f"{_with_unit(stored, req.unit)}); the sample at t = {_t(decision.t)} s decides it"
+        f"{_with_unit(stored, req.unit)}); the sample at t = {format_time(decision.t)} s decides it"
         f" (through {', '.join(sorted(decision.signals))})."
     )
     undecided = np.flatnonzero(~np.isfinite(rho))
     if len(undecided):
         caption += (
             f" \u03c1 of the formula is infinite (not drawn) at {len(undecided)} sample(s) "
-            f"from t = {_t(float(t[undecided[0]]))} s: no sample there is judged (an "
+            f"from t = {format_time(float(t[undecided[0]]))} s: no sample there is judged (an "
             f"unbounded 'always' judges only the samples whose look-ahead the record holds)."
         )
     if isinstance(top, Window):
@@ -299,7 +296,9 @@ def _signal_figure(
     value = float(y[decision.k])
     marker = None
     if name in decision.signals and math.isfinite(value):
-        label = f"{name} = {_with_unit(value, units.get(name, ''))} at t = {_t(decision.t)} s"
+        label = (
+            f"{name} = {_with_unit(value, units.get(name, ''))} at t = {format_time(decision.t)} s"
+        )
         marker = Marker(decision.t, value, label, "at the sample deciding \u03c1(0)")
     svg = line_plot(
         [Series(run, t, y, 0)],
