@@ -29,13 +29,14 @@ def extension(
     optimize: str = "-O2",
     native: tuple[str, ...] = (),
     depends: tuple[str, ...] = (),
+    include: tuple[str, ...] = (),
 ) -> Extension:
     """A C extension module; ``native``: the lbsc_fmi/native sources it links (their headers
     are its dependencies)."""
     return Extension(
         name,
         sources=[*sources, *(f"{NATIVE}/{n}.c" for n in native)],
-        include_dirs=[NATIVE] if native else [],
+        include_dirs=[*([NATIVE] if native else []), *include],
         depends=[*depends, *(f"{NATIVE}/{n}.h" for n in native)],
         extra_compile_args=[optimize, "-ffp-contract=off", *STRICT],
         libraries=["m"],
@@ -49,11 +50,14 @@ CORE = [
         "lbsc_fmi.control.gp._cwindow",
         ["lbsc_fmi/control/gp/_cwindow.c"],
         optimize="-O3",
-        native=("gp_refit", "lbfgsb", "detmath"),
+        native=("gp_window", "gp_refit", "lbfgsb", "detmath"),
         depends=("lbsc_fmi/control/gp/window_codes.h",),
+        include=("lbsc_fmi/control/gp",),
     ),
     extension(
-        "lbsc_fmi.control.qp._cscalar", ["lbsc_fmi/control/qp/_cscalar.c"], native=("detmath",)
+        "lbsc_fmi.control.qp._cscalar",
+        ["lbsc_fmi/control/qp/_cscalar.c"],
+        native=("scalar_qp", "detmath"),
     ),
     extension(
         "lbsc_fmi.plant._cstep",
@@ -61,14 +65,27 @@ CORE = [
         depends=("lbsc_fmi/plant/step_errors.h",),
     ),
 ]
-KERNELS = [
-    extension(
+
+
+def problem_kernel(source: Path) -> Extension:
+    """A problem's step kernel: its Python wrapper (``_ckernel.c``) and its plain C kernel
+    (``kernel.c``, ``kernel.h``: lbsc_fmi/problems/problem_kernel.h's contract). kernel.h
+    includes problem_kernel.h by name (the native controller FMU's build copies the three
+    into one folder), so lbsc_fmi/problems is on the include path."""
+    kernel = extension(
         f"lbsc_fmi.problems.{source.parent.name}._ckernel",
-        [source.as_posix()],
-        depends=("lbsc_fmi/problems/_kernel_common.h",),
+        [source.as_posix(), source.with_name("kernel.c").as_posix()],
+        depends=(
+            "lbsc_fmi/problems/_kernel_common.h",
+            "lbsc_fmi/problems/problem_kernel.h",
+            source.with_name("kernel.h").as_posix(),
+        ),
     )
-    for source in sorted(Path("lbsc_fmi/problems").glob("*/_ckernel.c"))
-]
+    kernel.include_dirs.append("lbsc_fmi/problems")
+    return kernel
+
+
+KERNELS = [problem_kernel(s) for s in sorted(Path("lbsc_fmi/problems").glob("*/_ckernel.c"))]
 
 setup(
     packages=[

@@ -15,18 +15,30 @@ __all__ = ["add_export_parser"]
 def _cmd_export_controller(args: argparse.Namespace) -> int:
     from lbsc_fmi.export.controller import (
         controller_interface,
+        default_runtime,
         export_controller,
+        prepare_export,
         reference_inputs,
     )
 
     binding = binding_of(args)
     scenario = scenario_of(args, binding)
+    runtime = args.runtime or default_runtime(
+        prepare_export(binding, args.controller, args.out, scenario), say=True
+    )
     path = export_controller(
-        binding, args.controller, args.out, scenario=scenario, fmi_version=args.fmi_version
+        binding,
+        args.controller,
+        args.out,
+        scenario=scenario,
+        fmi_version=args.fmi_version,
+        runtime=runtime,
     )
     inputs = (*binding.measurement_names, *reference_inputs(binding, scenario))
+    kind = "native (no Python at run time)" if runtime == "native" else "PythonFMU"
     print(
-        f"wrote {path}: FMI {args.fmi_version}.0 co-simulation, controller {args.controller!r}, "
+        f"wrote {path}: FMI {args.fmi_version}.0 co-simulation, {kind}, "
+        f"controller {args.controller!r}, "
         f"problem {binding.name!r}, scenario {scenario.name!r}, sampling period "
         f"{scenario.control_period} s\n  inputs:  {', '.join(inputs)}\n"
         f"  outputs: {', '.join((*binding.input_names, *controller_interface(binding, scenario)))}"
@@ -39,7 +51,13 @@ def _cmd_export_source(args: argparse.Namespace) -> int:
 
     binding = binding_of(args)
     scenario = scenario_of(args, binding)
-    path = export_source(binding, args.out, scenario=scenario, fmi_version=args.fmi_version)
+    path = export_source(
+        binding,
+        args.out,
+        scenario=scenario,
+        fmi_version=args.fmi_version,
+        runtime=args.runtime or "native",
+    )
     print(f"wrote {path}: outputs {', '.join(binding.exogenous_names)} of {scenario.name!r}")
     return 0
 
@@ -51,7 +69,7 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
 
     binding = binding_of(args)
     scenario = scenario_of(args, binding)
-    loop = export_loop(binding, args.controller, args.out, scenario=scenario)
+    loop = export_loop(binding, args.controller, args.out, scenario=scenario, runtime=args.runtime)
     problems = ssp_problems(loop.path)
     if problems:  # a writer bug: say so rather than hand out a broken archive
         for problem in problems:
@@ -100,6 +118,16 @@ def add_export_parser(
         p.add_argument("--scenario", help="scenario TOML file (default: the problem's own)")
         p.add_argument("--out", required=True, help=f"the file to write ({suffix})")
 
+    def runtime(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--runtime",
+            choices=("native", "python"),
+            help="native: a C binary that needs nothing but libm (lbsc, lbsc-paper, lbsc-n, "
+            "cbf-clf-qp on a problem with a C kernel; the scenario source); python: "
+            "PythonFMU, embeds the Python of this environment (every controller and "
+            "problem). Default: native where it applies",
+        )
+
     def controller(p: argparse.ArgumentParser) -> None:
         p.add_argument("--controller", choices=controllers, required=True)
 
@@ -111,10 +139,12 @@ def add_export_parser(
     controller(p)
     common(p, "*.fmu")
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
+    runtime(p)
     p.set_defaults(func=_cmd_export_controller)
     p = export.add_parser("source", help="the scenario's exogenous signals as an FMU")
     common(p, "*.fmu")
     p.add_argument("--fmi-version", type=int, choices=(2, 3), default=2)
+    runtime(p)
     p.set_defaults(func=_cmd_export_source)
     p = export.add_parser(
         "ssp",
@@ -124,4 +154,5 @@ def add_export_parser(
     )
     controller(p)
     common(p, "*.ssp")
+    runtime(p)
     p.set_defaults(func=_cmd_export_ssp)

@@ -21,7 +21,8 @@ from lbsc_fmi.binding.session import initial_outputs
 from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.control.registry import make_controller
 from lbsc_fmi.errors import ConfigError
-from lbsc_fmi.export.controller import controller_interface, export_controller
+from lbsc_fmi.export.controller import RUNTIMES, controller_interface, export_controller
+from lbsc_fmi.export.native import NATIVE_CONTROLLERS
 from lbsc_fmi.export.runtime import ControllerRuntime
 from lbsc_fmi.master.cosim import run_episode
 from lbsc_fmi.record import schema as record_schema
@@ -36,18 +37,26 @@ ACC = load_problem("acc")
 
 
 @pytest.fixture(scope="module")
-def exported(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str, int], Path]:
-    """Every controller on CCC in FMI 2 and 3, and LBSC on ACC in FMI 2 and 3."""
+def exported(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, str, int, str], Path]:
+    """Every controller on CCC in FMI 2 and 3, and LBSC on ACC in FMI 2 and 3, as PythonFMU
+    and (every controller but GPAS) native."""
     root = tmp_path_factory.mktemp("exported")
     out = {}
     cases = [("ccc", c, v) for c in CONTROLLERS for v in (2, 3)]
     cases += [("acc", "lbsc", 2), ("acc", "lbsc", 3)]
     for problem, controller, version in cases:
-        path = root / f"{problem}-{controller}-{version}.fmu"
-        out[(problem, controller, version)] = export_controller(
-            problem, controller, path, fmi_version=version
-        )
+        for runtime in RUNTIMES:
+            if runtime == "native" and controller not in NATIVE_CONTROLLERS:
+                continue
+            path = root / f"{problem}-{controller}-{version}-{runtime}.fmu"
+            out[(problem, controller, version, runtime)] = export_controller(
+                problem, controller, path, fmi_version=version, runtime=runtime
+            )
     return out
+
+
+def _runtimes(controller: str) -> list[str]:
+    return [r for r in RUNTIMES if r == "python" or controller in NATIVE_CONTROLLERS]
 
 
 def _instantiate(path: Path, name: str = "controller") -> tuple[Any, dict[str, int]]:
@@ -131,17 +140,19 @@ def _gauss_seidel(
 
 
 @pytest.mark.parametrize("version", [2, 3])
-@pytest.mark.parametrize("controller", CONTROLLERS)
+@pytest.mark.parametrize(
+    ("controller", "runtime"), [(c, r) for c in CONTROLLERS for r in _runtimes(c)]
+)
 def test_every_export_passes_fmpy_validation(
-    exported: dict[tuple[str, str, int], Path], controller: str, version: int
+    exported: dict[tuple[str, str, int, str], Path], controller: str, version: int, runtime: str
 ) -> None:
-    assert validate_fmu(str(exported[("ccc", controller, version)])) == []
+    assert validate_fmu(str(exported[("ccc", controller, version, runtime)])) == []
 
 
 def test_the_interface_is_the_bindings_with_units_ranges_and_requirements(
-    exported: dict[tuple[str, str, int], Path],
+    exported: dict[tuple[str, str, int, str], Path],
 ) -> None:
-    path = exported[("ccc", "lbsc", 2)]
+    path = exported[("ccc", "lbsc", 2, "python")]
     md = read_model_description(str(path))
     by_name = {v.name: v for v in md.modelVariables}
     scenario = CCC.load_scenario()
@@ -174,21 +185,30 @@ def test_the_interface_is_the_bindings_with_units_ranges_and_requirements(
 
 
 @pytest.mark.parametrize(
-    ("problem", "controller", "version", "duration"),
+    ("problem", "controller", "version", "duration", "runtime"),
     [
-        ("ccc", "lbsc", 2, 3.0),
-        ("ccc", "lbsc", 3, 3.0),
-        ("ccc", "cbf-clf-qp", 2, 3.0),
-        ("ccc", "gpas", 2, 1.0),
-        ("acc", "lbsc", 3, 3.0),
+        *(
+            (p, c, v, d, r)
+            for p, c, v, d in (
+                ("ccc", "lbsc", 2, 3.0),
+                ("ccc", "lbsc", 3, 3.0),
+                ("ccc", "cbf-clf-qp", 2, 3.0),
+                ("ccc", "lbsc-paper", 3, 3.0),
+                ("ccc", "lbsc-n", 2, 3.0),
+                ("acc", "lbsc", 3, 3.0),
+            )
+            for r in RUNTIMES
+        ),
+        ("ccc", "gpas", 2, 1.0, "python"),
     ],
 )
 def test_an_fmpy_gauss_seidel_loop_reproduces_the_native_master(
-    exported: dict[tuple[str, str, int], Path],
+    exported: dict[tuple[str, str, int, str], Path],
     problem: str,
     controller: str,
     version: int,
     duration: float,
+    runtime: str,
 ) -> None:
     binding = load_problem(problem)
     scenario = binding.load_scenario().replace(duration=duration)
@@ -196,14 +216,17 @@ def test_an_fmpy_gauss_seidel_loop_reproduces_the_native_master(
     assert native.completed
     schema = RecordSchema.of(binding, binding.control_problem(scenario))
     expected = native.trajectory.data[: native.trajectory.n, schema.inputs]
-    got = _gauss_seidel(binding, scenario, exported[(problem, controller, version)], version)
+    got = _gauss_seidel(
+        binding, scenario, exported[(problem, controller, version, runtime)], version
+    )
     assert np.ptp(expected) > 1.0  # the input moves: a real comparison
     np.testing.assert_array_equal(got, expected)
 
 
+@pytest.mark.parametrize("runtime", RUNTIMES)
 @pytest.mark.parametrize(("problem", "version"), [("ccc", 2), ("acc", 3)])
 def test_the_fmus_diagnostic_outputs_are_the_records_decision_columns(
-    exported: dict[tuple[str, str, int], Path], problem: str, version: int
+    exported: dict[tuple[str, str, int, str], Path], problem: str, version: int, runtime: str
 ) -> None:
     """Names, types and values from the one table: the exported LBSC's diagnostics after
     each step are, bit for bit, the native record's columns of the same name (the measured
@@ -212,7 +235,7 @@ def test_the_fmus_diagnostic_outputs_are_the_records_decision_columns(
     scenario = binding.load_scenario().replace(duration=3.0)
     schema = RecordSchema.of(binding, binding.control_problem(scenario))
     names, integers = schema.diagnostics.names, schema.diagnostics.integer
-    path = exported[(problem, "lbsc", version)]
+    path = exported[(problem, "lbsc", version, runtime)]
     md = read_model_description(str(path))
     outputs = {v.name: v.type for v in md.modelVariables if v.causality == "output"}
     assert list(outputs) == [*binding.input_names, *names]
@@ -243,7 +266,9 @@ def test_an_fmu_exported_with_a_new_table_row_outputs_it(
     table.insert(status, ColumnGroup(lambda p: p.channels, (sigma,)))
     monkeypatch.setattr(record_schema, "TABLE", tuple(table))
     scenario = CCC.load_scenario().replace(duration=0.1, phases=())
-    path = export_controller(CCC, "lbsc", tmp_path / "c.fmu", scenario=scenario)
+    with pytest.raises(ConfigError, match=r"sigma_twice.*--runtime python"):
+        export_controller(CCC, "lbsc", tmp_path / "n.fmu", scenario=scenario, runtime="native")
+    path = export_controller(CCC, "lbsc", tmp_path / "c.fmu", scenario=scenario, runtime="python")
     md = read_model_description(str(path))
     types = {v.name: v.type for v in md.modelVariables if v.causality == "output"}
     assert types["status_again"] == types["qp_status"] == "Integer"
@@ -266,15 +291,16 @@ def test_an_fmu_exported_with_a_new_table_row_outputs_it(
         ControllerRuntime(resources)
 
 
+@pytest.mark.parametrize("runtime", RUNTIMES)
 def test_the_first_output_is_decided_in_initialization_from_the_plant_state(
-    exported: dict[tuple[str, str, int], Path],
+    exported: dict[tuple[str, str, int, str], Path], runtime: str
 ) -> None:
     scenario = CCC.load_scenario()  # lbsc-paper: lbsc's rate level caps its first decision
     native = run_episode(
         scenario.replace(duration=0.02), make_controller("lbsc-paper", scenario), problem=CCC
     )
     u0 = native.trajectory["u4"][0]
-    fmu, vr = _instantiate(exported[("ccc", "lbsc-paper", 2)])
+    fmu, vr = _instantiate(exported[("ccc", "lbsc-paper", 2, runtime)])
     y_refs = [vr[n] for n in CCC.measurement_names]
     _enter_init(fmu)
     start = _get(fmu, y_refs)
@@ -303,11 +329,12 @@ def test_the_first_output_is_decided_in_initialization_from_the_plant_state(
     fmu.freeInstance()
 
 
+@pytest.mark.parametrize("runtime", RUNTIMES)
 def test_a_design_parameter_changes_the_controller(
-    exported: dict[tuple[str, str, int], Path],
+    exported: dict[tuple[str, str, int, str], Path], runtime: str
 ) -> None:
     def first_decision(rate: float | None) -> float:
-        fmu, vr = _instantiate(exported[("ccc", "cbf-clf-qp", 2)])
+        fmu, vr = _instantiate(exported[("ccc", "cbf-clf-qp", 2, runtime)])
         if rate is not None:
             fmu.setReal([vr["design.clf_rate"]], [rate])
         _enter_init(fmu)
@@ -323,16 +350,17 @@ def test_a_design_parameter_changes_the_controller(
     assert first_decision(5.0) != first_decision(0.6)
 
 
+@pytest.mark.parametrize("runtime", RUNTIMES)
 def test_a_bad_design_parameter_or_step_size_is_an_fmi_error(
-    exported: dict[tuple[str, str, int], Path],
+    exported: dict[tuple[str, str, int, str], Path], runtime: str
 ) -> None:
-    fmu, vr = _instantiate(exported[("ccc", "lbsc", 2)])
+    fmu, vr = _instantiate(exported[("ccc", "lbsc", 2, runtime)])
     fmu.setReal([vr["design.gp.c_delta"]], [-1.0])
     _enter_init(fmu)
     with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
         fmu.exitInitializationMode()
     fmu.freeInstance()
-    fmu, vr = _instantiate(exported[("ccc", "lbsc", 2)])
+    fmu, vr = _instantiate(exported[("ccc", "lbsc", 2, runtime)])
     _enter_init(fmu)
     fmu.exitInitializationMode()
     with pytest.raises(Exception, match="fmi2DoStep"):
@@ -340,20 +368,24 @@ def test_a_bad_design_parameter_or_step_size_is_an_fmi_error(
     fmu.freeInstance()
 
 
+@pytest.mark.parametrize(
+    ("runtime", "other"), [("python", "gpas"), ("native", "cbf-clf-qp"), ("native", "lbsc-n")]
+)
 def test_two_exported_controllers_share_a_process(
-    exported: dict[tuple[str, str, int], Path],
+    exported: dict[tuple[str, str, int, str], Path], runtime: str, other: str
 ) -> None:
-    """Unique module and class names: each FMU runs its own controller."""
+    """Each FMU runs its own controller (PythonFMU: unique module and class names; native:
+    no global state; two exports of one problem share one binary's name)."""
     scenario = CCC.load_scenario().replace(duration=1.0)
-    alone = {c: _gauss_seidel(CCC, scenario, exported[("ccc", c, 2)], 2) for c in ("lbsc", "gpas")}
-    a, _ = _instantiate(exported[("ccc", "lbsc", 2)], "a")
-    b, _ = _instantiate(exported[("ccc", "gpas", 2)], "b")  # both alive in the process
-    together = {
-        c: _gauss_seidel(CCC, scenario, exported[("ccc", c, 2)], 2) for c in ("lbsc", "gpas")
-    }
+    pair = ("lbsc", other)
+    fmus = {c: exported[("ccc", c, 2, runtime)] for c in pair}
+    alone = {c: _gauss_seidel(CCC, scenario, fmus[c], 2) for c in pair}
+    a, _ = _instantiate(fmus["lbsc"], "a")
+    b, _ = _instantiate(fmus[other], "b")  # both alive in the process
+    together = {c: _gauss_seidel(CCC, scenario, fmus[c], 2) for c in pair}
     for fmu in (a, b):
         fmu.freeInstance()
-    assert not np.array_equal(alone["lbsc"], alone["gpas"])
+    assert not np.array_equal(alone["lbsc"], alone[other])
     for c in alone:
         np.testing.assert_array_equal(together[c], alone[c])
 
@@ -365,6 +397,12 @@ def test_bad_export_arguments_are_named(tmp_path: Path) -> None:
         export_controller("ccc", "lbsc", tmp_path / "x.zip")
     with pytest.raises(ConfigError, match="fmi_version"):
         export_controller("ccc", "lbsc", tmp_path / "x.fmu", fmi_version=1)
+    with pytest.raises(ConfigError, match="fmi_version"):
+        export_controller("ccc", "lbsc", tmp_path / "x.fmu", fmi_version=1, runtime="native")
+    with pytest.raises(ConfigError, match="runtime: 'java'"):
+        export_controller("ccc", "lbsc", tmp_path / "x.fmu", runtime="java")
+    with pytest.raises(ConfigError, match=r"^controller 'gpas'.*--runtime python"):
+        export_controller("ccc", "gpas", tmp_path / "x.fmu", runtime="native")
     assert list(tmp_path.iterdir()) == []
 
 
@@ -379,18 +417,25 @@ def test_bad_export_arguments_are_named(tmp_path: Path) -> None:
     ],
     ids=["problem", "signal"],
 )
+@pytest.mark.parametrize("runtime", RUNTIMES)
 def test_a_reference_input_the_scenario_computes_is_computed_inside(
-    tmp_path: Path, reference: dict[str, Any]
+    tmp_path: Path, reference: dict[str, Any], runtime: str
 ) -> None:
     """Kinds problem and signal: no reference input on the FMU; each decision's u_ref is the
     native master's (and so is the decision), and a signal holds its last value after the
-    exported scenario's end."""
+    exported scenario's end. The native FMU cannot run a problem's Python function: it says
+    so."""
     from lbsc_fmi.scenario.files import scenario_to_dict
 
     data = scenario_to_dict(ACC.load_scenario().replace(duration=3.0, phases=()))
     data["reference_input"] = reference
     scenario = ACC.scenario_from_dict(data)
-    path = export_controller(ACC, "lbsc", tmp_path / "c.fmu", scenario=scenario)
+    out = tmp_path / "c.fmu"
+    if runtime == "native" and reference["kind"] == "problem":
+        with pytest.raises(ConfigError, match=r"kind 'problem'.*--runtime python"):
+            export_controller(ACC, "lbsc", out, scenario=scenario, runtime=runtime)
+        return
+    path = export_controller(ACC, "lbsc", out, scenario=scenario, runtime=runtime)
     md = read_model_description(str(path))
     assert [v.name for v in md.modelVariables if v.causality == "input"] == list(
         ACC.measurement_names
@@ -403,7 +448,17 @@ def test_a_reference_input_the_scenario_computes_is_computed_inside(
     np.testing.assert_array_equal(got[:, 0], traj["F_w"])
     for name, seen in watch.items():
         np.testing.assert_array_equal(seen, traj[name], err_msg=name)
-    if reference["kind"] == "signal":
+    if reference["kind"] == "signal" and runtime == "native":
+        fmu, vr = _instantiate(path)
+        _enter_init(fmu)
+        fmu.exitInitializationMode()
+        last = scenario.n_steps - 1
+        for k in range(last + 41):
+            fmu.doStep(k * 0.02, 0.02)
+            if k >= last:
+                assert _get(fmu, [vr["u_ref_F_w"]]) == [traj["u_ref_F_w"][last]]
+        fmu.freeInstance()
+    elif reference["kind"] == "signal":
         resources = Path(extract(str(path), str(tmp_path / "unzipped"))) / "resources"
         runtime = ControllerRuntime(resources)
         runtime.setup(0.0)
@@ -416,7 +471,10 @@ def test_a_reference_input_the_scenario_computes_is_computed_inside(
             assert runtime.outputs[at] == traj["u_ref_F_w"][last]
 
 
-def test_a_nominal_fmu_reference_is_an_input_and_the_fmu_needs_no_file(tmp_path: Path) -> None:
+@pytest.mark.parametrize("runtime", RUNTIMES)
+def test_a_nominal_fmu_reference_is_an_input_and_the_fmu_needs_no_file(
+    tmp_path: Path, runtime: str
+) -> None:
     """Kind fmu: the FMU has the input reference_F_w and keeps no path to the nominal FMU
     (the importer runs it): the export runs after that file is gone."""
     from lbsc_fmi.scenario.files import scenario_to_dict
@@ -426,11 +484,26 @@ def test_a_nominal_fmu_reference_is_an_input_and_the_fmu_needs_no_file(tmp_path:
     data = scenario_to_dict(ACC.load_scenario().replace(duration=1.0, phases=()))
     data["reference_input"] = {"kind": "fmu", "path": str(nominal), "outputs": {"F_w": "F"}}
     scenario = ACC.scenario_from_dict(data)
-    path = export_controller(ACC, "lbsc", tmp_path / "c.fmu", scenario=scenario)
+    path = export_controller(ACC, "lbsc", tmp_path / "c.fmu", scenario=scenario, runtime=runtime)
     nominal.unlink()
     md = read_model_description(str(path))
     inputs = [v.name for v in md.modelVariables if v.causality == "input"]
     assert inputs == [*ACC.measurement_names, "reference_F_w"]
+    if runtime == "native":  # each decision stays closest to the input's value
+        fmu, vr = _instantiate(path)
+        _enter_init(fmu)
+        decided = []
+        for value in (0.0, 1500.0):
+            _set(fmu, [vr["reference_F_w"]], [value])
+            decided.append(_get(fmu, [vr["u_ref_F_w"], vr["F_w"]]))
+        fmu.freeInstance()
+        for (u_ref, u), value in zip(decided, (0.0, 1500.0), strict=True):
+            controller = make_controller("lbsc", scenario.replace(reference_input=None))
+            controller.start(ACC.control_problem(scenario))
+            y0 = initial_outputs(ACC, scenario)
+            assert u_ref == value
+            assert u == float(controller.step(0.0, y0, np.array([value])).u[0])  # a fresh one
+        return
     resources = Path(extract(str(path), str(tmp_path / "unzipped"))) / "resources"
     runtime = ControllerRuntime(resources)
     assert runtime.config.reference == "fmu"

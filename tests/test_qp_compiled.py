@@ -15,6 +15,10 @@ import dataclasses
 import math
 import pickle
 import platform
+import shutil
+import struct
+import subprocess
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,8 +26,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from lbsc_fmi.control.qp import PriorityQP, QPResult
+from lbsc_fmi.control.qp import PriorityQP, QPResult, _cscalar
 from lbsc_fmi.control.qp.compiled import CompiledScalar
+from lbsc_fmi.control.qp.config import ScaledQP
 from lbsc_fmi.errors import ConfigError
 
 M = 1650.0
@@ -377,3 +382,184 @@ def test_traded_beyond_64_groups_falls_back_to_reference() -> None:
     got = comp.solve_scalar(al, bl, counts, None, 0.25)
     assert got == ref.solve_scalar(al, bl, counts, None, 0.25)
     assert got.traded == (1 << 70) - 1
+
+
+# --------------------------------------------------------------------- the plain C solver
+
+
+_FIELDS = (
+    "D0",
+    "mid0",
+    "has_mid",
+    "lo0",
+    "hi0",
+    "h_scalar",
+    "fast_threshold",
+    "log_h_hi",
+    "log_h_lo",
+    "h_hi",
+    "vh0",
+    "log_2k",
+    "weights",
+)
+
+
+def _bits(x: Any) -> Any:
+    """A field's value with every float as its bytes (so -0.0, nan and ulps count)."""
+    if isinstance(x, tuple):
+        return tuple(_bits(v) for v in x)
+    return x if isinstance(x, bool) else struct.pack("<d", float(x))
+
+
+def _scaled(
+    weights: tuple[float, ...], priorities: Any, lo: float, hi: float, H: float, rel: float
+):
+    groups = [(f"g{j}", w) for j, w in enumerate(weights)]
+    return ScaledQP.build(
+        groups, H, lo, hi, priorities=priorities, rel_accuracy=rel, stage_tol=2.0**-52
+    )
+
+
+_BUILDS = [
+    (weights, priorities, lo, hi, H, rel)
+    for weights, priorities in (
+        ((1e30, 1e20), None),
+        ((1e30, 1e25, 1e20), (0, 1, 2)),
+        ((1e30, 1e25, 1e20), None),
+        ((0.01, 3.0, 7e-300), (2, 0, 2)),
+    )
+    for lo, hi in ((-4855.95, 4855.95), (-1.0, 3.0), (-8000.0, 4000.0), (0.25, 0.2500001))
+    for H in (1.0 / M**2, 2.5)
+    for rel in (1e-7, 1e-3)
+] + [
+    ((1e30,), None, -1e200, 1e200, 1e300, 1e-7),  # D H D overflows: inf, as NumPy's
+    ((1.0,), None, -1e-150, 1e-150, 1e-10, 0.5),  # D H D subnormal
+]
+
+
+@pytest.mark.parametrize(("weights", "priorities", "lo", "hi", "H", "rel"), _BUILDS)
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning", "ignore:invalid:RuntimeWarning")
+def test_c_build_fields_are_scaled_qp_build(
+    weights: tuple[float, ...], priorities: Any, lo: float, hi: float, H: float, rel: float
+) -> None:
+    """lbsc_scalar_qp_build (scalar_qp.c) derives ScaledQP.build's m = 1 numbers bit for bit."""
+    want = _scaled(weights, priorities, lo, hi, H, rel)
+    got = _cscalar.build_fields(weights, priorities, lo, hi, H, rel)
+    assert set(got) == set(_FIELDS)
+    for name in _FIELDS:
+        assert _bits(got[name]) == _bits(getattr(want, name)), (name, got[name], want)
+
+
+_BAD_BUILDS = [
+    ({"weights": (1.0, -1.0)}, "groups: "),
+    ({"weights": (math.nan,)}, "groups: "),
+    ({"weights": (math.inf, 1.0)}, "groups: "),
+    ({"weights": (0.0,)}, "groups: "),
+    ({"lo": math.nan}, "u_min and u_max must be finite"),
+    ({"hi": math.inf}, "u_min and u_max must be finite"),
+    ({"lo": 2.0, "hi": 2.0}, "u_min must be < u_max"),
+    ({"lo": 3.0, "hi": -3.0}, "u_min must be < u_max"),
+    ({"priorities": (0, -1)}, "priorities must be"),
+    ({"priorities": (0,)}, "priorities must be"),
+    ({"priorities": (0, True)}, "priorities must be"),
+    ({"priorities": (0, 1.0)}, "priorities must be"),
+    ({"rel": 0.0}, "rel_accuracy must be"),
+    ({"rel": 1.0}, "rel_accuracy must be"),
+    ({"rel": math.nan}, "rel_accuracy must be"),
+    ({"H": 0.0}, "H must be positive definite"),
+    ({"H": -2.0}, "H must be positive definite"),
+    ({"H": 1e-320, "lo": -1e-10, "hi": 1e-10}, "H must be positive definite"),  # D H D = 0
+    ({"H": math.nan}, "H must be finite"),
+    ({"H": math.inf}, "H must be finite"),
+]
+
+
+@pytest.mark.parametrize(("bad", "prefix"), _BAD_BUILDS)
+def test_c_build_bad_input_names_the_argument(bad: dict, prefix: str) -> None:
+    """Bad input: NULL from lbsc_scalar_qp_build, its message naming the argument as
+    config.py's checks do (the same first words), ConfigError from build_fields."""
+    args = {"weights": (1e30, 1e20), "priorities": None, "lo": -1.0, "hi": 3.0, "H": 2.5}
+    args |= {"rel": 1e-7, **bad}
+    with pytest.raises(ConfigError) as want:
+        _scaled(args["weights"], args["priorities"], args["lo"], args["hi"], args["H"], args["rel"])
+    assert str(want.value).startswith(prefix), want.value
+    with pytest.raises(ConfigError) as got:
+        _cscalar.build_fields(
+            args["weights"], args["priorities"], args["lo"], args["hi"], args["H"], args["rel"]
+        )
+    assert str(got.value).startswith(prefix), got.value
+
+
+_NATIVE = Path(__file__).resolve().parent.parent / "lbsc_fmi" / "native"
+
+_MAIN = r"""
+#include <stdio.h>
+#include "scalar_qp.h"
+
+int main(void)
+{
+    const double w[2] = {1e30, 1e20}, al[3] = {-1.0 / 1650, 1.0 / 1650, 5.0 / 1650};
+    const double bl[3] = {1e3 / 1650, -3e3 / 1650, -1e4 / 1650};
+    const long counts[2] = {2, 1}, bad[2] = {2, -1};
+    double slacks[2];
+    char err[200];
+    lbsc_scalar_result r;
+    if (lbsc_scalar_qp_build(2, w, NULL, -8000.0, 4000.0, -1.0, 1e-7, err, sizeof err) != NULL)
+        return 2;
+    printf("%s\n", err);
+    lbsc_scalar_qp *qp = lbsc_scalar_qp_build(2, w, NULL, -8000.0, 4000.0, 1.0 / (1650.0 * 1650.0),
+                                              1e-7, err, sizeof err);
+    if (qp == NULL || lbsc_scalar_qp_groups(qp) != 2) return 3;
+    for (int i = 0; i < 2; i++) {
+        int rc = lbsc_scalar_qp_solve(qp, al, bl, counts, i ? 5000.0 : 0.0, &r, slacks, err,
+                                      sizeof err);
+        if (rc != 0) return 4;
+        printf("%a %a %a %a %d %d %llu\n", r.u, slacks[0], slacks[1], r.objective, r.n_levels,
+               r.fast_path, r.traded);
+    }
+    printf("%d %s\n", lbsc_scalar_qp_solve(qp, al, bl, bad, 0.0, &r, slacks, err, sizeof err), err);
+    lbsc_scalar_qp_free(qp);
+    return 0;
+}
+"""
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_plain_c_compiles_alone_and_solves_as_the_reference(tmp_path: Path) -> None:
+    """scalar_qp.c and detmath.c are plain C99 (no Python headers): they compile alone with
+    -std=c99 -Wall -Wextra -Werror, and a C program built from them gets the reference's
+    results (to the bit on x86-64) and its error for a negative row count."""
+    assert "Python.h" not in (_NATIVE / "scalar_qp.c").read_text()
+    assert "Python.h" not in (_NATIVE / "scalar_qp.h").read_text()
+    strict = ["cc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-O2"]
+    objs = []
+    for name in ("scalar_qp", "detmath"):
+        obj = tmp_path / f"{name}.o"
+        subprocess.run([*strict, "-c", str(_NATIVE / f"{name}.c"), "-o", str(obj)], check=True)
+        objs.append(str(obj))
+    (tmp_path / "main.c").write_text(_MAIN)
+    exe = tmp_path / "main"
+    subprocess.run(
+        [*strict, f"-I{_NATIVE}", str(tmp_path / "main.c"), *objs, "-o", str(exe), "-lm"],
+        check=True,
+    )
+    lines = subprocess.run([str(exe)], check=True, capture_output=True, text=True).stdout
+    first, *solved, last = lines.splitlines()
+    assert first.startswith("H must be positive definite")
+    assert last.startswith("-3 counts: ")
+    qp = PriorityQP.from_weights(1e30, 1e20, 1.0 / M**2, -8000.0, 4000.0)
+    al, bl = [-1.0 / M, 1.0 / M, 5.0 / M], [1e3 / M, -3e3 / M, -1e4 / M]
+    for line, u_ref in zip(solved, (0.0, 5000.0), strict=True):
+        u, s0, s1, J, n_levels, fast, traded = line.split()
+        want = qp.solve_scalar(al, bl, (2, 1), None, u_ref)
+        got = [float.fromhex(u), float.fromhex(s0), float.fromhex(s1), float.fromhex(J)]
+        assert (int(n_levels), bool(int(fast)), int(traded)) == (
+            want.n_levels,
+            want.fast_path,
+            want.traded,
+        )
+        expect = [float(want.u[0]), *want.slacks, want.objective]
+        if platform.machine() in ("x86_64", "AMD64"):
+            assert got == expect, (line, want)
+        else:
+            assert all(_close(x, y) for x, y in zip(got, expect, strict=True)), (line, want)

@@ -7,7 +7,10 @@ the same arithmetic; the issue's tolerance is 1e-12 relative (plus a tiny absolu
 values near 0). States are drawn in and outside every branch: the human driver's
 optimal-velocity ramp and its ends (exactly at B_st and B_go too), the force saturation, v4
 within the CLF smoothing band of v_d. Also: ``model_errors`` (the record's vectorized pass)
-against the per-row ``model_error``, and the parameter checks.
+against the per-row ``model_error``, and the parameter checks. The plain C kernels
+(lbsc_fmi/problems/{ccc,acc}/kernel.c, the contract lbsc_fmi/problems/problem_kernel.h) the
+types wrap: their flat constant vector (``constants()``, ``CONSTANT_NAMES``), that they compile
+without Python, and that, driven from C alone, they give the types' bits.
 """
 
 from __future__ import annotations
@@ -15,6 +18,9 @@ from __future__ import annotations
 import dataclasses
 import importlib
 import math
+import shutil
+import subprocess
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -22,6 +28,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import lbsc_fmi.problems
 from lbsc_fmi.binding import load_problem
 from lbsc_fmi.control.affine import ControlAffineProblem
 from lbsc_fmi.control.constraints import ErrorBound
@@ -381,3 +388,222 @@ def test_model_errors_bad_shapes(ccc: tuple[Any, Any]) -> None:
         model_errors(problem, np.zeros(21), np.zeros((1, 1)))
     with pytest.raises(ConfigError, match="U: expected an"):
         model_errors(problem, np.zeros((2, 21)), np.zeros((3, 1)))
+
+
+# -- the plain C kernels: the constant vector, Python-free, driven from C ------------------
+
+PROBLEMS_DIR = Path(lbsc_fmi.problems.__file__).parent
+CC = shutil.which("cc")
+needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (cc)")
+
+
+def _problem(name: str, ccc: tuple[Any, Any], acc: tuple[Any, Any]) -> Any:
+    return {"ccc": ccc, "acc": acc}[name][0]
+
+
+def _module(name: str) -> Any:
+    return importlib.import_module(f"lbsc_fmi.problems.{name}._ckernel")
+
+
+def _keywords(names: tuple[str, ...], constants: tuple[float, ...]) -> dict[str, Any]:
+    """The constructor's keywords from the flat vector: its flattening undone (``margin:h`` ->
+    margins, ``drag[1]`` -> drag's item 1, ``indices[p2]`` -> an int of indices, n_outputs)."""
+    keywords: dict[str, Any] = {}
+    for name, value in zip(names, constants, strict=True):
+        if name.startswith("margin:"):
+            keywords.setdefault("margins", []).append(value)
+        elif name.startswith("indices["):
+            assert value == int(value)
+            keywords.setdefault("indices", []).append(int(value))
+        elif name == "n_outputs":
+            assert value == int(value)
+            keywords[name] = int(value)
+        elif "[" in name:
+            base, item = name[:-1].split("[")
+            assert int(item) == len(keywords.setdefault(base, []))
+            keywords[base].append(value)
+        else:
+            keywords[name] = value
+    tuples = ("drag", "acc_bounds", "optimal_velocity")  # the constructors' tuple keywords
+    return {k: tuple(v) if k in tuples else v for k, v in keywords.items()}
+
+
+@pytest.mark.parametrize("name", ["ccc", "acc"])
+def test_the_constant_vector(name: str, ccc: tuple[Any, Any], acc: tuple[Any, Any]) -> None:
+    problem, module = _problem(name, ccc, acc), _module(name)
+    names = module.CONSTANT_NAMES
+    barriers = [b.name for b in problem.barriers]
+    kernel = problem.step_kernel(2.5, [0.25 * (i + 1) for i in range(len(barriers))], 0.125)
+    constants = kernel.constants()
+    assert isinstance(names, tuple) and all(isinstance(n, str) for n in names)
+    assert isinstance(constants, tuple) and all(isinstance(c, float) for c in constants)
+    assert len(constants) == len(names) == len(set(names))
+    # c_delta, smoothing, one margin per barrier, then the problem's own constants
+    assert names[: 2 + len(barriers)] == (
+        "c_delta",
+        "smoothing",
+        *(f"margin:{b}" for b in barriers),
+    )
+    assert constants[: 2 + len(barriers)] == (
+        2.5,
+        0.125,
+        *(0.25 * (i + 1) for i in range(len(barriers))),
+    )
+    by_name = dict(zip(names, constants, strict=True))
+    assert by_name["mass"] == problem.mass and by_name["alpha1"] == problem.barriers[0].alpha1
+    n_outputs = len(OUTPUTS if name == "ccc" else ACC_OUTPUTS)
+    assert by_name["n_outputs"] == n_outputs
+    indices = [int(v) for n, v in by_name.items() if n.startswith("indices[")]
+    assert indices == list(importlib.import_module(f"lbsc_fmi.problems.{name}.problem")._KERNEL_IDX)
+    # the vector is the constructor's keywords flattened: rebuilt from it, the same vector
+    keywords = _keywords(names, constants)
+    assert getattr(module, type(kernel).__name__)(**keywords).constants() == constants
+    # ... and a keyword changed changes its entry only
+    changed = type(kernel)(**{**keywords, "alpha1": keywords["alpha1"] + 0.5}).constants()
+    assert [n for n, a, b in zip(names, constants, changed, strict=True) if a != b] == ["alpha1"]
+    assert changed[names.index("alpha1")] == keywords["alpha1"] + 0.5
+    drag = type(kernel)(**{**keywords, "drag": (1.0, *keywords["drag"][1:])}).constants()
+    assert [n for n, a, b in zip(names, constants, drag, strict=True) if a != b] == (
+        ["drag[0]"] if keywords["drag"][0] != 1.0 else []
+    )
+    # every number the kernel is built from is checked, the message naming its keyword
+    for position, constant in enumerate(names):
+        if constant.startswith("indices[") or constant == "n_outputs":
+            continue
+        flat = list(constants)
+        flat[position] = math.nan
+        base = "margins" if constant.startswith("margin:") else constant.split("[")[0]
+        with pytest.raises(ValueError, match=rf"^{base}"):
+            type(kernel)(**_keywords(names, tuple(flat)))
+
+
+def _staged(name: str, folder: Path) -> Path:
+    """The problem's kernel.c, kernel.h and problem_kernel.h alone in ``folder``, as the native
+    controller FMU's build stages them (lbsc_fmi/export/native_build.py)."""
+    for path in (PROBLEMS_DIR / name / "kernel.c", PROBLEMS_DIR / name / "kernel.h",
+                 PROBLEMS_DIR / "problem_kernel.h"):  # fmt: skip
+        shutil.copyfile(path, folder / path.name)
+    return folder / "kernel.c"
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["ccc", "acc"])
+def test_the_kernel_compiles_without_python(name: str, tmp_path: Path) -> None:
+    # no Python include path, nothing but the three files: the kernel is Python-free C99
+    source = _staged(name, tmp_path)
+    done = subprocess.run(
+        [CC, "-std=c99", "-Wall", "-Wextra", "-Werror", "-c", source.name, "-o", "kernel.o"],
+        cwd=tmp_path, capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "kernel.o").stat().st_size > 0
+
+
+_DRIVER = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include "kernel.h"
+/* records from stdin (constants, n_y, y, mu, sigma, t, u): init's return and message, then
+   rows, learning_data and model_parts as hex floats */
+int main(void) {
+    const lbsc_problem_ops *ops = &OPS;
+    int nq = ops->n_channels, nb = ops->n_barriers + 1, n = ops->n_state, i, j, ny;
+    printf("%s %d %d %d %d %d\n", ops->name, ops->n_outputs, n, nq, ops->n_barriers,
+           ops->n_constants);
+    for (j = 0; j < nq; j++) printf("%d%c", ops->feature_dims[j], j + 1 < nq ? ' ' : '\n');
+    for (i = 0; i < ops->n_constants; i++) printf("%s\n", ops->constant_names[i]);
+    double c[64], y[64], mu[8], sigma[8], t, u, out[256], feats[8 * LBSC_MAX_FEATURES];
+    while (scanf("%lf", &c[0]) == 1) {
+        for (i = 1; i < ops->n_constants; i++) if (scanf("%lf", &c[i]) != 1) return 2;
+        if (scanf("%d", &ny) != 1) return 2;
+        for (i = 0; i < ny; i++) if (scanf("%lf", &y[i]) != 1) return 2;
+        for (j = 0; j < nq; j++) if (scanf("%lf", &mu[j]) != 1) return 2;
+        for (j = 0; j < nq; j++) if (scanf("%lf", &sigma[j]) != 1) return 2;
+        if (scanf("%lf %lf", &t, &u) != 2) return 2;
+        void *k = calloc(1, ops->size);
+        char err[256] = "";
+        int rc = ops->init(k, c, err, sizeof err);
+        printf("%d %s\n", rc, err);
+        if (rc == 0) {
+            int m = 0;
+            ops->at(k, y);
+            ops->rows(k, mu, sigma, out, out + nb, out + 2 * nb);
+            m = 3 * nb;
+            ops->learning_data(k, t, u, out + m, feats);
+            m += nq;
+            for (j = 0; j < nq; j++)
+                for (i = 0; i < ops->feature_dims[j]; i++) out[m++] = feats[j * LBSC_MAX_FEATURES + i];
+            ops->model_parts(k, out + m, out + m + n, out + m + 2 * n, out + m + 2 * n + n * nq);
+            m += 2 * n + n * nq + n * n;
+            for (i = 0; i < m; i++) printf("%a%c", out[i], i + 1 < m ? ' ' : '\n');
+        }
+        free(k);
+    }
+    return 0;
+}
+"""
+
+
+def _flat(*parts: Any) -> list[float]:
+    out: list[float] = []
+    for part in parts:
+        if isinstance(part, (tuple, list)):
+            out.extend(_flat(*part))
+        else:
+            out.append(float(part))
+    return out
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["ccc", "acc"])
+def test_the_plain_kernel_from_c_gives_the_types_bits(
+    name: str, ccc: tuple[Any, Any], acc: tuple[Any, Any], tmp_path: Path
+) -> None:
+    """The kernel as the native controller runs it (ops only, no Python): its description
+    matches the problem, and init with constants() then at, rows, learning_data, model_parts
+    give the Python type's results to the bit; init's failure names the constant."""
+    problem, module = _problem(name, ccc, acc), _module(name)
+    _staged(name, tmp_path)
+    (tmp_path / "driver.c").write_text(_DRIVER)
+    binary = tmp_path / "driver"
+    subprocess.run(
+        [CC, "-std=c99", "-Wall", "-Wextra", "-Werror", f"-DOPS=lbsc_{name}_ops",
+         "-ffp-contract=off", "-O2", "driver.c", "kernel.c", "-o", str(binary), "-lm"],
+        cwd=tmp_path, check=True,
+    )  # fmt: skip
+    rng = np.random.default_rng(7)
+    n_outputs = len(OUTPUTS if name == "ccc" else ACC_OUTPUTS)
+    q = len(problem.channel_names)
+    kernel = problem.step_kernel(3.0, [0.5] * len(problem.barriers), 0.2)
+    constants = kernel.constants()
+    records, expected = [], []
+    for _ in range(50):
+        y = rng.uniform(-40.0, 40.0, n_outputs)
+        if name == "ccc":  # over the human-driver law's branches
+            y[CI["p2"]] = y[CI["p3"]] + problem._ov[4] + rng.uniform(0.0, 130.0)
+        mu, sigma = rng.uniform(-3.0, 3.0, q), rng.uniform(0.0, 3.0, q)
+        t, u = float(rng.uniform(0.0, 50.0)), float(rng.uniform(-4000.0, 4000.0))
+        kernel.at(y)
+        errors, features = kernel.learning_data(t, u)
+        expected.append(_flat(kernel.rows(mu, sigma), errors, features, kernel.model_parts()))
+        records.append([*constants, n_outputs, *y, *mu, *sigma, t, u])
+    bad = list(constants)
+    bad[module.CONSTANT_NAMES.index("mass")] = -1.0
+    records.append([*bad, n_outputs, *y, *mu, *sigma, t, u])
+    stdin = "\n".join(" ".join(v.hex() if isinstance(v, float) else str(v) for v in r)
+                      for r in records)  # fmt: skip
+    lines = subprocess.run(
+        [str(binary)], input=stdin, capture_output=True, text=True, check=True
+    ).stdout.splitlines()
+    head, dims, names = lines[0].split(), lines[1].split(), tuple(lines[2 : 2 + len(constants)])
+    assert head == [name, str(n_outputs), "4", str(q), str(len(problem.barriers)),
+                    str(len(constants))]  # fmt: skip
+    assert [int(d) for d in dims] == [len(f) for f in problem.features(0.0, y)]
+    assert names == module.CONSTANT_NAMES
+    body = lines[2 + len(constants) :]
+    for i, want in enumerate(expected):
+        assert body[2 * i] == "0 "
+        assert [float.fromhex(v) for v in body[2 * i + 1].split()] == want  # the same bits
+    failed = body[2 * len(expected)].split(" ", 1)
+    assert int(failed[0]) == 1 + module.CONSTANT_NAMES.index("mass")
+    assert failed[1] == "mass: must be finite and > 0, got -1.0"

@@ -93,8 +93,9 @@ def design_parameters(design: Any, prefix: str = "design") -> tuple[DesignParame
         else:
             continue
         meta = field.metadata
-        low = meta.get("ge", meta.get("gt"))
-        high = meta.get("le", meta.get("lt"))
+        # (spec() states every bound key, None when not given)
+        low = meta.get("ge") if meta.get("ge") is not None else meta.get("gt")
+        high = meta.get("le") if meta.get("le") is not None else meta.get("lt")
         out.append(
             DesignParameter(
                 name=name,

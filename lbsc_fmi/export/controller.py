@@ -23,13 +23,25 @@ from lbsc_fmi.control.base import CONTROLLERS
 from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.build import PythonFmu, VariableInfo, build_python_fmu, requirements
 from lbsc_fmi.export.config import CONFIG_FILE, ControllerExport, design_parameters, unique
+from lbsc_fmi.export.prepared import PreparedExport
 from lbsc_fmi.export.runtime import reference_input_names
 from lbsc_fmi.plant.fmu_file import read_fmu
 from lbsc_fmi.record.schema import RecordSchema
 from lbsc_fmi.scenario.base import ScenarioBase
 from lbsc_fmi.scenario.files import scenario_to_dict
 
-__all__ = ["controller_interface", "export_controller", "reference_inputs"]
+__all__ = [
+    "RUNTIMES",
+    "PreparedExport",
+    "controller_interface",
+    "default_runtime",
+    "export_controller",
+    "prepare_export",
+    "reference_inputs",
+]
+
+#: How an exported controller runs: a native C binary, or PythonFMU (embeds Python).
+RUNTIMES = ("native", "python")
 
 _PROBLEM_FILE = "lbsc_problem.py"
 
@@ -56,9 +68,57 @@ def export_controller(
     *,
     scenario: ScenarioBase | None = None,
     fmi_version: int = 2,
+    runtime: str | None = None,
 ) -> Path:
     """Build ``controller`` for ``problem`` (its default scenario unless given) as a
-    co-simulation FMU at ``out``; returns the path."""
+    co-simulation FMU at ``out``; returns the path. ``runtime``: ``native`` (a C binary, no
+    Python at run time: :mod:`lbsc_fmi.export.native`), ``python`` (PythonFMU) or None:
+    native where it applies (:func:`default_runtime`)."""
+    if runtime is not None and runtime not in RUNTIMES:
+        raise ConfigError(f"runtime: {runtime!r} is not one of {', '.join(RUNTIMES)}")
+    prepared = prepare_export(problem, controller, out, scenario)
+    if runtime is None:
+        runtime = default_runtime(prepared)
+    if runtime == "native":
+        from lbsc_fmi.export.native import export_native
+
+        return export_native(prepared, fmi_version, Path(out))
+    config = prepared.config
+    resources = dict(prepared.resources)
+    resources[CONFIG_FILE] = config.to_json()
+    fmu = PythonFmu(
+        kind="controller",
+        runtime="lbsc_fmi.export.runtime:ControllerRuntime",
+        description=prepared.description,
+        resources=resources,
+        documentation={"index.html": documentation(prepared.description, config)},
+        variables=prepared.variables,
+    )
+    return build_python_fmu(fmu, fmi_version, Path(out))
+
+
+def default_runtime(prepared: PreparedExport, *, say: bool = False) -> str:
+    """``native`` when the native FMU can take the export, else ``python`` (with ``say``:
+    after printing why to stderr)."""
+    from lbsc_fmi.export.native import native_config
+
+    try:
+        native_config(prepared, probe=True)
+    except ConfigError as exc:
+        if say:
+            print(f"lbsc-fmi: exporting with PythonFMU: {exc}", file=sys.stderr)
+        return "python"
+    return "native"
+
+
+def prepare_export(
+    problem: ProblemBinding | str | None,
+    controller: str,
+    out: str | Path,
+    scenario: ScenarioBase | None,
+) -> PreparedExport:
+    """The export's configuration, variables and description, checked (ConfigError naming
+    the controller, the output file or a variable name that occurs twice)."""
     from lbsc_fmi.binding.session import initial_outputs
 
     binding = load_problem(problem)
@@ -66,8 +126,7 @@ def export_controller(
         raise ConfigError(f"controller: {controller!r} is not one of {', '.join(CONTROLLERS)}")
     if scenario is None:
         scenario = binding.load_scenario()
-    out = Path(out)
-    if out.suffix != ".fmu":
+    if Path(out).suffix != ".fmu":
         raise ConfigError(f"--out: an FMU file name ends in .fmu, got {str(out)!r}")
     control = binding.control_problem(scenario)
     diagnostics = controller_interface(binding, scenario)
@@ -114,7 +173,6 @@ def export_controller(
         reference_inputs=references,
         nominal=nominal,
     )
-    resources[CONFIG_FILE] = config.to_json()
     variables = {
         m.name: VariableInfo(m.unit, start=start)
         for m, start in zip(binding.measurements, config.initial_outputs, strict=True)
@@ -142,15 +200,7 @@ def export_controller(
             "fmu": f"the inputs {', '.join(references)} (a nominal controller FMU's outputs)",
         }[kind]
         description += f" Reference input u_ref: {where}."
-    fmu = PythonFmu(
-        kind="controller",
-        runtime="lbsc_fmi.export.runtime:ControllerRuntime",
-        description=description,
-        resources=resources,
-        documentation={"index.html": documentation(description, config)},
-        variables=variables,
-    )
-    return build_python_fmu(fmu, fmi_version, out)
+    return PreparedExport(binding, scenario, config, variables, description, resources)
 
 
 def state_outputs(binding: ProblemBinding) -> tuple[str, ...]:

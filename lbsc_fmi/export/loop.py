@@ -54,9 +54,12 @@ def export_loop(
     out: str | Path,
     *,
     scenario: ScenarioBase | None = None,
+    runtime: str | None = None,
 ) -> LoopExport:
     """Write the closed loop of ``scenario`` (default: the problem's) under ``controller`` as
-    an SSP archive ``out``."""
+    an SSP archive ``out``. ``runtime``: the controller's (``native``, ``python``; None:
+    native where it applies, :func:`~lbsc_fmi.export.controller.export_controller`); the
+    scenario source is native unless ``runtime`` is ``python``."""
     binding = load_problem(problem)
     if scenario is None:
         scenario = binding.load_scenario()
@@ -74,14 +77,24 @@ def export_loop(
         if baked:  # a user's FMU cannot be assumed to read baked start values
             plant = bake_start_values(plant, start, work / "plant.fmu")
         control = export_controller(
-            binding, controller, work / "controller.fmu", scenario=scenario, fmi_version=2
+            binding,
+            controller,
+            work / "controller.fmu",
+            scenario=scenario,
+            fmi_version=2,
+            runtime=runtime,
         )
         measured, inputs = binding.measurement_names, binding.input_names
         exogenous = binding.exogenous_names
         components = []
         connections = []
         if exogenous:
-            source = export_source(binding, work / "source.fmu", scenario=scenario)
+            source = export_source(
+                binding,
+                work / "source.fmu",
+                scenario=scenario,
+                runtime="python" if runtime == "python" else "native",
+            )
             components.append(SspComponent("source", source, connectors_of(source, exogenous)))
             connections += [SspConnection("source", e, "plant", e) for e in exogenous]
         plant_connectors = connectors_of(plant, (*measured, *inputs, *exogenous))

@@ -57,6 +57,7 @@ from lbsc_fmi.export.config import (
     design_parameters,
 )
 from lbsc_fmi.export.glue import Port
+from lbsc_fmi.export.interface import JACOBI_PARAMETER, controller_variables
 from lbsc_fmi.record.columns import Layout, ProblemNames, values_at
 from lbsc_fmi.record.schema import diagnostics_layout
 
@@ -74,8 +75,6 @@ __all__ = [
     "reference_input_names",
 ]
 
-#: The Boolean parameter that tells the exported controller its engine is Jacobi.
-JACOBI_PARAMETER = "coupling_jacobi"
 #: The controller FMU's input carrying the reference input of one controlled input (for a
 #: scenario whose reference input is a nominal controller FMU).
 REFERENCE_INPUT = "reference_{}"
@@ -252,76 +251,45 @@ def diagnostic_names(names: ProblemNames) -> tuple[str, ...]:
 
 
 def controller_ports(runtime: ControllerRuntime) -> list[Port]:
-    """The controller FMU's variables: measurements (and, for a nominal controller FMU, the
-    reference inputs) in, inputs and diagnostics out, the design values as parameters."""
-    config = runtime.config
-    ports: list[Port] = []
-    for j, name in enumerate(config.measurements):
-        ports.append(
-            Port(
-                name,
-                "input",
-                "Real",
-                get=functools.partial(_item, runtime.y, j),
-                set=functools.partial(_set_item, runtime.y, j),
-                start=float(config.initial_outputs[j]),
-                description=f"measured plant output {name}",
-            )
-        )
-    for j, name in enumerate(config.reference_inputs):
-        ports.append(
-            Port(
-                name,
-                "input",
-                "Real",
-                get=functools.partial(_item, runtime.u_ref, j),
-                set=functools.partial(_set_item, runtime.u_ref, j),
-                start=0.0,
-                description=f"reference input u_ref of {config.inputs[j]} (the nominal "
-                "controller's command, which the QP changes only as much as its rows require)",
-            )
-        )
-    outputs = (*config.inputs, *config.diagnostics)
-    integers = set(runtime.layout.integer)
-    for i, name in enumerate(outputs):
-        integer = name in integers
-
-        def get(i: int = i, integer: bool = integer) -> float | int:
-            runtime.before_output_read()
-            value = runtime.outputs[i]
-            return int(value) if integer else float(value)
-
-        what = "control input" if i < len(config.inputs) else "diagnostic"
-        ports.append(
-            Port(name, "output", "Integer" if integer else "Real", get=get, description=what)
-        )
-    ports.append(
-        Port(
-            JACOBI_PARAMETER,
-            "parameter",
-            "Boolean",
-            get=lambda: runtime.jacobi,
-            set=lambda v: setattr(runtime, "jacobi", bool(v)),
-            start=runtime.jacobi,
-            description="true when the engine runs the plant with the decision of the step "
-            "before (Jacobi: libcosim, FMPy's SSP runner); the learner then learns against "
-            "that input",
-        )
+    """The controller FMU's variables (:func:`~lbsc_fmi.export.interface.controller_variables`:
+    measurements and reference inputs in, inputs and diagnostics out, the design values as
+    parameters), each with its getter and setter on ``runtime``."""
+    specs = controller_variables(
+        runtime.config, set(runtime.layout.integer), runtime.parameters, runtime.jacobi
     )
     values = runtime.design_values
-    for p in runtime.parameters:
+    ports: list[Port] = []
+    for spec in specs:
+        get: Any
+        put: Any = None
+        if spec.group == "measurement":
+            get = functools.partial(_item, runtime.y, spec.index)
+            put = functools.partial(_set_item, runtime.y, spec.index)
+        elif spec.group == "reference":
+            get = functools.partial(_item, runtime.u_ref, spec.index)
+            put = functools.partial(_set_item, runtime.u_ref, spec.index)
+        elif spec.group == "output":
+            get = functools.partial(_output, runtime, spec.index, spec.kind == "Integer")
+        elif spec.group == "jacobi":
+            get = functools.partial(getattr, runtime, "jacobi")
+            put = functools.partial(_set_jacobi, runtime)
+        else:
+            get = functools.partial(values.__getitem__, spec.name)
+            put = functools.partial(values.__setitem__, spec.name)
         ports.append(
-            Port(
-                p.name,
-                "parameter",
-                p.kind,
-                get=functools.partial(values.__getitem__, p.name),
-                set=functools.partial(values.__setitem__, p.name),
-                start=p.value,
-                description=p.description(),
-            )
+            Port(spec.name, spec.causality, spec.kind, get, put, spec.start, spec.description)
         )
     return ports
+
+
+def _output(runtime: ControllerRuntime, i: int, integer: bool) -> float | int:
+    runtime.before_output_read()
+    value = runtime.outputs[i]
+    return int(value) if integer else float(value)
+
+
+def _set_jacobi(runtime: ControllerRuntime, value: Any) -> None:
+    runtime.jacobi = bool(value)
 
 
 def _item(values: FloatArray, j: int) -> float:

@@ -104,8 +104,13 @@ def export_source(
     *,
     scenario: ScenarioBase | None = None,
     fmi_version: int = 2,
+    runtime: str = "native",
 ) -> Path:
-    """The scenario's exogenous signals as a co-simulation FMU at ``out``."""
+    """The scenario's exogenous signals as a co-simulation FMU at ``out``: ``runtime``
+    ``native`` (a C binary that needs nothing but libm; the default) or ``python``
+    (PythonFMU)."""
+    if runtime not in ("native", "python"):
+        raise ConfigError(f"runtime: {runtime!r} is not one of native, python")
     binding = load_problem(problem)
     if scenario is None:
         scenario = binding.load_scenario()
@@ -119,18 +124,70 @@ def export_source(
         values=tuple(tuple(float(v) for v in row) for row in exo.values),
         scenario=scenario.name,
     )
+    description = (
+        f"The exogenous inputs of scenario {scenario.name!r} of the lbsc-fmi problem "
+        f"{binding.name!r}, one value per {scenario.control_period} s step."
+    )
+    variables = {n: VariableInfo(u) for n, u in zip(table.names, table.units, strict=True)}
+    if runtime == "native":
+        return _native_source(table, description, variables, fmi_version, Path(out))
     spec = PythonFmu(
         kind="source",
         runtime="lbsc_fmi.export.source:SourceRuntime",
-        description=(
-            f"The exogenous inputs of scenario {scenario.name!r} of the lbsc-fmi problem "
-            f"{binding.name!r}, one value per {scenario.control_period} s step."
-        ),
+        description=description,
         resources={SOURCE_FILE: table.to_json()},
         documentation={"index.html": _documentation(table)},
-        variables={n: VariableInfo(u) for n, u in zip(table.names, table.units, strict=True)},
+        variables=variables,
     )
     return build_python_fmu(spec, fmi_version, Path(out))
+
+
+def _native_source(
+    table: SourceTable,
+    description: str,
+    variables: dict[str, VariableInfo],
+    fmi_version: int,
+    out: Path,
+) -> Path:
+    """The source as a native FMU: the table in resources/lbsc_source.txt
+    (fmus/LbscController/sources/source_runtime.c)."""
+    from lbsc_fmi.export.interface import VariableSpec
+    from lbsc_fmi.export.native_build import SOURCE_TABLE, NativeFmu, build_native
+    from lbsc_fmi.export.native_docs import source_documentation
+    from lbsc_fmi.plant.fmu_sources import check_version
+    from lbsc_fmi.plant.toolchain import binary_platform
+
+    rows = [" ".join(repr(float(v)) for v in row) for row in table.values]
+    text = (
+        f"format 1\nperiod {table.period!r}\nsignals {len(table.names)}\n"
+        f"steps {len(table.values)}\nvalues\n" + "\n".join(rows) + "\n"
+    )
+    specs = [
+        VariableSpec(
+            name,
+            "output",
+            j,
+            "output",
+            "Real",
+            None,
+            f"exogenous input {name} of scenario {table.scenario!r}",
+        )
+        for j, name in enumerate(table.names)
+    ]
+    platform = binary_platform(check_version(fmi_version))
+    spec = NativeFmu(
+        kind="source",
+        kernel_dir=None,
+        specs=specs,
+        variables=variables,
+        description=description,
+        step_size=table.period,
+        resources={SOURCE_TABLE: text},
+        documentation=source_documentation(
+            table.scenario, table.names, table.period, len(table.values), platform, fmi_version
+        ),
+    )
+    return build_native(spec, fmi_version, out)
 
 
 def _documentation(table: SourceTable) -> str:

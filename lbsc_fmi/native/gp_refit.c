@@ -8,6 +8,9 @@
  * The factorizations are written out (n is the window, 30 in the paper): an unblocked
  * Cholesky (dpotrf's result) and the inverse of the factor (dpotri's).
  */
+#if !defined(_WIN32) && !defined(_POSIX_C_SOURCE)
+#define _POSIX_C_SOURCE 199309L /* clock_gettime in C99 */
+#endif
 #include "gp_refit.h"
 
 #include <math.h>
@@ -166,11 +169,21 @@ typedef struct {
     double t0, limit;
 } refit_ctx;
 
+#ifdef _WIN32
+#include <windows.h>
 static double now_seconds(void) {
+    LARGE_INTEGER f, c;
+    QueryPerformanceFrequency(&f);
+    QueryPerformanceCounter(&c);
+    return (double)c.QuadPart / (double)f.QuadPart;
+}
+#else
+static double now_seconds(void) { /* monotonic: a deadline, not a date */
     struct timespec ts;
-    timespec_get(&ts, TIME_UTC);
+    clock_gettime(CLOCK_MONOTONIC, &ts);
     return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
+#endif
 
 /* fit.py's objective: the negative log marginal likelihood and gradient; 1e300 and a zero
  * gradient where it is not finite. */

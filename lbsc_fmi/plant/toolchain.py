@@ -31,6 +31,7 @@ __all__ = [
     "compiler",
     "locked",
     "shared_library_suffix",
+    "toolchain_identity",
 ]
 
 #: Bumped when the way an FMU is assembled changes (part of the cache key, not of the token).
@@ -145,6 +146,17 @@ def cache_key(model: str, fmi_version: int, command: list[str]) -> str:
         binary_platform(fmi_version),
     ]
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:20]
+
+
+def toolchain_identity(command: list[str]) -> str:
+    """The compiler side of a cache key: the command, its ``--version``, the flags."""
+    try:
+        mtime = os.stat(command[0]).st_mtime_ns
+    except OSError:
+        mtime = 0
+    return "\n".join(
+        (shlex.join(command), _compiler_identity(tuple(command), mtime), shlex.join(CFLAGS + LDFLAGS))
+    )
 
 
 @contextlib.contextmanager

@@ -1,7 +1,11 @@
-/* Shared by the problems' step kernels (lbsc_fmi.problems.*._ckernel): reading the
- * per-step arguments (a 1-D float64 buffer or a sequence of numbers), building float tuples,
- * and the parameter checks of the constructors. Static functions: each kernel is its own
- * extension module, compiled with its own copy. */
+/* Shared by the problems' step kernels' Python wrappers (lbsc_fmi.problems.*._ckernel):
+ * reading the per-step arguments (a 1-D float64 buffer or a sequence of numbers), building
+ * float tuples, reading the integer indices, and holding a Python reading error back until the
+ * plain kernel's init has checked the constants, so a wrapper reports the first error in the
+ * order its constructor checked them before the arithmetic moved to kernel.c. Static
+ * functions: each kernel is its own extension module, compiled with its own copy. (The plain
+ * kernels, kernel.c, include nothing of this: they are built alone into the native FMU.)
+ */
 #ifndef LBSC_KERNEL_COMMON_H
 #define LBSC_KERNEL_COMMON_H
 #define PY_SSIZE_T_CLEAN
@@ -103,14 +107,71 @@ static PyObject *rows_of(const double *m, int rows, int cols, int stride) {
     return t;
 }
 
-static int check_finite(const char *name, double v, int positive) {
-    if (!isfinite(v) || (positive && !(v > 0.0))) {
-        PyObject *value = PyFloat_FromDouble(v);
-        if (value != NULL) {
-            PyErr_Format(PyExc_ValueError, "%s: must be finite%s, got %R", name,
-                         positive ? " and > 0" : "", value);
-            Py_DECREF(value);
+/* n ints from the sequence obj into idx (and as doubles into out): -1 with the error set and
+ * *failed = the item that failed (-1: the sequence itself or its length). */
+static int read_indices(PyObject *obj, int n, const char *not_a_sequence,
+                        const char *wrong_length, Py_ssize_t *idx, double *out, int *failed) {
+    *failed = -1;
+    PyObject *seq = PySequence_Fast(obj, not_a_sequence);
+    if (seq == NULL) return -1;
+    if (PySequence_Fast_GET_SIZE(seq) != n) {
+        PyErr_SetString(PyExc_ValueError, wrong_length);
+        Py_DECREF(seq);
+        return -1;
+    }
+    for (int i = 0; i < n; i++) {
+        Py_ssize_t j = PyLong_AsSsize_t(PySequence_Fast_GET_ITEM(seq, i));
+        if (j == -1 && PyErr_Occurred()) {
+            *failed = i;
+            Py_DECREF(seq);
+            return -1;
         }
+        idx[i] = j;
+        out[i] = (double)j;
+    }
+    Py_DECREF(seq);
+    return 0;
+}
+
+/* A Python reading error held back while init checks what the former constructor checked
+ * before that reading; rank: its place in that order (0: none). */
+typedef struct {
+    int rank;
+#if PY_VERSION_HEX >= 0x030C0000
+    PyObject *exc;
+#else
+    PyObject *type, *value, *traceback;
+#endif
+} held_error;
+
+static void hold_error(held_error *held, int rank) {
+    held->rank = rank;
+#if PY_VERSION_HEX >= 0x030C0000
+    held->exc = PyErr_GetRaisedException();
+#else
+    PyErr_Fetch(&held->type, &held->value, &held->traceback);
+#endif
+}
+
+/* The constructor's outcome: init's failure (a ValueError with its message; failed_rank: the
+ * place of its check) when it comes before the held error, else the held error; 0 when
+ * neither. */
+static int constructor_error(held_error *held, int failed, int failed_rank, const char *message) {
+    if (failed && (held->rank == 0 || failed_rank < held->rank)) {
+#if PY_VERSION_HEX >= 0x030C0000
+        if (held->rank) Py_XDECREF(held->exc);
+#else
+        if (held->rank) Py_XDECREF(held->type), Py_XDECREF(held->value), Py_XDECREF(held->traceback);
+#endif
+        PyErr_SetString(PyExc_ValueError, message);
+        return -1;
+    }
+    if (held->rank) {
+#if PY_VERSION_HEX >= 0x030C0000
+        PyErr_SetRaisedException(held->exc);
+#else
+        PyErr_Restore(held->type, held->value, held->traceback);
+#endif
         return -1;
     }
     return 0;

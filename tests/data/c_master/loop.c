@@ -9,10 +9,13 @@
  *   connect FROM_FMU FROM_VR TO_FMU TO_VR     (Real variables)
  *   record FMU VR                             (printed after initialization and each step)
  *   steps N H
+ *   clean_exit                                (optional: see the end)
  * Initialization: each FMU is set up at t = 0 with its start values, enters and exits
  * initialization mode; then the connections are applied once (the controller decides t_0
  * from the plant's initial outputs). Output: N + 1 lines of the recorded values (%.17g).
- * It ends with _exit for PythonFMU's embedded interpreter (see master.c).
+ * It ends with _exit for PythonFMU's embedded interpreter (see master.c); with `clean_exit`
+ * it terminates and frees every instance, unloads every binary and returns from main, as a
+ * C master normally ends (what a native FMU must survive).
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -27,10 +30,13 @@
 #define MAX_LINKS 256
 
 typedef struct {
+    void *lib;
     fmi2Component c;
     fmi2GetRealTYPE *get;
     fmi2SetRealTYPE *set;
     fmi2DoStepTYPE *step;
+    fmi2TerminateTYPE *terminate;
+    fmi2FreeInstanceTYPE *free_instance;
 } Fmu;
 
 static void logger(fmi2ComponentEnvironment env, fmi2String instance, fmi2Status status,
@@ -64,7 +70,11 @@ static int load(Fmu *f, const char *dir, const char *id, const char *guid, int i
     f->get = (fmi2GetRealTYPE *)dlsym(lib, "fmi2GetReal");
     f->set = (fmi2SetRealTYPE *)dlsym(lib, "fmi2SetReal");
     f->step = (fmi2DoStepTYPE *)dlsym(lib, "fmi2DoStep");
-    if (!instantiate || !setup || !enter || !exit_init || !f->get || !f->set || !f->step) {
+    f->terminate = (fmi2TerminateTYPE *)dlsym(lib, "fmi2Terminate");
+    f->free_instance = (fmi2FreeInstanceTYPE *)dlsym(lib, "fmi2FreeInstance");
+    f->lib = lib;
+    if (!instantiate || !setup || !enter || !exit_init || !f->get || !f->set || !f->step ||
+        !f->terminate || !f->free_instance) {
         fprintf(stderr, "loop: %s lacks an FMI 2.0 co-simulation function\n", path);
         return -1;
     }
@@ -110,7 +120,7 @@ static int record(Fmu *fmus, const Link *recs, int n) {
 int main(int argc, char **argv) {
     Fmu fmus[MAX_FMUS];
     Link links[MAX_LINKS], recs[MAX_LINKS];
-    int nf = 0, nl = 0, nr = 0;
+    int nf = 0, nl = 0, nr = 0, clean = 0;
     long steps = 0;
     double h = 0.0;
     char line[8192];
@@ -133,6 +143,8 @@ int main(int argc, char **argv) {
             links[nl++] = (Link){(int)a, (int)c, b, d};
         } else if (sscanf(line, "record %u %u", &a, &b) == 2 && nr < MAX_LINKS) {
             recs[nr++] = (Link){(int)a, 0, b, 0};
+        } else if (strncmp(line, "clean_exit", 10) == 0) {
+            clean = 1;
         } else if (sscanf(line, "steps %ld %lf", &steps, &h) != 2) {
             fprintf(stderr, "loop: cannot read plan line: %s", line);
             return 2;
@@ -153,5 +165,11 @@ int main(int argc, char **argv) {
     }
     fflush(stdout);
     fflush(stderr);
-    _exit(0);
+    if (!clean) _exit(0);
+    for (int i = 0; i < nf; i++) {
+        if (fmus[i].terminate(fmus[i].c) > fmi2Warning) return 7;
+        fmus[i].free_instance(fmus[i].c);
+        if (dlclose(fmus[i].lib) != 0) return 8;
+    }
+    return 0;
 }
