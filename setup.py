@@ -30,16 +30,17 @@ def extension(
     native: tuple[str, ...] = (),
     depends: tuple[str, ...] = (),
     include: tuple[str, ...] = (),
+    libraries: tuple[str, ...] = ("m",),
 ) -> Extension:
     """A C extension module; ``native``: the lbsc_fmi/native sources it links (their headers
-    are its dependencies)."""
+    are its dependencies); ``libraries``: the system libraries it links."""
     return Extension(
         name,
         sources=[*sources, *(f"{NATIVE}/{n}.c" for n in native)],
         include_dirs=[*([NATIVE] if native else []), *include],
         depends=[*depends, *(f"{NATIVE}/{n}.h" for n in native)],
         extra_compile_args=[optimize, "-ffp-contract=off", *STRICT],
-        libraries=["m"],
+        libraries=[*libraries],
     )
 
 
@@ -63,6 +64,14 @@ CORE = [
         "lbsc_fmi.plant._cstep",
         ["lbsc_fmi/plant/_cstep.c"],
         depends=("lbsc_fmi/plant/step_errors.h",),
+    ),
+    # a problem's kernel compiled at run time into a shared library (dlopen: -ldl)
+    extension(
+        "lbsc_fmi.problems._loaded_kernel",
+        ["lbsc_fmi/problems/_loaded_kernel.c"],
+        depends=("lbsc_fmi/problems/_kernel_common.h", "lbsc_fmi/problems/problem_kernel.h"),
+        include=("lbsc_fmi/problems",),
+        libraries=("m", "dl"),
     ),
 ]
 

@@ -11,6 +11,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from lbsc_fmi.cli_bench import add_bench_parser
 from lbsc_fmi.cli_checks import (
     VersionAction,
     argument_problems,
@@ -148,18 +149,6 @@ def _cmd_verify(args: argparse.Namespace) -> int:
     print(f"\nwrote {files['html']}, {files['summary']}, {files['junit']}")
     print(f"overall verdict: {overall_verdict(report.requirements)}; exit {code}")
     return code
-
-
-def _cmd_bench(args: argparse.Namespace) -> int:
-    from lbsc_fmi import bench
-
-    figures = bench.run(args.target, repeats=args.repeats, problem=args.problem)
-    if args.json:
-        print(json.dumps(figures))
-    else:
-        for key, value in figures.items():
-            print(f"{key:<36} {value:.6g}" if isinstance(value, float) else f"{key:<36} {value}")
-    return 0
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -357,14 +346,7 @@ def _parser() -> argparse.ArgumentParser:
 
     add_export_parser(sub, problem_arg, CONTROLLERS)
 
-    p = sub.add_parser("bench", help="speed figures (run on demand)")
-    p.add_argument(
-        "target", choices=("plant", "controller", "campaign", "qp", "gp", "engines", "stl")
-    )
-    problem_arg(p)
-    p.add_argument("--json", action="store_true", help="one JSON line")
-    p.add_argument("--repeats", type=int, default=5)
-    p.set_defaults(func=_cmd_bench)
+    add_bench_parser(sub, problem_arg)
     document(parser)
     return parser
 

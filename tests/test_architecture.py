@@ -28,10 +28,12 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "lbsc_fmi._version",
         "lbsc_fmi.numerics",
         "lbsc_fmi.schema",
+        "lbsc_fmi.native",  # C sources only (the compiled core's and the native FMU's)
     ),
     ("lbsc_fmi.plant",),
     ("lbsc_fmi.scenario",),
     ("lbsc_fmi.control",),
+    ("lbsc_fmi.symbolic",),
     ("lbsc_fmi.binding", "lbsc_fmi.settings", "lbsc_fmi.record"),
     ("lbsc_fmi.master", "lbsc_fmi.export"),
     ("lbsc_fmi.engines",),
@@ -42,7 +44,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("lbsc_fmi.problems",),
     ("lbsc_fmi.experiments", "lbsc_fmi.bench"),
     ("lbsc_fmi.cli_checks", "lbsc_fmi.cli_replay", "lbsc_fmi.cli_report"),
-    ("lbsc_fmi.cli_export", "lbsc_fmi.cli_fmu"),
+    ("lbsc_fmi.cli_export", "lbsc_fmi.cli_fmu", "lbsc_fmi.cli_bench"),
     ("lbsc_fmi.cli",),
 )
 #: Pairs of the same layer that must not import each other, in either direction.

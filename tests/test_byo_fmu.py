@@ -299,6 +299,38 @@ def test_the_readme_excerpts_are_the_walkthroughs_files(language, file):
                 assert line in lines, f"README line not in tests/data/byo/{file}: {line!r}"
 
 
+def test_the_symbolic_way_decides_as_the_numpy_way(byo, problem, tmp_path):
+    """The walkthrough's problem written once as expressions (symbolic.py): the same
+    decisions as the NumPy way (problem.py) within 1e-9, on both cores; on the compiled core
+    its rows come from the generated C kernel, and it exports as a native controller FMU
+    (where the NumPy way gets a one-line error naming the symbolic way)."""
+    import numpy as np
+
+    from lbsc_fmi.control.registry import make_controller
+    from lbsc_fmi.export.controller import export_controller
+    from lbsc_fmi.master.cosim import run_episode
+
+    numpy_way, symbolic = load_problem(problem), load_problem(str(byo / "symbolic.py"))
+    scenario = numpy_way.load_scenario()
+    for core in ("compiled", "reference"):
+        inputs = []
+        for binding, compiled_rows in ((numpy_way, False), (symbolic, core == "compiled")):
+            controller = make_controller("lbsc", scenario, core=core)
+            run = run_episode(
+                scenario, controller, problem=binding, settings=RunSettings(binding.name, core=core)
+            )
+            assert run.completed, run.reason
+            assert (controller.kernel_ is not None) == compiled_rows
+            inputs.append(np.asarray(run.trajectory["cmd.thrust_N"][: run.trajectory.n]))
+        a, b = inputs
+        assert len(a) == len(b) > 100 and np.ptp(a) > 10.0
+        assert np.max(np.abs(a - b) / np.maximum(1.0, np.abs(a))) < 1e-9, core
+    fmu = export_controller(symbolic, "lbsc", tmp_path / "boat.fmu", runtime="native")
+    assert fmu.is_file()
+    with pytest.raises(ConfigError, match="write it symbolically"):
+        export_controller(numpy_way, "lbsc", tmp_path / "no.fmu", runtime="native")
+
+
 def test_a_users_problem_runs_the_compiled_gp_and_qp_as_the_reference(problem):
     """A user's problem has no compiled constraint assembly (its f, g, h, V are Python): the
     compiled core's controller assembles the rows in Python and runs the compiled GP, QP and

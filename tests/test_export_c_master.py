@@ -1,10 +1,11 @@
 """What the README tells a C master to do with an exported controller FMU, done by a C master.
 
 ``tests/data/c_master/master.c`` (a minimal FMI 2.0 co-simulation master, compiled here with the
-system C compiler) runs the exported controller on its start values. Without libpython loaded
-globally the FMU's binary cannot be loaded; with ``LD_PRELOAD`` of libpython and the Python
-environment named (``PYTHONHOME``, ``PYTHONPATH``) it runs, and its outputs are the ones fmpy
-gets from the same FMU.
+system C compiler) runs the exported controller on its start values, and its outputs are the
+ones fmpy gets from the same FMU. The native FMU needs nothing: no environment variable at
+all. The PythonFMU one does: without libpython loaded globally its binary cannot be loaded;
+with ``LD_PRELOAD`` of libpython and the Python environment named (``PYTHONHOME``,
+``PYTHONPATH``) it runs.
 """
 
 from __future__ import annotations
@@ -68,13 +69,51 @@ def master(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+def _from_fmpy(fmu: Path, unzipped: str) -> list[float]:
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    slave = FMU2Slave(
+        guid=md.guid,
+        unzipDirectory=unzipped,
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName="controller",
+    )
+    slave.instantiate()
+    slave.setupExperiment(startTime=0.0)
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    out = []
+    for k in range(STEPS):
+        slave.doStep(k * 0.02, 0.02)
+        out.append(slave.getReal([vr["u4"]])[0])
+    slave.terminate()
+    slave.freeInstance()
+    return out
+
+
+def test_a_c_master_runs_the_native_controller_with_no_environment(
+    master: Path, tmp_path: Path
+) -> None:
+    fmu = export_controller("ccc", "lbsc", tmp_path / "controller.fmu", runtime="native")
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = extract(str(fmu), str(tmp_path / "unzipped"))
+    args = [str(master), str(unzipped), md.coSimulation.modelIdentifier, md.guid]
+    args += [str(vr["u4"]), str(STEPS), "0.02"]
+    run = subprocess.run(args, env={}, capture_output=True, text=True, timeout=60)
+    assert run.returncode == 0 and run.stderr == "", run.stderr
+    from_c = [float(line) for line in run.stdout.split()]
+    assert len(from_c) == STEPS and from_c == _from_fmpy(fmu, unzipped)
+    assert from_c[0] != 0.0
+
+
 def test_a_c_master_runs_the_exported_controller_as_documented(
     master: Path, tmp_path: Path
 ) -> None:
     libpython = _libpython()
     if libpython is None:
         pytest.skip("this Python has no shared libpython to preload")
-    fmu = export_controller("ccc", "cbf-clf-qp", tmp_path / "controller.fmu")
+    fmu = export_controller("ccc", "cbf-clf-qp", tmp_path / "controller.fmu", runtime="python")
     md = read_model_description(str(fmu))
     vr = {v.name: v.valueReference for v in md.modelVariables}
     unzipped = extract(str(fmu), str(tmp_path / "unzipped"))
@@ -102,23 +141,7 @@ def test_a_c_master_runs_the_exported_controller_as_documented(
     run = subprocess.run(args, env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr
     from_c = np.array([float(line) for line in run.stdout.split()])
-
-    slave = FMU2Slave(
-        guid=md.guid,
-        unzipDirectory=unzipped,
-        modelIdentifier=md.coSimulation.modelIdentifier,
-        instanceName="controller",
-    )
-    slave.instantiate()
-    slave.setupExperiment(startTime=0.0)
-    slave.enterInitializationMode()
-    slave.exitInitializationMode()
-    from_python = []
-    for k in range(STEPS):
-        slave.doStep(k * 0.02, 0.02)
-        from_python.append(slave.getReal([vr["u4"]])[0])
-    slave.terminate()
-    slave.freeInstance()
+    from_python = _from_fmpy(fmu, unzipped)
     assert len(from_c) == STEPS
     np.testing.assert_array_equal(from_c, from_python)
     assert from_c[0] != 0.0  # a decision (constant: the start values are held, no plant)

@@ -78,6 +78,14 @@ def run(target: str, repeats: int = 5, problem: str | None = None) -> dict[str, 
         from lbsc_fmi.bench.stl import bench_stl
 
         return bench_stl(repeats, problem)
+    if target == "symbolic":
+        from lbsc_fmi.bench.symbolic import bench_symbolic
+
+        return bench_symbolic(repeats)
+    if target == "worst-step":
+        from lbsc_fmi.bench.worst import bench_worst_step
+
+        return bench_worst_step(min(repeats, 5), problem)
     if target == "gp":
         from lbsc_fmi.bench.gp import benchmark_gp
 

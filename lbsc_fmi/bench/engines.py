@@ -1,18 +1,130 @@
-"""``lbsc-fmi bench engines``: the exported loop's cost per step in libcosim and in FMPy's SSP
-runner against the native master, measured in the same run on the same scenario.
+"""``lbsc-fmi bench engines``: the exported controller's cost per step in other FMI tools
+against the native master's, measured in the same run on the problem's built-in scenario.
 
-Each repeat runs the three back to back (native master in Jacobi coupling, libcosim, FMPy)
-on the problem's built-in scenario; the export (building the FMUs) is timed apart from the
-run. Per-step figures are wall time per control step, the median over repeats, with the range.
+The export is native (``--runtime native``: controller and scenario source in C). Per repeat,
+back to back:
+
+* ``native``: the native master, the closed loop in this process (Jacobi, as the engines run
+  it), wall time per control step;
+* ``libcosim``: the exported SSP loop in libcosim, ``simulate_until`` (the engine's own loop,
+  as a C++ program runs it); ``libcosim-recorded``: stepped from Python with every plant
+  output and controller diagnostic read each step (how ``verify --engine libcosim`` records);
+* ``fmpy-ssp``: the loop in FMPy's SSP runner (pure Python: one ctypes call per connection
+  and step), with the share spent inside the FMUs' ``doStep`` (``fmpy-ssp_in_fmus``);
+* ``fmpy``: FMPy's ``simulate_fmu`` on the controller FMU alone, replaying the measurements
+  the native master recorded (an input table of every measurement);
+* ``fmusim`` (the Reference FMUs' simulator, when ``$LBSC_FMI_FMUSIM`` or ``fmusim`` on the
+  PATH names it): the same replay from a CSV file, in a process with no Python environment
+  variables, per step beyond a one-step run (its start-up and unzipping apart), and on the
+  start values without an input table (``fmusim-no-table``: fmusim's table lookup, linear in
+  the table's length per step, is its own).
+
+The replays' inputs agree with the native master's decisions (``*_max_input_difference``).
+Figures: the median over repeats with the range, and each over the native master's.
 """
 
 from __future__ import annotations
 
+import csv
+import os
+import shutil
 import statistics
+import subprocess
+import tempfile
 import time
+from pathlib import Path
 from typing import Any
 
-__all__ = ["bench_engines"]
+import numpy as np
+
+__all__ = ["bench_engines", "fmusim_command"]
+
+
+def fmusim_command() -> str | None:
+    """The fmusim executable: ``$LBSC_FMI_FMUSIM``, else ``fmusim`` on the PATH, else None."""
+    explicit = os.environ.get("LBSC_FMI_FMUSIM")
+    if explicit:
+        return explicit if Path(explicit).is_file() else None
+    return shutil.which("fmusim")
+
+
+def _libcosim(ssp: Path, n: int, h: float) -> float:
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.ERROR)
+    execution = CosimExecution.from_ssp_file(str(ssp))
+    t0 = time.perf_counter()
+    execution.simulate_until(round(n * h * 1e9))
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def _fmpy_ssp(ssp: Path, n: int, h: float) -> tuple[float, float]:
+    """(per step, of which inside the FMUs' doStep), microseconds."""
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.ssp.simulation import simulate_ssp
+
+    inside = [0.0]
+    original = FMU2Slave.doStep
+
+    def timed(self: Any, *args: Any, **kwargs: Any) -> Any:
+        t0 = time.perf_counter()
+        try:
+            return original(self, *args, **kwargs)
+        finally:
+            inside[0] += time.perf_counter() - t0
+
+    FMU2Slave.doStep = timed
+    try:
+        t0 = time.perf_counter()
+        simulate_ssp(str(ssp), stop_time=(n - 0.5) * h, step_size=h)
+        total = time.perf_counter() - t0
+    finally:
+        FMU2Slave.doStep = original
+    return total / n * 1e6, inside[0] / n * 1e6
+
+
+def _replay_table(binding: Any, record: Any, h: float, path: Path) -> None:
+    names = list(binding.measurement_names)
+    with path.open("w", newline="") as handle:
+        writer = csv.writer(handle)
+        writer.writerow(["time", *names])
+        for k in range(record.n):
+            writer.writerow([repr(k * h), *(repr(float(record[m][k])) for m in names)])
+
+
+def _fmpy_replay(fmu: Path, table: Path, n: int, h: float, u_name: str) -> tuple[float, Any]:
+    import fmpy
+    from fmpy.util import read_csv
+
+    signals = read_csv(str(table))
+    t0 = time.perf_counter()
+    rows = fmpy.simulate_fmu(
+        str(fmu), stop_time=n * h, output_interval=h, input=signals, output=[u_name]
+    )
+    return (time.perf_counter() - t0) / n * 1e6, rows[u_name][1 : n + 1]
+
+
+def _fmusim(
+    command: str, fmu: Path, table: Path | None, steps: int, h: float, u_name: str, out: Path
+) -> tuple[float, Any]:
+    argv = [command, "--interface-type", "cs", "--stop-time", repr(steps * h)]
+    argv += ["--output-interval", repr(h), "--output-variable", u_name]
+    argv += ["--output-file", str(out)]
+    if table is not None:
+        argv += ["--input-file", str(table)]
+    env = {"PATH": os.environ.get("PATH", "/usr/bin:/bin")}
+    t0 = time.perf_counter()
+    subprocess.run([*argv, str(fmu)], env=env, check=True, capture_output=True)
+    elapsed = time.perf_counter() - t0
+    with out.open() as handle:
+        values = [float(row[1]) for row in list(csv.reader(handle))[2:]]
+    return elapsed, np.array(values[:steps])
+
+
+def _summary(figures: dict[str, Any], name: str, values: list[float]) -> None:
+    figures[f"{name}_step_us_median"] = statistics.median(values)
+    figures[f"{name}_step_us_range"] = f"{min(values):.1f}-{max(values):.1f}"
 
 
 def bench_engines(
@@ -21,34 +133,67 @@ def bench_engines(
     from lbsc_fmi.binding import load_problem
     from lbsc_fmi.control.registry import make_controller
     from lbsc_fmi.engines import run_in_engine
+    from lbsc_fmi.export.controller import export_controller
+    from lbsc_fmi.export.loop import export_loop
     from lbsc_fmi.master.cosim import run_episode
 
     binding = load_problem(problem)
-    scenario = binding.load_scenario().replace(coupling="jacobi")  # as the engines run it
-    n = scenario.n_steps
-    per_step: dict[str, list[float]] = {"native": [], "libcosim": [], "fmpy-ssp": []}
-    totals: dict[str, list[float]] = {"libcosim": [], "fmpy-ssp": []}
-    for _ in range(repeats):
-        native = run_episode(scenario, make_controller(controller, scenario), problem=binding)
-        per_step["native"].append(native.wall_time / n * 1e6)
-        for engine in ("libcosim", "fmpy-ssp"):
-            t0 = time.perf_counter()
-            run = run_in_engine(scenario, controller, engine=engine, problem=binding)
-            totals[engine].append(time.perf_counter() - t0)
-            per_step[engine].append(run.wall_time / n * 1e6)
+    base = binding.load_scenario()
+    scenario = base.replace(coupling="jacobi")  # as the engines run it
+    n, h = scenario.n_steps, scenario.control_period
+    u_name = binding.input_names[0]
+    fmusim = fmusim_command()
+    per_step: dict[str, list[float]] = {
+        k: [] for k in ("native", "libcosim", "libcosim-recorded", "fmpy-ssp", "fmpy")
+    }
+    per_step["fmpy-ssp_in_fmus"] = []
+    if fmusim:
+        per_step["fmusim"], per_step["fmusim-no-table"] = [], []
+    differences: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        ssp = work / "loop.ssp"
+        export_loop(binding, controller, ssp, scenario=scenario, runtime="native")
+        fmu = export_controller(
+            binding, controller, work / "c.fmu", scenario=base, runtime="native"
+        )
+        record = run_episode(base, make_controller(controller, base), problem=binding).trajectory
+        table = work / "measurements.csv"
+        _replay_table(binding, record, h, table)
+        decided = np.asarray(record[u_name][:n], dtype=float)
+        for _ in range(repeats):
+            native = run_episode(scenario, make_controller(controller, scenario), problem=binding)
+            per_step["native"].append(native.wall_time / n * 1e6)
+            per_step["libcosim"].append(_libcosim(ssp, n, h))
+            run = run_in_engine(scenario, controller, engine="libcosim", problem=binding)
+            per_step["libcosim-recorded"].append(run.wall_time / n * 1e6)
+            total, inside = _fmpy_ssp(ssp, n, h)
+            per_step["fmpy-ssp"].append(total)
+            per_step["fmpy-ssp_in_fmus"].append(inside)
+            cost, replayed = _fmpy_replay(fmu, table, n, h, u_name)
+            per_step["fmpy"].append(cost)
+            differences["fmpy"] = float(np.max(np.abs(replayed - decided)))
+            if fmusim:
+                long, replayed = _fmusim(fmusim, fmu, table, n, h, u_name, work / "o.csv")
+                short, _ = _fmusim(fmusim, fmu, table, 1, h, u_name, work / "s.csv")
+                per_step["fmusim"].append((long - short) / (n - 1) * 1e6)
+                differences["fmusim"] = float(np.max(np.abs(replayed - decided)))
+                long, _ = _fmusim(fmusim, fmu, None, n, h, u_name, work / "o.csv")
+                short, _ = _fmusim(fmusim, fmu, None, 1, h, u_name, work / "s.csv")
+                per_step["fmusim-no-table"].append((long - short) / (n - 1) * 1e6)
     figures: dict[str, Any] = {
         "problem": binding.name,
-        "controller": controller,
+        "controller": f"{controller} (native FMU)",
         "steps": n,
         "repeats": repeats,
+        "fmusim": fmusim or "not found (set $LBSC_FMI_FMUSIM)",
     }
     for name, values in per_step.items():
-        figures[f"{name}_step_us_median"] = statistics.median(values)
-        figures[f"{name}_step_us_range"] = f"{min(values):.1f}-{max(values):.1f}"
-    for name, values in totals.items():
-        figures[f"{name}_export_and_run_s_median"] = statistics.median(values)
-    for engine in ("libcosim", "fmpy-ssp"):
-        figures[f"{engine}_over_native"] = (
-            figures[f"{engine}_step_us_median"] / figures["native_step_us_median"]
-        )
+        _summary(figures, name, values)
+    native_median = figures["native_step_us_median"]
+    for name in per_step:
+        if name != "native":
+            figures[f"{name}_over_native"] = figures[f"{name}_step_us_median"] / native_median
+    for name, value in differences.items():
+        figures[f"{name}_max_input_difference"] = value
     return figures

@@ -22,7 +22,52 @@ def benchmark_gp(
     if compiled_available():
         compiled = benchmark_gp_core("compiled", n, window=window, n_features=n_features, seed=seed)
         figures |= {f"compiled_{k}": v for k, v in compiled.items()}
+        figures |= refit_agreement(window=window, seed=seed)
     return figures
+
+
+def refit_agreement(windows: int = 300, *, window: int = 30, seed: int = 0) -> dict[str, float]:
+    """The C refit (compiled core) against SciPy's L-BFGS-B on NumPy's log marginal
+    likelihood (reference core), from the same start on the same windows: the largest
+    difference of the optimum's LML (relative to max(1, |LML|)) and of each hyper-parameter
+    (relative), over ``windows`` windows of 2 and 3 features as the controllers see them
+    (time and smooth velocities, a smooth error with noise), the paper's bounds and 10
+    iterations; and how many optima differ by more than 1e-6 in LML (relative)."""
+    from lbsc_fmi.control.gp.compiled import CompiledWindowGP
+
+    rng = np.random.default_rng(seed)
+    worst_lml = worst_theta = 0.0
+    disagree = 0
+    for i in range(windows):
+        d = 2 + i % 2
+        kwargs: dict[str, Any] = {
+            "window": window,
+            "length_scales": [0.5] + [2.0] * (d - 1),
+            "noise_variance": 1e-4,
+            "noise_variance_bounds": (1e-6, 1e3),
+            "length_scale_bounds": (0.1, 1e3),
+            "refit_max_iter": 10,
+        }
+        X = np.cumsum(rng.normal(scale=0.1, size=(window, d)), axis=0)
+        X[:, 0] = np.arange(window) * 0.02 + i
+        y = 0.3 * np.sin(X[:, 1] * (1 + i % 5)) + rng.normal(scale=0.01, size=window)
+        fitted = []
+        for gp in (SlidingWindowGP(d, **kwargs), CompiledWindowGP(d, **kwargs)):
+            gp.fit(X, y)
+            gp.refit()
+            theta = np.log([gp.signal_variance_, *gp.length_scales_, gp.noise_variance_])
+            lml: Any = gp.log_marginal_likelihood()
+            fitted.append((float(lml), theta))
+        (lml_r, th_r), (lml_c, th_c) = fitted
+        worst_lml = max(worst_lml, abs(lml_r - lml_c) / max(1.0, abs(lml_r)))
+        worst_theta = max(worst_theta, float(np.max(np.abs(np.exp(th_c - th_r) - 1.0))))
+        disagree += int(abs(lml_r - lml_c) > 1e-6 * max(1.0, abs(lml_r)))
+    return {
+        "refit_agreement_windows": float(windows),
+        "refit_agreement_max_lml_relative": worst_lml,
+        "refit_agreement_max_hyperparameter_relative": worst_theta,
+        "refit_agreement_lml_apart_1e-6": float(disagree),
+    }
 
 
 def benchmark_gp_core(

@@ -225,11 +225,12 @@ def native_config(prepared: PreparedExport, *, probe: bool = False) -> tuple[str
         )
     controller = _started(name, scenario, binding)
     kernel = getattr(controller, "kernel_", None)
-    kernel_dir = _kernel_dir(kernel)
+    kernel_dir = _kernel_dir(kernel, controller.problem_)
     if kernel is None or kernel_dir is None or not hasattr(kernel, "constants"):
         raise ConfigError(
             f"problem {binding.name!r} has no C step kernel (its rows are NumPy callables): "
-            f"the native FMU needs one; {_PYTHON}"
+            "write it symbolically (lbsc_fmi.symbolic.SymbolicModel, README \"Writing a "
+            f"problem symbolically\") for a native FMU, or {_PYTHON}"
         )
     if probe:
         return "", kernel_dir
@@ -299,10 +300,14 @@ def _diagnostic_lines(layout: Layout) -> list[str]:
     return [at[i] for i in range(len(layout.names))]
 
 
-def _kernel_dir(kernel: Any) -> Path | None:
-    """The folder of the kernel's plain C sources (next to its extension module)."""
+def _kernel_dir(kernel: Any, problem: Any) -> Path | None:
+    """The folder of the kernel's plain C sources: a symbolic problem's generated kernel
+    (``kernel_dir_``), or a built-in problem's (next to its extension module)."""
     if kernel is None:
         return None
+    generated = getattr(problem, "kernel_dir_", None)
+    if generated is not None:
+        return Path(generated)
     module = __import__(type(kernel).__module__, fromlist=["__file__"])
     if module.__file__ is None:
         return None

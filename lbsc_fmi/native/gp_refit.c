@@ -32,7 +32,7 @@
 static const double LOG_2PI = 1.8378770664093453;
 
 long lbsc_gp_work_size(int n, int d) {
-    return 4L * n * n + 2L * n + d;
+    return (4L + d) * n * n + 2L * n + d;
 }
 
 /* Lower Cholesky factor L of the symmetric K (n x n, row major) into L (row major, the
@@ -46,7 +46,26 @@ static int cholesky(int n, const double *K, double *L) {
         if (!(s > 0.0)) return j + 1;
         const double ljj = sqrt(s);
         L[(size_t)j * n + j] = ljj;
-        for (int i = j + 1; i < n; i++) {
+        int i = j + 1;
+        /* four rows at a time: four independent sums, each in its own (the same) order, so
+         * the same bits with four times the instruction-level parallelism */
+        for (; i + 3 < n; i += 4) {
+            const double *L0 = L + (size_t)i * n, *L1 = L0 + n, *L2 = L1 + n, *L3 = L2 + n;
+            double t0 = K[(size_t)i * n + j], t1 = K[(size_t)(i + 1) * n + j];
+            double t2 = K[(size_t)(i + 2) * n + j], t3 = K[(size_t)(i + 3) * n + j];
+            for (int k = 0; k < j; k++) {
+                const double l = Lj[k];
+                t0 -= L0[k] * l;
+                t1 -= L1[k] * l;
+                t2 -= L2[k] * l;
+                t3 -= L3[k] * l;
+            }
+            L[(size_t)i * n + j] = t0 / ljj;
+            L[(size_t)(i + 1) * n + j] = t1 / ljj;
+            L[(size_t)(i + 2) * n + j] = t2 / ljj;
+            L[(size_t)(i + 3) * n + j] = t3 / ljj;
+        }
+        for (; i < n; i++) {
             const double *Li = L + (size_t)i * n;
             double t = K[(size_t)i * n + j];
             for (int k = 0; k < j; k++) t -= Li[k] * Lj[k];
@@ -70,7 +89,42 @@ static void forward(int n, const double *L, double *v) {
  * L^-1 on the way (lower). */
 static void inverse(int n, const double *L, double *M, double *Kinv) {
     memset(M, 0, sizeof(double) * (size_t)n * (size_t)n);
-    for (int c = 0; c < n; c++) { /* column c of L^-1: L x = e_c */
+    int c = 0;
+    for (; c + 3 < n; c += 4) { /* four columns of L^-1 at once (L x = e_c), same bits */
+        for (int q = 0; q < 3; q++) { /* rows c .. c+2: the columns that start there */
+            for (int cc = c; cc <= c + q; cc++) {
+                const int i = c + q;
+                const double *Li = L + (size_t)i * n;
+                double t = i == cc ? 1.0 : 0.0;
+                for (int k = cc; k < i; k++) t -= Li[k] * M[(size_t)k * n + cc];
+                M[(size_t)i * n + cc] = t / Li[i];
+            }
+        }
+        for (int i = c + 3; i < n; i++) {
+            const double *Li = L + (size_t)i * n;
+            /* each column's sum runs k = its c .. i-1 in order: the first terms apart */
+            double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = i == c + 3 ? 1.0 : 0.0;
+            t0 -= Li[c] * M[(size_t)c * n + c];
+            t0 -= Li[c + 1] * M[(size_t)(c + 1) * n + c];
+            t1 -= Li[c + 1] * M[(size_t)(c + 1) * n + c + 1];
+            t0 -= Li[c + 2] * M[(size_t)(c + 2) * n + c];
+            t1 -= Li[c + 2] * M[(size_t)(c + 2) * n + c + 1];
+            t2 -= Li[c + 2] * M[(size_t)(c + 2) * n + c + 2];
+            for (int k = c + 3; k < i; k++) {
+                const double l = Li[k], *Mk = M + (size_t)k * n + c;
+                t0 -= l * Mk[0];
+                t1 -= l * Mk[1];
+                t2 -= l * Mk[2];
+                t3 -= l * Mk[3];
+            }
+            const double d = Li[i];
+            M[(size_t)i * n + c] = t0 / d;
+            M[(size_t)i * n + c + 1] = t1 / d;
+            M[(size_t)i * n + c + 2] = t2 / d;
+            M[(size_t)i * n + c + 3] = t3 / d;
+        }
+    }
+    for (; c < n; c++) { /* column c of L^-1: L x = e_c */
         for (int i = c; i < n; i++) {
             const double *Li = L + (size_t)i * n;
             double t = i == c ? 1.0 : 0.0;
@@ -79,7 +133,24 @@ static void inverse(int n, const double *L, double *M, double *Kinv) {
         }
     }
     for (int i = 0; i < n; i++) {
-        for (int j = 0; j <= i; j++) { /* sum over k >= i of M[k][i] M[k][j] */
+        int j = 0;
+        for (; j + 3 <= i; j += 4) { /* four sums at once, each in its order (same bits) */
+            double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+            for (int k = i; k < n; k++) {
+                const double *Mk = M + (size_t)k * n;
+                const double m = Mk[i];
+                t0 += m * Mk[j];
+                t1 += m * Mk[j + 1];
+                t2 += m * Mk[j + 2];
+                t3 += m * Mk[j + 3];
+            }
+            const double t[4] = {t0, t1, t2, t3};
+            for (int q = 0; q < 4; q++) {
+                Kinv[(size_t)i * n + j + q] = t[q];
+                Kinv[(size_t)(j + q) * n + i] = t[q];
+            }
+        }
+        for (; j <= i; j++) { /* sum over k >= i of M[k][i] M[k][j] */
             double t = 0.0;
             for (int k = i; k < n; k++) t += M[(size_t)k * n + i] * M[(size_t)k * n + j];
             Kinv[(size_t)i * n + j] = t;
@@ -103,20 +174,29 @@ double lbsc_gp_lml(int n, int d, const double *X, const double *yc, const double
     const size_t nn = (size_t)n * (size_t)n;
     double *Kf = work, *L = Kf + nn, *M = L + nn, *Kinv = M + nn;
     double *beta = Kinv + nn, *alpha = beta + n, *inv_ls2 = alpha + n;
+    double *scaled = inv_ls2 + d; /* d x n x n: (x_ik - x_jk)^2 / l_k^2, for the gradient */
     const double s2 = lbsc_exp(theta[0]), noise = lbsc_exp(theta[np - 1]);
     for (int k = 0; k < d; k++) {
         const double l = lbsc_exp(theta[1 + k]);
         inv_ls2[k] = 1.0 / (l * l);
     }
+    /* The Gram matrix is symmetric to the bit ((a - b)^2 == (b - a)^2 in IEEE arithmetic):
+     * each pair once, half the exponentials; the scaled squared differences kept for the
+     * gradient, which sums the same products in the same order as before. */
     for (int i = 0; i < n; i++) {
-        for (int j = 0; j < n; j++) {
+        for (int j = 0; j <= i; j++) {
             double r = 0.0;
             for (int k = 0; k < d; k++) {
                 const double t = X[(size_t)i * d + k] - X[(size_t)j * d + k];
-                r += t * t * inv_ls2[k];
+                const double q = t * t * inv_ls2[k];
+                scaled[(size_t)k * nn + (size_t)i * n + j] = q;
+                scaled[(size_t)k * nn + (size_t)j * n + i] = q;
+                r += q;
             }
             const double e = lbsc_exp(-0.5 * r);
-            Kf[(size_t)i * n + j] = s2 * (e < TINY ? 0.0 : e);
+            const double v = s2 * (e < TINY ? 0.0 : e);
+            Kf[(size_t)i * n + j] = v;
+            Kf[(size_t)j * n + i] = v;
         }
     }
     /* K = Kf + noise I, in Kinv's space until the factor is made */
@@ -143,10 +223,7 @@ double lbsc_gp_lml(int n, int d, const double *X, const double *yc, const double
             const double w = alpha[i] * alpha[j] - Kinv[(size_t)i * n + j];
             const double wk = w * Kf[(size_t)i * n + j];
             g0 += wk;
-            for (int k = 0; k < d; k++) {
-                const double t = X[(size_t)i * d + k] - X[(size_t)j * d + k];
-                grad[1 + k] += wk * (t * t * inv_ls2[k]);
-            }
+            for (int k = 0; k < d; k++) grad[1 + k] += wk * scaled[(size_t)k * nn + (size_t)i * n + j];
         }
         gn += alpha[i] * alpha[i] - Kinv[(size_t)i * n + i];
     }

@@ -155,7 +155,11 @@ def toolchain_identity(command: list[str]) -> str:
     except OSError:
         mtime = 0
     return "\n".join(
-        (shlex.join(command), _compiler_identity(tuple(command), mtime), shlex.join(CFLAGS + LDFLAGS))
+        (
+            shlex.join(command),
+            _compiler_identity(tuple(command), mtime),
+            shlex.join(CFLAGS + LDFLAGS),
+        )
     )
 
 
