@@ -287,11 +287,18 @@ def _readme_blocks(language: str) -> list[list[str]]:
 
 
 @pytest.mark.parametrize(
-    ("language", "file"), [("python", "problem.py"), ("toml", "scenarios/harbour.toml")]
+    ("language", "file"),
+    [("python", "problem.py"), ("python", "symbolic.py"), ("toml", "scenarios/harbour.toml")],
 )
 def test_the_readme_excerpts_are_the_walkthroughs_files(language, file):
     lines = set((DATA / file).read_text(encoding="utf-8").splitlines())
-    blocks = [b for b in _readme_blocks(language) if "entry-points" not in b[0]]
+    symbolic = file == "symbolic.py"  # its block is the one that defines berthing_model
+    blocks = [
+        b
+        for b in _readme_blocks(language)
+        if "entry-points" not in b[0]
+        and (language != "python" or ("berthing_model" in b[0]) == symbolic)
+    ]
     assert blocks
     for block in blocks:
         for line in block:

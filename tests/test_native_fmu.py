@@ -16,6 +16,7 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
@@ -29,6 +30,7 @@ from lbsc_fmi.errors import ConfigError
 from lbsc_fmi.export.config import apply_design, design_parameters
 from lbsc_fmi.export.controller import export_controller, prepare_export
 from lbsc_fmi.export.native import native_config, roles
+from lbsc_fmi.master.cosim import run_episode
 from lbsc_fmi.problems.ccc.problem import CccProblem
 from lbsc_fmi.record.schema import TIMING_COLUMNS
 
@@ -287,3 +289,59 @@ def test_two_instances_of_one_native_fmu_are_independent(
     alone = [run([_slave(path, "c")[0]], vr, [shift])[0] for shift in (0.0, 6.0)]
     assert together == alone
     assert together[0] != together[1]
+
+
+def test_fmusim_runs_the_native_controller_without_python(tmp_path: Path) -> None:
+    """The Reference FMUs' fmusim (when ``$LBSC_FMI_FMUSIM`` or the PATH has it; CI cannot
+    fetch it) runs the FMI 3.0 controller with no environment variable but PATH, on the
+    measurements the native master recorded: its decisions within 1e-9 of the master's."""
+    from lbsc_fmi.bench.engines import _fmusim, _replay_table, fmusim_command
+
+    command = fmusim_command()
+    if command is None:
+        pytest.skip("no fmusim here (set $LBSC_FMI_FMUSIM)")
+    binding = load_problem("ccc")
+    scenario = binding.load_scenario().replace(duration=20.0)
+    fmu = export_controller(
+        binding, "lbsc", tmp_path / "c.fmu", scenario=scenario, fmi_version=3, runtime="native"
+    )
+    record = run_episode(scenario, make_controller("lbsc", scenario), problem=binding).trajectory
+    table = tmp_path / "y.csv"
+    h, n = scenario.control_period, scenario.n_steps
+    _replay_table(binding, record, h, table)
+    _, decided = _fmusim(command, fmu, table, n, h, "u4", tmp_path / "out.csv")
+    expected = np.asarray(record["u4"][:n], dtype=float)
+    assert len(decided) == n and np.ptp(expected) > 100.0
+    assert np.max(np.abs(decided - expected) / np.maximum(1.0, np.abs(expected))) < 1e-9
+
+
+def test_sensor_noise_aware_noise_floors_are_the_pythons(tmp_path: Path) -> None:
+    """A scenario with measurement noise: LBSC bounds each channel's noise variance below by
+    the noise propagated to its target (finite differences through the kernel in C, NumPy in
+    Python); 40 decisions on the same measurements are the Python controller's to the bit."""
+    from lbsc_fmi.scenario.files import scenario_to_dict
+
+    binding = load_problem("ccc")
+    data = scenario_to_dict(binding.load_scenario())
+    data["sensors"].update(position_noise=0.05, velocity_noise=0.02, acceleration_noise=0.05)
+    scenario = binding.scenario_from_dict(data)
+    path = export_controller(
+        binding, "lbsc", tmp_path / "c.fmu", scenario=scenario, runtime="native"
+    )
+    controller = make_controller("lbsc", scenario)
+    controller.start(binding.control_problem(scenario))
+    fmu, vr = _slave(path)
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    y0 = initial_outputs(binding, scenario)
+    refs = [vr[m] for m in binding.measurement_names]
+    for k in range(40):
+        y = y0 + 0.01 * k
+        decision = controller.step(k * 0.02, y)
+        fmu.setReal(refs, list(y))
+        fmu.doStep(k * 0.02, 0.02)
+        got = fmu.getReal([vr["u4"], vr["sigma_car4"], vr["sigma_car3"]])
+        assert got == [float(decision.u[0]), *decision.sigma], k
+    fmu.freeInstance()
+    assert controller.learners_ is not None and min(controller.learners_.noise_floor) > 1e-3

@@ -229,8 +229,8 @@ def native_config(prepared: PreparedExport, *, probe: bool = False) -> tuple[str
     if kernel is None or kernel_dir is None or not hasattr(kernel, "constants"):
         raise ConfigError(
             f"problem {binding.name!r} has no C step kernel (its rows are NumPy callables): "
-            "write it symbolically (lbsc_fmi.symbolic.SymbolicModel, README \"Writing a "
-            f"problem symbolically\") for a native FMU, or {_PYTHON}"
+            'write it symbolically (lbsc_fmi.symbolic.SymbolicModel, README "Writing a '
+            f'problem symbolically") for a native FMU, or {_PYTHON}'
         )
     if probe:
         return "", kernel_dir

@@ -32,7 +32,7 @@
 static const double LOG_2PI = 1.8378770664093453;
 
 long lbsc_gp_work_size(int n, int d) {
-    return (4L + d) * n * n + 2L * n + d;
+    return (4L + d) * n * n + 2L * n + 2L * d;
 }
 
 /* Lower Cholesky factor L of the symmetric K (n x n, row major) into L (row major, the
@@ -159,8 +159,29 @@ static void inverse(int n, const double *L, double *M, double *Kinv) {
     }
 }
 
+/* The squared differences (x_ik - x_jk)^2 of every pair j < i, per feature: sq[k n n + i n + j].
+ * They do not change within a refit (only theta does), so a refit computes them once. */
+static void squared_differences(int n, int d, const double *X, double *sq) {
+    const size_t nn = (size_t)n * (size_t)n;
+    for (int i = 0; i < n; i++)
+        for (int j = 0; j < i; j++)
+            for (int k = 0; k < d; k++) {
+                const double t = X[(size_t)i * d + k] - X[(size_t)j * d + k];
+                sq[(size_t)k * nn + (size_t)i * n + j] = t * t;
+            }
+}
+
+static double lml(int n, int d, const double *X, const double *sq, const double *yc,
+                  const double *theta, double *grad, double *work);
+
 double lbsc_gp_lml(int n, int d, const double *X, const double *yc, const double *theta,
                    double *grad, double *work) {
+    return lml(n, d, X, NULL, yc, theta, grad, work);
+}
+
+/* lbsc_gp_lml; sq: the squared differences of X (squared_differences), or NULL. */
+static double lml(int n, int d, const double *X, const double *sq, const double *yc,
+                  const double *theta, double *grad, double *work) {
     const int np = d + 2;
     if (grad)
         for (int k = 0; k < np; k++) grad[k] = 0.0;
@@ -184,11 +205,14 @@ double lbsc_gp_lml(int n, int d, const double *X, const double *yc, const double
      * each pair once, half the exponentials; the scaled squared differences kept for the
      * gradient, which sums the same products in the same order as before. */
     for (int i = 0; i < n; i++) {
-        for (int j = 0; j <= i; j++) {
+        for (int k = 0; k < d; k++) scaled[(size_t)k * nn + (size_t)i * n + i] = 0.0;
+        Kf[(size_t)i * n + i] = s2 * 1.0; /* r = 0 on the diagonal: exp(-0.0) is exactly 1 */
+        for (int j = 0; j < i; j++) {
             double r = 0.0;
             for (int k = 0; k < d; k++) {
                 const double t = X[(size_t)i * d + k] - X[(size_t)j * d + k];
-                const double q = t * t * inv_ls2[k];
+                const double tt = sq ? sq[(size_t)k * nn + (size_t)i * n + j] : t * t;
+                const double q = tt * inv_ls2[k];
                 scaled[(size_t)k * nn + (size_t)i * n + j] = q;
                 scaled[(size_t)k * nn + (size_t)j * n + i] = q;
                 r += q;
@@ -212,23 +236,65 @@ double lbsc_gp_lml(int n, int d, const double *X, const double *yc, const double
     value = -0.5 * bb - logdet - 0.5 * n * LOG_2PI;
     if (!grad) goto done;
     inverse(n, L, M, Kinv);
-    for (int i = 0; i < n; i++) {
+    int i = 0;
+    for (; i + 3 < n; i += 4) { /* four rows at once, each sum in its order (same bits) */
+        const double *K0 = Kinv + (size_t)i * n, *K1 = K0 + n, *K2 = K1 + n, *K3 = K2 + n;
+        double t0 = 0.0, t1 = 0.0, t2 = 0.0, t3 = 0.0;
+        for (int j = 0; j < n; j++) {
+            const double c = yc[j];
+            t0 += K0[j] * c;
+            t1 += K1[j] * c;
+            t2 += K2[j] * c;
+            t3 += K3[j] * c;
+        }
+        alpha[i] = t0, alpha[i + 1] = t1, alpha[i + 2] = t2, alpha[i + 3] = t3;
+    }
+    for (; i < n; i++) {
         double t = 0.0;
         for (int j = 0; j < n; j++) t += Kinv[(size_t)i * n + j] * yc[j];
         alpha[i] = t;
     }
     double g0 = 0.0, gn = 0.0;
-    for (int i = 0; i < n; i++) {
-        for (int j = 0; j < n; j++) {
-            const double w = alpha[i] * alpha[j] - Kinv[(size_t)i * n + j];
-            const double wk = w * Kf[(size_t)i * n + j];
-            g0 += wk;
-            for (int k = 0; k < d; k++) grad[1 + k] += wk * scaled[(size_t)k * nn + (size_t)i * n + j];
+    /* the length-scale sums in locals (grad may alias nothing, but the compiler cannot know):
+     * the same sums in the same order */
+    double *sums = scaled + (size_t)d * nn;
+    for (int k = 0; k < d; k++) sums[k] = 0.0;
+    if (d <= 4) { /* up to four length scales in registers (sums aliases scaled for the
+                   * compiler): the same sums in the same order */
+        double a0 = 0.0, a1 = 0.0, a2 = 0.0, a3 = 0.0;
+        const double *S0 = scaled, *S1 = S0 + (d > 1 ? nn : 0), *S2 = S0 + (d > 2 ? 2 * nn : 0);
+        const double *S3 = S0 + (d > 3 ? 3 * nn : 0);
+        for (int i = 0; i < n; i++) {
+            const double *Ki = Kinv + (size_t)i * n, *Fi = Kf + (size_t)i * n;
+            const size_t row = (size_t)i * n;
+            for (int j = 0; j < n; j++) {
+                const double w = alpha[i] * alpha[j] - Ki[j];
+                const double wk = w * Fi[j];
+                g0 += wk;
+                a0 += wk * S0[row + j];
+                a1 += wk * S1[row + j];
+                a2 += wk * S2[row + j];
+                a3 += wk * S3[row + j];
+            }
+            gn += alpha[i] * alpha[i] - Kinv[(size_t)i * n + i];
         }
-        gn += alpha[i] * alpha[i] - Kinv[(size_t)i * n + i];
+        const double a[4] = {a0, a1, a2, a3};
+        for (int k = 0; k < d; k++) sums[k] = a[k];
+    } else {
+        for (int i = 0; i < n; i++) {
+            const double *Ki = Kinv + (size_t)i * n, *Fi = Kf + (size_t)i * n;
+            for (int j = 0; j < n; j++) {
+                const double w = alpha[i] * alpha[j] - Ki[j];
+                const double wk = w * Fi[j];
+                g0 += wk;
+                for (int k = 0; k < d; k++)
+                    sums[k] += wk * scaled[(size_t)k * nn + (size_t)i * n + j];
+            }
+            gn += alpha[i] * alpha[i] - Kinv[(size_t)i * n + i];
+        }
     }
     grad[0] = 0.5 * g0;
-    for (int k = 0; k < d; k++) grad[1 + k] *= 0.5;
+    for (int k = 0; k < d; k++) grad[1 + k] = 0.5 * sums[k];
     grad[np - 1] = 0.5 * noise * gn;
 done:
     if (!(value > -INFINITY) && grad)
@@ -244,6 +310,7 @@ typedef struct {
     const double *X, *yc;
     double *work;
     double t0, limit;
+    const double *sq; /* the window's squared differences, computed once per refit */
 } refit_ctx;
 
 #ifdef _WIN32
@@ -267,7 +334,7 @@ static double now_seconds(void) { /* monotonic: a deadline, not a date */
 static double objective(const double *theta, double *g, void *p) {
     const refit_ctx *c = p;
     const int np = c->d + 2;
-    double value = lbsc_gp_lml(c->n, c->d, c->X, c->yc, theta, g, c->work);
+    double value = lml(c->n, c->d, c->X, c->sq, c->yc, theta, g, c->work);
     if (!isfinite(value)) {
         for (int k = 0; k < np; k++) g[k] = 0.0;
         return 1e300;
@@ -291,11 +358,15 @@ int lbsc_gp_refit(int n, int d, const double *X, const double *y, double *theta,
                   lbsc_refit_info *info) {
     const int np = d + 2;
     if (n < 1 || d < 1 || !X || !y || !theta || !lower || !upper || max_iter < 1) return -1;
-    refit_ctx c = {n, d, X, NULL, NULL, now_seconds(), time_limit};
+    refit_ctx c = {n, d, X, NULL, NULL, now_seconds(), time_limit, NULL};
+    const size_t nn = (size_t)n * (size_t)n;
     double *mem = malloc(sizeof(double) * ((size_t)lbsc_gp_work_size(n, d) + (size_t)n +
-                                           3 * (size_t)np));
+                                           3 * (size_t)np + (size_t)d * nn));
     if (!mem) return -1;
     double *yc = mem + lbsc_gp_work_size(n, d), *x = yc + n, *g = x + np, *start = g + np;
+    double *sq = start + np;
+    squared_differences(n, d, X, sq);
+    c.sq = sq;
     double sum = 0.0;
     for (int i = 0; i < n; i++) sum += y[i];
     const double mean = sum / n;

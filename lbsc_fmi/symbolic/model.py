@@ -137,6 +137,76 @@ def _symbols(values: Sequence[Any], label: str) -> list[Any]:
     return out
 
 
+def _checked_symbols(model: SymbolicModel) -> tuple[list[Any], list[Any], list[Any], Any]:
+    """(outputs, states, parameters, time), each checked."""
+    y = _symbols(model.outputs, "outputs")
+    x = _symbols([s for s, _ in model.states], "states")
+    p = _symbols(list(model.parameters), "parameters") if model.parameters else []
+    shared = sorted(str(s) for s in set(x) & (set(y) | set(p)))
+    if shared:
+        raise ConfigError(
+            f"states: {shared} are also outputs or parameters; give each its own symbol "
+            "(a state that is an output is stated as (x, y))"
+        )
+    if not isinstance(model.time, sympy.Symbol):
+        raise ConfigError(f"time: expected a SymPy symbol, got {model.time!r}")
+    return y, x, p, model.time
+
+
+def _features(model: SymbolicModel, n: int, allowed: set[Any], t: Any) -> list[list[Any]]:
+    if not model.channels:
+        raise ConfigError("channels: at least one learned channel")
+    out = []
+    for ch in model.channels:
+        if len(ch.column) != n:
+            raise ConfigError(
+                f"channels.{ch.name}.column: expected {n} numbers, got {len(ch.column)}"
+            )
+        exprs = [_expression(e, f"channels.{ch.name}.features", allowed) for e in ch.features]
+        if not exprs or exprs[0] != t:
+            raise ConfigError(
+                f"channels.{ch.name}.features: the first feature must be the time {t}"
+            )
+        out.append(exprs)
+    return out
+
+
+def _barriers(
+    model: SymbolicModel, x: list[Any], allowed: set[Any]
+) -> tuple[list[Any], list[list[Any]], list[list[list[Any]] | None]]:
+    """Each barrier's h, gradient and (relative degree 2) Hessian."""
+    if not model.barriers:
+        raise ConfigError("barriers: at least one barrier")
+    h, grad_h, hess_h = [], [], []
+    for b in model.barriers:
+        if b.relative_degree not in (1, 2):
+            raise ConfigError(
+                f"barriers.{b.name}.relative_degree: 1 or 2, got {b.relative_degree!r}"
+            )
+        expr = _expression(b.h, f"barriers.{b.name}.h", allowed)
+        h.append(expr)
+        grad_h.append([sympy.diff(expr, xi) for xi in x])
+        hess_h.append(
+            [[sympy.diff(expr, a, c) for c in x] for a in x] if b.relative_degree == 2 else None
+        )
+    return h, grad_h, hess_h
+
+
+def _check_relative_degrees(model: SymbolicModel, g: list[Any], grad_h: list[list[Any]]) -> None:
+    """A barrier declared of relative degree 2: neither u nor a learned error enters h'."""
+    for b, grad in zip(model.barriers, grad_h, strict=True):
+        if b.relative_degree != 2:
+            continue
+        columns = [("g", g), *((f"channel {ch.name}", list(ch.column)) for ch in model.channels)]
+        for what, column in columns:
+            leak = sympy.simplify(sum(gi * ci for gi, ci in zip(grad, column, strict=True)))
+            if leak != 0:
+                raise ConfigError(
+                    f"barriers.{b.name}: declared relative degree 2, but grad h . {what} = "
+                    f"{leak} (the input or the model error enters h' directly)"
+                )
+
+
 def _expression(value: Any, label: str, allowed: set[Any]) -> Any:
     try:
         expr = sympy.sympify(value)
@@ -176,18 +246,7 @@ class Derived:
 
     @classmethod
     def _of(cls, model: SymbolicModel) -> Derived:
-        y = _symbols(model.outputs, "outputs")
-        x = _symbols([s for s, _ in model.states], "states")
-        p = _symbols(list(model.parameters), "parameters") if model.parameters else []
-        shared = sorted(str(s) for s in set(x) & (set(y) | set(p)))
-        if shared:
-            raise ConfigError(
-                f"states: {shared} are also outputs or parameters; give each its own symbol "
-                "(a state that is an output is stated as (x, y))"
-            )
-        t = model.time
-        if not isinstance(t, sympy.Symbol):
-            raise ConfigError(f"time: expected a SymPy symbol, got {t!r}")
+        y, x, p, t = _checked_symbols(model)
         n = len(x)
         in_y, in_x = set(y) | set(p), set(x) | set(p)
         state_of = [_expression(e, f"states[{s}]", in_y) for s, e in model.states]
@@ -201,50 +260,9 @@ class Derived:
         derivative = [
             _expression(e, f"derivative[{i}]", in_y) for i, e in enumerate(model.derivative)
         ]
-        if not model.channels:
-            raise ConfigError("channels: at least one learned channel")
-        features = []
-        for ch in model.channels:
-            if len(ch.column) != n:
-                raise ConfigError(
-                    f"channels.{ch.name}.column: expected {n} numbers, got {len(ch.column)}"
-                )
-            exprs = [
-                _expression(e, f"channels.{ch.name}.features", in_x | {t}) for e in ch.features
-            ]
-            if not exprs or exprs[0] != t:
-                raise ConfigError(
-                    f"channels.{ch.name}.features: the first feature must be the time {t}"
-                )
-            features.append(exprs)
-        h, grad_h, hess_h = [], [], []
-        for b in model.barriers:
-            if b.relative_degree not in (1, 2):
-                raise ConfigError(
-                    f"barriers.{b.name}.relative_degree: 1 or 2, got {b.relative_degree!r}"
-                )
-            expr = _expression(b.h, f"barriers.{b.name}.h", in_x)
-            h.append(expr)
-            grad_h.append([sympy.diff(expr, xi) for xi in x])
-            hess_h.append(
-                [[sympy.diff(expr, a, c) for c in x] for a in x] if b.relative_degree == 2 else None
-            )
-        if not model.barriers:
-            raise ConfigError("barriers: at least one barrier")
-        for b, grad in zip(model.barriers, grad_h, strict=True):
-            if b.relative_degree != 2:
-                continue
-            columns = [
-                ("g", g),
-                *((f"channel {ch.name}", list(ch.column)) for ch in model.channels),
-            ]
-            for what, column in columns:
-                leak = sympy.simplify(sum(gi * ci for gi, ci in zip(grad, column, strict=True)))
-                if leak != 0:
-                    raise ConfigError(
-                        f"barriers.{b.name}: declared relative degree 2, but grad h . {what} = "
-                        f"{leak} (the input or the model error enters h' directly)"
-                    )
+        features = _features(model, n, in_x | {t}, t)
+        h, grad_h, hess_h = _barriers(model, x, in_x)
+        _check_relative_degrees(model, g, grad_h)
         V = _expression(model.clf.V, f"clf.{model.clf.name}.V", in_x)
         return cls(
             model=model,

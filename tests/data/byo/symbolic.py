@@ -36,9 +36,7 @@ def berthing_model(scenario) -> SymbolicModel:
         g=[0, 1 / mass],
         derivative=[spd_mps, acc_mps2],
         channels=[SymbolicChannel("hull", [0.0, 1.0], [t, v])],  # the error enters v' only
-        barriers=[
-            SymbolicBarrier("h_pier", pier - x, 2, design.cbf_alpha1, design.cbf_alpha2)
-        ],
+        barriers=[SymbolicBarrier("h_pier", pier - x, 2, design.cbf_alpha1, design.cbf_alpha2)],
         clf=SymbolicClf("V", (v - v_ref) ** 2, design.clf_rate),
         input_name="cmd.thrust_N",
         u_min=-s["thrust_max"],
