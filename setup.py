@@ -87,6 +87,7 @@ def problem_kernel(source: Path) -> Extension:
         depends=(
             "lbsc_fmi/problems/_kernel_common.h",
             "lbsc_fmi/problems/problem_kernel.h",
+            "lbsc_fmi/problems/kernel_checks.h",
             source.with_name("kernel.h").as_posix(),
         ),
     )

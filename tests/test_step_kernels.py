@@ -478,10 +478,11 @@ def test_the_constant_vector(name: str, ccc: tuple[Any, Any], acc: tuple[Any, An
 
 
 def _staged(name: str, folder: Path) -> Path:
-    """The problem's kernel.c, kernel.h and problem_kernel.h alone in ``folder``, as the native
-    controller FMU's build stages them (lbsc_fmi/export/native_build.py)."""
+    """The problem's kernel.c, kernel.h, problem_kernel.h and kernel_checks.h alone in
+    ``folder``, as the native controller FMU's build stages them
+    (lbsc_fmi/export/native_build.py)."""
     for path in (PROBLEMS_DIR / name / "kernel.c", PROBLEMS_DIR / name / "kernel.h",
-                 PROBLEMS_DIR / "problem_kernel.h"):  # fmt: skip
+                 PROBLEMS_DIR / "problem_kernel.h", PROBLEMS_DIR / "kernel_checks.h"):  # fmt: skip
         shutil.copyfile(path, folder / path.name)
     return folder / "kernel.c"
 

@@ -251,7 +251,10 @@ def documentation(description: str, config: ControllerExport) -> str:
 <h2>What it needs</h2>
 <p>This FMU is built with PythonFMU: its binary embeds the Python interpreter of the process
 or library that loads it and imports <code>lbsc_fmi</code> (and numpy, scipy, quadprog) from
-that Python's environment. The environment it was exported from:</p>
+that Python's environment. (<code>lbsc-fmi export controller --runtime native</code> builds a
+C binary that needs nothing but libm instead, for LBSC, LBSC-paper, LBSC-N and the CBF-CLF-QP on
+a problem with a C kernel: the built-in ones and any problem written symbolically.) The
+environment it was exported from:</p>
 <table>{rows}</table>
 <h2>Running it</h2>
 <ul>

@@ -45,7 +45,11 @@ SOURCE_TABLE = "lbsc_source.txt"
 
 _HERE = Path(__file__).resolve().parent.parent  # lbsc_fmi/
 _NATIVE = ("controller", "gp_window", "gp_refit", "lbfgsb", "detmath", "scalar_qp")
-_HEADERS = (_HERE / "control" / "gp" / "window_codes.h", _HERE / "problems" / "problem_kernel.h")
+_HEADERS = (
+    _HERE / "control" / "gp" / "window_codes.h",
+    _HERE / "problems" / "problem_kernel.h",
+    _HERE / "problems" / "kernel_checks.h",
+)
 _TOKEN_HEADER = "controller_token.h"
 _LAYOUT = "1"  # bumped when the way a native binary is built changes
 
