@@ -34,6 +34,7 @@ EXTENSIONS = (
     "lbsc_fmi.control.gp._cwindow",
     "lbsc_fmi.control.qp._cscalar",
     *_problem_kernels(),
+    "lbsc_fmi.problems._loaded_kernel",  # a symbolic problem's generated kernel
     "lbsc_fmi.plant._cstep",
 )
 
