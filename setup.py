@@ -52,7 +52,7 @@ CORE = [
         ["lbsc_fmi/control/gp/_cwindow.c"],
         optimize="-O3",
         native=("gp_window", "gp_refit", "lbfgsb", "detmath"),
-        depends=("lbsc_fmi/control/gp/window_codes.h",),
+        depends=("lbsc_fmi/control/gp/window_codes.h", f"{NATIVE}/clocks.h"),
         include=("lbsc_fmi/control/gp",),
     ),
     extension(

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 from lbsc_fmi.cli_checks import binding_of, scenario_of
@@ -14,26 +15,18 @@ __all__ = ["add_export_parser"]
 
 def _cmd_export_controller(args: argparse.Namespace) -> int:
     from lbsc_fmi.export.controller import (
+        build_export,
         controller_interface,
         default_runtime,
-        export_controller,
         prepare_export,
         reference_inputs,
     )
 
     binding = binding_of(args)
     scenario = scenario_of(args, binding)
-    runtime = args.runtime or default_runtime(
-        prepare_export(binding, args.controller, args.out, scenario), say=True
-    )
-    path = export_controller(
-        binding,
-        args.controller,
-        args.out,
-        scenario=scenario,
-        fmi_version=args.fmi_version,
-        runtime=runtime,
-    )
+    prepared = prepare_export(binding, args.controller, args.out, scenario)
+    runtime = args.runtime or default_runtime(prepared, say=True)
+    path = build_export(prepared, runtime, args.fmi_version, Path(args.out))
     inputs = (*binding.measurement_names, *reference_inputs(binding, scenario))
     kind = "native (no Python at run time)" if runtime == "native" else "PythonFMU"
     print(

@@ -33,6 +33,7 @@ from lbsc_fmi.scenario.files import scenario_to_dict
 __all__ = [
     "RUNTIMES",
     "PreparedExport",
+    "build_export",
     "controller_interface",
     "default_runtime",
     "export_controller",
@@ -77,12 +78,17 @@ def export_controller(
     if runtime is not None and runtime not in RUNTIMES:
         raise ConfigError(f"runtime: {runtime!r} is not one of {', '.join(RUNTIMES)}")
     prepared = prepare_export(problem, controller, out, scenario)
-    if runtime is None:
-        runtime = default_runtime(prepared)
+    return build_export(prepared, runtime or default_runtime(prepared), fmi_version, Path(out))
+
+
+def build_export(prepared: PreparedExport, runtime: str, fmi_version: int, out: Path) -> Path:
+    """The FMU of a :func:`prepare_export`, with ``runtime`` (``native`` or ``python``)."""
+    if runtime not in RUNTIMES:
+        raise ConfigError(f"runtime: {runtime!r} is not one of {', '.join(RUNTIMES)}")
     if runtime == "native":
         from lbsc_fmi.export.native import export_native
 
-        return export_native(prepared, fmi_version, Path(out))
+        return export_native(prepared, fmi_version, out)
     config = prepared.config
     resources = dict(prepared.resources)
     resources[CONFIG_FILE] = config.to_json()
@@ -94,7 +100,7 @@ def export_controller(
         documentation={"index.html": documentation(prepared.description, config)},
         variables=prepared.variables,
     )
-    return build_python_fmu(fmu, fmi_version, Path(out))
+    return build_python_fmu(fmu, fmi_version, out)
 
 
 def default_runtime(prepared: PreparedExport, *, say: bool = False) -> str:

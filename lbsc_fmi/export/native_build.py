@@ -46,6 +46,7 @@ SOURCE_TABLE = "lbsc_source.txt"
 _HERE = Path(__file__).resolve().parent.parent  # lbsc_fmi/
 _NATIVE = ("controller", "gp_window", "gp_refit", "lbfgsb", "detmath", "scalar_qp")
 _HEADERS = (
+    _HERE / "native" / "clocks.h",
     _HERE / "control" / "gp" / "window_codes.h",
     _HERE / "problems" / "problem_kernel.h",
     _HERE / "problems" / "kernel_checks.h",

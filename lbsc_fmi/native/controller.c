@@ -15,26 +15,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "clocks.h"
 #include "gp_window.h"
 #include "scalar_qp.h"
 #include "window_codes.h"
 
-#ifdef _WIN32
-#include <windows.h>
-static double now_seconds(void) {
-    LARGE_INTEGER f, c;
-    QueryPerformanceFrequency(&f);
-    QueryPerformanceCounter(&c);
-    return (double)c.QuadPart / (double)f.QuadPart;
-}
-#else
-#include <time.h>
-static double now_seconds(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-#endif
 
 enum { REFIT_FIRST_FULL_ = 1, REFIT_SURPRISE_ = 2, REFIT_SCHEDULE_DUE_ = 4 };
 enum { STATUS_OPTIMAL = 0, STATUS_FALLBACK = 1, STATUS_INVALID_DATA = 2 };
@@ -292,7 +277,7 @@ int lbsc_controller_step(lbsc_controller *c, double t, const double *y, double u
         for (int j = 0; j < c->q; j++) mu[j] = sigma[j] = NAN;
         ops->rows(c->kernel, zeros, zeros, A, b, values);
     }
-    double t0 = now_seconds();
+    double t0 = lbsc_wall_seconds();
     double al[MAX_ROWS], bl[MAX_ROWS];
     long counts[4];
     int ng = 0, n = 0;
@@ -330,7 +315,7 @@ int lbsc_controller_step(lbsc_controller *c, double t, const double *y, double u
         out->stability_traded = 0;
         for (int g = 0; g < ng; g++) slacks[g] = NAN;
     }
-    out->qp_time = now_seconds() - t0;
+    out->qp_time = lbsc_wall_seconds() - t0;
     double residual = A[0] * u + b[0];
     for (int i = 1; i < nb; i++)
         if (A[i] * u + b[i] > residual) residual = A[i] * u + b[i];

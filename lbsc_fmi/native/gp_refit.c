@@ -18,6 +18,7 @@
 #include <string.h>
 #include <time.h>
 
+#include "clocks.h"
 #include "detmath.h"
 #include "lbfgsb.h"
 
@@ -313,21 +314,6 @@ typedef struct {
     const double *sq; /* the window's squared differences, computed once per refit */
 } refit_ctx;
 
-#ifdef _WIN32
-#include <windows.h>
-static double now_seconds(void) {
-    LARGE_INTEGER f, c;
-    QueryPerformanceFrequency(&f);
-    QueryPerformanceCounter(&c);
-    return (double)c.QuadPart / (double)f.QuadPart;
-}
-#else
-static double now_seconds(void) { /* monotonic: a deadline, not a date */
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-#endif
 
 /* fit.py's objective: the negative log marginal likelihood and gradient; 1e300 and a zero
  * gradient where it is not finite. */
@@ -346,7 +332,7 @@ static double objective(const double *theta, double *g, void *p) {
 /* fit.py's deadline callback: stop once the time limit has passed since the refit began. */
 static int deadline(void *p) {
     const refit_ctx *c = p;
-    return c->limit > 0.0 && now_seconds() - c->t0 > c->limit;
+    return c->limit > 0.0 && lbsc_wall_seconds() - c->t0 > c->limit;
 }
 
 static double clip(double v, double lo, double hi) {
@@ -358,7 +344,7 @@ int lbsc_gp_refit(int n, int d, const double *X, const double *y, double *theta,
                   lbsc_refit_info *info) {
     const int np = d + 2;
     if (n < 1 || d < 1 || !X || !y || !theta || !lower || !upper || max_iter < 1) return -1;
-    refit_ctx c = {n, d, X, NULL, NULL, now_seconds(), time_limit, NULL};
+    refit_ctx c = {n, d, X, NULL, NULL, lbsc_wall_seconds(), time_limit, NULL};
     const size_t nn = (size_t)n * (size_t)n;
     double *mem = malloc(sizeof(double) * ((size_t)lbsc_gp_work_size(n, d) + (size_t)n +
                                            3 * (size_t)np + (size_t)d * nn));

@@ -10,35 +10,11 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "clocks.h"
 #include "config.h"
 #include "controller.h"
 #include "controller_token.h" /* MODEL_IDENTIFIER, LBSC_PROBLEM_OPS and its kernel header */
 
-#ifdef _WIN32
-#include <windows.h>
-static double wall_seconds(void) {
-    LARGE_INTEGER f, c;
-    QueryPerformanceFrequency(&f);
-    QueryPerformanceCounter(&c);
-    return (double)c.QuadPart / (double)f.QuadPart;
-}
-static double cpu_seconds(void) {
-    FILETIME created, ended, kernel, user;
-    if (!GetThreadTimes(GetCurrentThread(), &created, &ended, &kernel, &user)) return NAN;
-    unsigned long long k = ((unsigned long long)kernel.dwHighDateTime << 32) | kernel.dwLowDateTime;
-    unsigned long long u = ((unsigned long long)user.dwHighDateTime << 32) | user.dwLowDateTime;
-    return 1e-7 * (double)(k + u);
-}
-#else
-#include <time.h>
-static double clock_seconds(clockid_t id) {
-    struct timespec ts;
-    if (clock_gettime(id, &ts) != 0) return NAN;
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-static double wall_seconds(void) { return clock_seconds(CLOCK_MONOTONIC); }
-static double cpu_seconds(void) { return clock_seconds(CLOCK_THREAD_CPUTIME_ID); }
-#endif
 
 enum { INSTANTIATED, INITIALIZATION, STEPPING };
 
@@ -242,10 +218,10 @@ static int decide(lbsc_runtime *r, long long k) {
         u_ref = r->u_ref[0];
     lbsc_decision d;
     char err[1024] = "";
-    double w0 = wall_seconds(), c0 = cpu_seconds();
+    double w0 = lbsc_wall_seconds(), c0 = lbsc_cpu_seconds();
     if (lbsc_controller_step(r->controller, t, r->y, u_ref, &d, err, sizeof err))
         return report(r, LBSC_LOG_ERROR, "t = %.17g s: %s", t, err);
-    double wall = wall_seconds() - w0, cpu = cpu_seconds() - c0;
+    double wall = lbsc_wall_seconds() - w0, cpu = lbsc_cpu_seconds() - c0;
     if (!isfinite(d.u))
         return report(r, LBSC_LOG_ERROR, "t = %.17g s: the controller returned a non-finite "
                                          "input %g", t, d.u);
