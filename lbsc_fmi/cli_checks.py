@@ -127,10 +127,14 @@ def argument_problems(args: argparse.Namespace) -> list[str]:
         except LbscError as exc:  # about the flag's value: named so; about the problem: as is
             text = str(exc)
             found.append(f"--{text}" if text.startswith("problem: ") else text)
-    if not found and isinstance(getattr(args, "out", None), str):
-        problem = out_problem(args.out)
-        if problem:
-            found.append(problem)
+    out = getattr(args, "out", None)
+    if not found and isinstance(out, str):
+        # export writes a file (an existing one is replaced): its folder must be writable
+        folder = str(Path(out).expanduser().parent) if args.command == "export" else out
+        if args.command == "export" and Path(out).is_dir():
+            found.append(f"--out {out}: is a directory (export writes a file)")
+        elif problem := out_problem(folder):
+            found.append(problem if folder == out else f"--out {out}: {problem.split(': ', 1)[1]}")
     return found
 
 

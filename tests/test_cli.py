@@ -137,7 +137,8 @@ OUT_COMMANDS = {
 
 
 def _out_commands(tmp_path: Path, short_scenario: Path) -> dict[str, list[str]]:
-    return {**OUT_COMMANDS, "replay": ["replay", str(short_scenario)]}
+    export = ["export", "controller", "--controller", "lbsc"]  # --out: a file in a folder
+    return {**OUT_COMMANDS, "replay": ["replay", str(short_scenario)], "export": export}
 
 
 def test_out_under_a_regular_file_is_refused_before_any_work(tmp_path, short_scenario, capsys):
@@ -351,3 +352,16 @@ def test_out_that_cannot_be_written_says_why_even_as_root(
     err = capsys.readouterr().err
     assert f"--out {out}: cannot create or write it: {reason}" in err
     assert not out.exists()  # nothing left behind
+
+
+def test_export_replaces_an_existing_file_and_refuses_a_directory(tmp_path, capsys):
+    """An export's --out is a file: written again over the previous export; a directory
+    there is refused before any work, naming it."""
+    out = tmp_path / "c.fmu"
+    for _ in range(2):
+        assert main(["export", "controller", "--controller", "cbf-clf-qp", "--out", str(out)]) == 0
+        assert out.is_file()
+    capsys.readouterr()
+    assert main(["export", "controller", "--controller", "lbsc", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert f"--out {tmp_path}: is a directory" in err and "Traceback" not in err
