@@ -58,6 +58,7 @@ int main(void) {
     double ls[16], bounds[6], x[16];
     for (int k = 0; k < d; k++) ls[k] = next();
     for (int k = 0; k < 6; k++) bounds[k] = next();
+    const lbsc_refit_limits limits = {max_iter, 15000, 20, 0.0}; /* SciPy's defaults */
     lbsc_window s;
     int r = lbsc_window_init(&s, d, w, 0, 2);
     if (r == 0) r = lbsc_window_set_hyperparameters(&s, s2, ls, noise);
@@ -77,7 +78,7 @@ int main(void) {
         printf("step %d %d %.17g %.17g\n", i, flags, mu, sigma);
         if (flags) {
             lbsc_refit_info info;
-            r = lbsc_window_refit(&s, bounds, max_iter, 0.0, &info);
+            r = lbsc_window_refit(&s, bounds, &limits, &info);
             if (r < 0 || lbsc_window_predict(&s, x, &mu, &latent)) {
                 fprintf(stderr, "refit: %s\n", lbsc_window_strerror(r));
                 return 1;
@@ -92,7 +93,7 @@ int main(void) {
     r = lbsc_window_set_hyperparameters(&s, -1.0, ls, noise);
     printf("error %d %d %s\n", r, lbsc_window_error_kind(r), lbsc_window_strerror(r));
     bounds[1] = 0.5 * bounds[0];
-    r = lbsc_window_refit(&s, bounds, max_iter, 0.0, NULL);
+    r = lbsc_window_refit(&s, bounds, &limits, NULL);
     printf("error %d %d %s\n", r, lbsc_window_error_kind(r), lbsc_window_strerror(r));
     lbsc_window_free(&s);
     return 0;
@@ -162,7 +163,7 @@ def python_errors() -> list[str]:
         w.set_hyperparameters(-1.0, list(LENGTH_SCALES), NOISE)
     messages.append(str(bad_s2.value))
     with pytest.raises(ConfigError) as bad_bounds:
-        w.refit((BOUNDS[0], 0.5 * BOUNDS[0], *BOUNDS[2:]), MAX_ITER, 0.0)
+        w.refit((BOUNDS[0], 0.5 * BOUNDS[0], *BOUNDS[2:]), MAX_ITER, 0.0, 15000, 20)
     messages.append(str(bad_bounds.value))
     return messages
 

@@ -14,6 +14,7 @@ from lbsc_fmi.control.core import resolve_core
 from lbsc_fmi.control.gp import SlidingWindowGP
 from lbsc_fmi.control.gp.codes import RefitFlag
 from lbsc_fmi.control.problem import ControlProblem, model_error
+from lbsc_fmi.control.refit_budget import RefitBudget
 from lbsc_fmi.control.staleness import (
     channel_ages,
     channel_dependence,
@@ -111,6 +112,8 @@ class ChannelLearners:
                     length_scale_bounds=(design.length_scale_min, 1e3),
                     refit_every=design.refit_every,
                     refit_max_iter=design.refit_max_iter,
+                    refit_max_evaluations=design.refit_max_evaluations,
+                    refit_max_line_search=design.refit_max_line_search,
                     refit_time_limit=design.refit_time_limit,
                 ).reset()
             )
@@ -118,6 +121,7 @@ class ChannelLearners:
         self.mu = FloatList([0.0] * q)
         self.sigma = FloatList([0.0] * q)
         self.n_surprises = 0
+        self.budget = RefitBudget(q, design.refits_per_step)
         # The C windows, for one observe_all call per step (CompiledWindowGP.reset keeps them).
         self._windows = tuple(gp.core_ for gp in self.gps) if self.core == "compiled" else None
         self._band = float(design.c_delta)
@@ -149,6 +153,7 @@ class ChannelLearners:
         """
         features = self.problem.features(t, y)
         if self._differenced:
+            self.budget.start_step()
             self._observe_differenced(t, y, u_applied, model, features)
             return
         errors = model_error(self.problem, model, y, u_applied).tolist()
@@ -175,13 +180,10 @@ class ChannelLearners:
             )
         for j, gp in enumerate(self.gps):
             if j not in self._differenced:
-                mu, latent = gp.update_predict(features[j], float(errors[j]))
-                self._settle(j, gp, features[j], float(errors[j]), mu, latent)
+                self._learn(j, gp, features[j], float(errors[j]))
                 continue
             if previous is not None:
-                observed = float(mid_errors[j])
-                mu, latent = gp.update_predict(mid_features[j], observed)
-                self._settle(j, gp, mid_features[j], observed, mu, latent)
+                self._learn(j, gp, mid_features[j], float(mid_errors[j]))
             mu, latent = gp.predict(features[j])
             self.mu[j] = float(mu)
             self.sigma[j] = math.sqrt(latent * latent + gp.noise_variance_)
@@ -194,8 +196,10 @@ class ChannelLearners:
     ) -> None:
         """Add observation ``(features[j], errors[j])`` to channel j and predict there (into
         ``mu``, ``sigma``), refitting on the first full window or a surprise (see
-        :meth:`observe_and_predict`). Tuples of floats are the cheapest input. ``data_age``:
-        as in :meth:`observe_and_predict`."""
+        :meth:`observe_and_predict`), at most ``refits_per_step`` refits a step (the others
+        wait, :mod:`lbsc_fmi.control.refit_budget`). Tuples of floats are the cheapest input.
+        ``data_age``: as in :meth:`observe_and_predict`."""
+        self.budget.start_step()
         if data_age is not None:
             self._observe_stale(features, errors, data_age)
             return
@@ -203,15 +207,14 @@ class ChannelLearners:
             flags = self._observe_all(
                 self._windows, features, errors, self._band, self._surprise, self.mu, self.sigma
             )
-            if flags is not None:  # some channel wants a refit: the general path for those
-                for j, flag in enumerate(flags):
-                    if flag:
+            if flags is not None or self.budget.any_owed:  # the general path for those
+                for j in range(len(self.gps)):
+                    flag = flags[j] if flags is not None else 0
+                    if flag or self.budget.owed(j):
                         self._after_update(j, features[j], float(errors[j]), flag)
             return
         for j, (gp, x) in enumerate(zip(self.gps, features, strict=True)):
-            observed = float(errors[j])
-            mu, latent = gp.update_predict(x, observed)
-            self._settle(j, gp, x, observed, mu, latent)
+            self._learn(j, gp, x, float(errors[j]))
 
     def _observe_stale(
         self,
@@ -229,15 +232,13 @@ class ChannelLearners:
         for j, (gp, x) in enumerate(zip(self.gps, features, strict=True)):
             observed, age = float(errors[j]), ages[j]
             if not age > 0.0:
-                mu, latent = gp.update_predict(x, observed)
-                self._settle(j, gp, x, observed, mu, latent)
+                self._learn(j, gp, x, observed)
                 continue
             described = float(x[0]) - age  # the first feature is time
             seen = gp.X_[: gp.n_obs_, 0]
             if not len(seen) or described > float(seen.max()):
                 past = [described, *(float(v) for v in x[1:])]
-                mu, latent = gp.update_predict(past, observed)
-                self._settle(j, gp, past, observed, mu, latent)
+                self._learn(j, gp, past, observed)
             mu, latent = gp.predict(x)
             window, means = window_of(gp)
             widening = staleness_widening(window[:, 0].tolist(), means.tolist(), age)
@@ -248,18 +249,45 @@ class ChannelLearners:
         self, j: int, x: Sequence[float] | FloatArray, observed: float, flag: int
     ) -> None:
         """The rest of channel j's step after observe_all asked for a refit (``flag``, the
-        RefitFlag bits)."""
+        RefitFlag bits) or when the channel is owed one: what :meth:`_learn` does after
+        the update."""
         gp = self.gps[j]
-        if flag & RefitFlag.SCHEDULE_DUE:  # update_predict would refit here
+        due = bool(flag & RefitFlag.SCHEDULE_DUE)
+        if due or self.budget.owed(j):
+            if due:  # observe_all left the window for the refit: factorized and predicted now
+                gp.hold_refit()
+            mu, latent = gp.predict(x)
+            self._serve(j, gp, x, observed, mu, latent, due)
+            return
+        # FIRST_FULL and/or SURPRISE: observe_all already decided (and predicted)
+        self.n_surprises += bool(flag & RefitFlag.SURPRISE)
+        if self.budget.grant(j):
             gp.refit()
             mu, latent = gp.predict(x)
-            self._settle(j, gp, x, observed, mu, latent)
-            return
-        # FIRST_FULL and/or SURPRISE: observe_all already decided
-        gp.refit()
-        mu, latent = gp.predict(x)
-        self.mu[j], self.sigma[j] = float(mu), math.sqrt(latent * latent + gp.noise_variance_)
-        self.n_surprises += bool(flag & RefitFlag.SURPRISE)
+            self.mu[j], self.sigma[j] = float(mu), math.sqrt(latent * latent + gp.noise_variance_)
+
+    def _learn(self, j: int, gp: Any, x: Sequence[float] | FloatArray, observed: float) -> None:
+        """Channel j's step: observe, predict, and refit as the schedule, the first full window
+        and a surprise ask, within the step's budget."""
+        mu, latent = gp.update_predict(x, observed, hold=True)
+        self._serve(j, gp, x, observed, mu, latent, gp.refit_due)
+
+    def _serve(
+        self,
+        j: int,
+        gp: Any,
+        x: Sequence[float] | FloatArray,
+        observed: float,
+        mu: float,
+        latent: float,
+        due: bool,
+    ) -> None:
+        """After channel j's update: the scheduled (``due``) or owed refit if the budget
+        grants it, then :meth:`_settle`."""
+        if (due or self.budget.owed(j)) and self.budget.grant(j):
+            gp.refit()
+            mu, latent = gp.predict(x)
+        self._settle(j, gp, x, observed, mu, latent)
 
     def _settle(
         self,
@@ -278,10 +306,11 @@ class ChannelLearners:
             and gp.n_obs_ >= 3
         )
         if first_full or surprised:
-            gp.refit()
-            mu, latent = gp.predict(x)
-            sigma = math.sqrt(latent * latent + gp.noise_variance_)
             self.n_surprises += surprised
+            if self.budget.grant(j):
+                gp.refit()
+                mu, latent = gp.predict(x)
+                sigma = math.sqrt(latent * latent + gp.noise_variance_)
         self.mu[j], self.sigma[j] = float(mu), sigma
 
     def mean(self, channel: int, step: int, features: FloatArray) -> FloatArray:

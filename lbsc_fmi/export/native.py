@@ -68,6 +68,9 @@ _GP_FIELDS = (
     "refit_max_iter",
     "sensor_noise_aware",
     "refit_time_limit",
+    "refits_per_step",
+    "refit_max_evaluations",
+    "refit_max_line_search",
 )
 _GP = {f"design.gp.{f}": f"gp.{f}" for f in _GP_FIELDS}
 # the paper's GP (registry.py): sensor_noise_aware forced off

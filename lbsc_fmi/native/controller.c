@@ -36,6 +36,9 @@ struct lbsc_controller {
     double bounds[LBSC_MAX_CHANNELS][6]; /* refit bounds per channel (the noise floor's) */
     double u_prev, u_applied;
     long long n_surprises;
+    /* RefitBudget: channels owed a refit, the step's reserved tokens and free ones (bits) */
+    unsigned owed, reserved;
+    int free_tokens;
 };
 
 static void message(char *err, size_t len, const char *format, ...) {
@@ -171,8 +174,11 @@ static int make_learners(lbsc_controller *c, const double *y0, char *err, size_t
 
 static int refit(lbsc_controller *c, int j, char *err, size_t len) {
     lbsc_refit_info info;
-    double limit = c->cfg.refit_time_limit > 0 ? c->cfg.refit_time_limit : 0.0;
-    int rc = lbsc_window_refit(&c->windows[j], c->bounds[j], c->cfg.refit_max_iter, limit, &info);
+    const lbsc_controller_config *k = &c->cfg;
+    const lbsc_refit_limits limits = {k->refit_max_iter, k->refit_max_evaluations,
+                                      k->refit_max_line_search,
+                                      k->refit_time_limit > 0 ? k->refit_time_limit : 0.0};
+    int rc = lbsc_window_refit(&c->windows[j], c->bounds[j], &limits, &info);
     if (rc < 0) {
         message(err, len, "GP refit of channel %d: %s", j, lbsc_window_strerror(rc));
         return -1;
@@ -193,12 +199,58 @@ static int predict(lbsc_controller *c, int j, const double *x, double *mu, doubl
     return 0;
 }
 
-/* ChannelLearners.observe_values (compiled path: observe_all, then _after_update and
- * _settle for a channel that wants a refit). */
+/* refit_budget.py RefitBudget: start_step, owed, grant. */
+static void budget_start(lbsc_controller *c) {
+    int left = c->cfg.refits_per_step;
+    if (left <= 0) return;
+    c->reserved = 0;
+    for (int j = 0; j < c->q && left > 0; j++)
+        if (c->owed & (1u << j)) c->reserved |= 1u << j, left--;
+    c->free_tokens = left;
+}
+
+static int budget_owed(const lbsc_controller *c, int j) { return (c->reserved >> j) & 1u; }
+
+static int budget_grant(lbsc_controller *c, int j) {
+    const unsigned bit = 1u << j;
+    if (c->cfg.refits_per_step <= 0) return 1;
+    if (c->reserved & bit) {
+        c->reserved &= ~bit;
+    } else if (c->free_tokens > 0) {
+        c->free_tokens--;
+    } else {
+        c->owed |= bit;
+        return 0;
+    }
+    c->owed &= ~bit;
+    return 1;
+}
+
+static int refit_predict(lbsc_controller *c, int j, const double *x, double *mu,
+                         double *sigma, char *err, size_t len) {
+    return refit(c, j, err, len) || predict(c, j, x, mu, sigma, err, len) ? -1 : 0;
+}
+
+/* ChannelLearners._settle after a channel's update (and its scheduled or owed refit). */
+static int settle(lbsc_controller *c, int j, double observed, const double *x, double *mu,
+                  double *sigma, char *err, size_t len) {
+    const lbsc_controller_config *k = &c->cfg;
+    const lbsc_window *w = &c->windows[j];
+    int first_full = w->n_seen == w->w;
+    int surprised = k->surprise_refit && fabs(observed - *mu) > k->c_delta * *sigma &&
+                    w->n_obs >= 3;
+    if (!(first_full || surprised)) return 0;
+    c->n_surprises += surprised;
+    return budget_grant(c, j) ? refit_predict(c, j, x, mu, sigma, err, len) : 0;
+}
+
+/* ChannelLearners.observe_values (compiled path: observe_all, then _after_update, _serve and
+ * _settle for a channel that wants a refit or is owed one). */
 static int observe(lbsc_controller *c, const double *errors, const double *features, double *mu,
                    double *sigma, char *err, size_t len) {
     const lbsc_controller_config *k = &c->cfg;
     int flags[LBSC_MAX_CHANNELS];
+    budget_start(c);
     for (int j = 0; j < c->q; j++) {
         mu[j] = sigma[j] = NAN;
         flags[j] = lbsc_window_observe(&c->windows[j], features + j * LBSC_MAX_FEATURES,
@@ -210,23 +262,27 @@ static int observe(lbsc_controller *c, const double *errors, const double *featu
         }
     }
     for (int j = 0; j < c->q; j++) {
-        if (!flags[j]) continue;
+        const int due = (flags[j] & REFIT_SCHEDULE_DUE_) != 0;
+        if (!(flags[j] || budget_owed(c, j))) continue;
         const double *x = features + j * LBSC_MAX_FEATURES;
-        lbsc_window *w = &c->windows[j];
-        if (refit(c, j, err, len) || predict(c, j, x, &mu[j], &sigma[j], err, len)) return -1;
-        if (!(flags[j] & REFIT_SCHEDULE_DUE_)) {
-            c->n_surprises += (flags[j] & REFIT_SURPRISE_) != 0;
+        if (due || budget_owed(c, j)) {
+            if (due) { /* hold_refit: observe left the window for the refit */
+                int rc = lbsc_window_factorize(&c->windows[j]);
+                if (rc) {
+                    message(err, len, "GP of channel %d: %s", j, lbsc_window_strerror(rc));
+                    return -1;
+                }
+            }
+            if (predict(c, j, x, &mu[j], &sigma[j], err, len)) return -1;
+            if (budget_grant(c, j) && refit_predict(c, j, x, &mu[j], &sigma[j], err, len))
+                return -1;
+            if (settle(c, j, errors[j], x, &mu[j], &sigma[j], err, len)) return -1;
             continue;
         }
-        /* _settle */
-        int first_full = w->n_seen == w->w;
-        int surprised = k->surprise_refit && fabs(errors[j] - mu[j]) > k->c_delta * sigma[j] &&
-                        w->n_obs >= 3;
-        if (first_full || surprised) {
-            if (refit(c, j, err, len) || predict(c, j, x, &mu[j], &sigma[j], err, len))
-                return -1;
-            c->n_surprises += surprised;
-        }
+        /* FIRST_FULL and/or SURPRISE: observe already decided (and predicted) */
+        c->n_surprises += (flags[j] & REFIT_SURPRISE_) != 0;
+        if (budget_grant(c, j) && refit_predict(c, j, x, &mu[j], &sigma[j], err, len))
+            return -1;
     }
     return 0;
 }

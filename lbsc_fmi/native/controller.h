@@ -44,6 +44,8 @@ typedef struct {
     int surprise_refit, refit_max_iter, sensor_noise_aware;
     long long refit_every;
     double refit_time_limit;       /* <= 0: none */
+    int refits_per_step;           /* <= 0: no limit (lbsc_fmi/control/refit_budget.py) */
+    int refit_max_evaluations, refit_max_line_search;
 } lbsc_controller_config;
 
 typedef struct {

@@ -340,11 +340,13 @@ static double clip(double v, double lo, double hi) {
 }
 
 int lbsc_gp_refit(int n, int d, const double *X, const double *y, double *theta,
-                  const double *lower, const double *upper, int max_iter, double time_limit,
+                  const double *lower, const double *upper, const lbsc_refit_limits *limits,
                   lbsc_refit_info *info) {
     const int np = d + 2;
-    if (n < 1 || d < 1 || !X || !y || !theta || !lower || !upper || max_iter < 1) return -1;
-    refit_ctx c = {n, d, X, NULL, NULL, lbsc_wall_seconds(), time_limit, NULL};
+    if (n < 1 || d < 1 || !X || !y || !theta || !lower || !upper || !limits ||
+        limits->max_iter < 1 || limits->max_evaluations < 1 || limits->max_line_search < 1)
+        return -1;
+    refit_ctx c = {n, d, X, NULL, NULL, lbsc_wall_seconds(), limits->time_limit, NULL};
     const size_t nn = (size_t)n * (size_t)n;
     double *mem = malloc(sizeof(double) * ((size_t)lbsc_gp_work_size(n, d) + (size_t)n +
                                            3 * (size_t)np + (size_t)d * nn));
@@ -362,7 +364,9 @@ int lbsc_gp_refit(int n, int d, const double *X, const double *y, double *theta,
     for (int k = 0; k < np; k++) start[k] = x[k] = clip(theta[k], lower[k], upper[k]);
     const double f_start = objective(start, g, &c);
     lbsc_lbfgsb_options opt = LBSC_LBFGSB_DEFAULT_OPTIONS;
-    opt.maxiter = max_iter;
+    opt.maxiter = limits->max_iter;
+    opt.maxfun = limits->max_evaluations;
+    opt.maxls = limits->max_line_search;
     lbsc_lbfgsb_result res = {0.0, 0, 0, 0};
     int status = lbsc_lbfgsb_minimize(np, x, lower, upper, objective, deadline, &c, &opt, &res);
     int improved = 0;

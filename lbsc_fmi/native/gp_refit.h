@@ -25,6 +25,13 @@ typedef struct {
     int improved;      /* 1: theta was replaced */
 } lbsc_refit_info;
 
+/* fit.py RefitLimits: how far one refit may go (SciPy's maxiter, maxfun, maxls), and a
+ * wall-clock limit in seconds (<= 0: none). */
+typedef struct {
+    int max_iter, max_evaluations, max_line_search;
+    double time_limit;
+} lbsc_refit_limits;
+
 /*
  * The log marginal likelihood of the centred targets yc (n) at the inputs X (n x d, row
  * major) under theta (d + 2); with grad (d + 2 doubles, or NULL) its gradient in theta.
@@ -40,14 +47,15 @@ long lbsc_gp_work_size(int n, int d);
 /*
  * One refit on the window (X: n x d row major, y: n raw targets, centred here by their
  * mean): theta (d + 2, in/out) is clipped into [lower, upper] and L-BFGS-B maximizes the log
- * marginal likelihood from there (max_iter iterations at most; time_limit > 0: stopped at its
- * best iterate once that many seconds have passed since the call began, as a deadline
- * callback would). theta is replaced (clipped into the bounds) only when the optimizer's point
+ * marginal likelihood from there, within limits: max_iter iterations, max_evaluations
+ * objective evaluations (checked when an iteration ends) and max_line_search steps per line
+ * search (SciPy's maxiter, maxfun, maxls); time_limit > 0: stopped at its best iterate once
+ * that many seconds have passed since the call began, as a deadline callback would. theta is replaced (clipped into the bounds) only when the optimizer's point
  * is finite and improves on the start, as the reference's maximize_lml decides. Returns 1 if
  * replaced, 0 if not, -1 on bad input or no memory. info may be NULL.
  */
 int lbsc_gp_refit(int n, int d, const double *X, const double *y, double *theta,
-                  const double *lower, const double *upper, int max_iter, double time_limit,
+                  const double *lower, const double *upper, const lbsc_refit_limits *limits,
                   lbsc_refit_info *info);
 
 #ifdef __cplusplus

@@ -362,12 +362,13 @@ int lbsc_window_load(lbsc_window *s, const double *X, const double *y, int n,
     return 0;
 }
 
-int lbsc_window_refit(lbsc_window *s, const double bounds[6], int max_iter, double time_limit,
+int lbsc_window_refit(lbsc_window *s, const double bounds[6], const lbsc_refit_limits *limits,
                       lbsc_refit_info *info_out) {
     if (!s->mem) return LBSC_WINDOW_EUNINIT;
     const double *b = bounds;
     for (int k = 0; k < 6; k += 2) {
-        if (!(b[k] > 0.0 && b[k] <= b[k + 1] && isfinite(b[k + 1])) || max_iter < 1)
+        if (!(b[k] > 0.0 && b[k] <= b[k + 1] && isfinite(b[k + 1])) || limits->max_iter < 1 ||
+            limits->max_evaluations < 1 || limits->max_line_search < 1)
             return LBSC_WINDOW_EBOUNDS;
     }
     const int d = s->d, n = s->n_obs, np = d + 2;
@@ -385,7 +386,7 @@ int lbsc_window_refit(lbsc_window *s, const double bounds[6], int max_iter, doub
             lo[1 + k] = lbsc_log(b[2]);
             hi[1 + k] = lbsc_log(b[3]);
         }
-        int r = lbsc_gp_refit(n, d, s->X, s->y, theta, lo, hi, max_iter, time_limit, &info);
+        int r = lbsc_gp_refit(n, d, s->X, s->y, theta, lo, hi, limits, &info);
         if (r < 0) return LBSC_WINDOW_ENOMEM;
         if (r == 1) {
             s->s2 = lbsc_exp(theta[0]);

@@ -147,12 +147,12 @@ int lbsc_window_load(lbsc_window *s, const double *X, const double *y, int n,
 
 /* The reference's refit (WindowParams._optimized_theta, then set_hyperparameters): bounds =
  * (s2 low, s2 high, length-scale low, high, noise low, high), each 0 < low <= high < inf, and
- * max_iter >= 1 (else LBSC_WINDOW_EBOUNDS); time_limit <= 0: none. With n_obs >= 2,
+ * limits' counts >= 1 (else LBSC_WINDOW_EBOUNDS); limits->time_limit <= 0: none. With n_obs >= 2,
  * lbsc_gp_refit from the log of the current values; when it improves, the new values are set
  * and the Gram matrix recomputed. Then since_refit = 0 and the window is factorized. A window
  * of fewer than 2 points is only factorized (info all zero). Returns info->improved (1 or 0),
  * or LBSC_WINDOW_ENOMEM (nothing changed), LBSC_WINDOW_ENOTPD. info may be NULL. */
-int lbsc_window_refit(lbsc_window *s, const double bounds[6], int max_iter, double time_limit,
+int lbsc_window_refit(lbsc_window *s, const double bounds[6], const lbsc_refit_limits *limits,
                       lbsc_refit_info *info);
 
 /* The message of an error code (the Python exception's); "" for a code >= 0, "unknown error"

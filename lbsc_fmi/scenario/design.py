@@ -40,6 +40,21 @@ class GpDesign:
         1000, ge=0, doc="steps between periodic marginal-likelihood refits (0: never)"
     )
     refit_max_iter: int = spec(10, ge=1)
+    refit_max_evaluations: int = spec(
+        20,
+        ge=1,
+        doc="objective evaluations after which a refit stops when its iteration ends "
+        "(L-BFGS-B's maxfun): with refit_max_line_search, a refit's worst case",
+    )
+    refit_max_line_search: int = spec(
+        5, ge=1, doc="line-search steps per refit iteration (L-BFGS-B's maxls)"
+    )
+    refits_per_step: int = spec(
+        1,
+        ge=0,
+        doc="at most this many channels refit in one control step; the others wait for the "
+        "next steps, owed ones first (0: no limit; lbsc_fmi.control.refit_budget)",
+    )
     sensor_noise_aware: bool = spec(
         False,
         doc="lbsc: bound each channel's noise variance below by the measurement noise the "

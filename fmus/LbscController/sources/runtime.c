@@ -159,7 +159,10 @@ static int build_controller(lbsc_runtime *r) {
         {"gp.refit_every", NULL, NULL, &k.refit_every},
         {"gp.refit_max_iter", NULL, &k.refit_max_iter, NULL},
         {"gp.sensor_noise_aware", NULL, &k.sensor_noise_aware, NULL},
-        {"gp.refit_time_limit", &k.refit_time_limit, NULL, NULL}};
+        {"gp.refit_time_limit", &k.refit_time_limit, NULL, NULL},
+        {"gp.refits_per_step", NULL, &k.refits_per_step, NULL},
+        {"gp.refit_max_evaluations", NULL, &k.refit_max_evaluations, NULL},
+        {"gp.refit_max_line_search", NULL, &k.refit_max_line_search, NULL}};
     for (int i = 0; i < c->n_params; i++) {
         const lbsc_param *p = &c->params[i];
         double v = r->values[i];

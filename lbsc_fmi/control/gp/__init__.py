@@ -34,10 +34,13 @@ growing diagonal jitter, recorded in ``jitter_`` and ``n_jittered_``.
 
 Refits. ``refit`` maximizes the log marginal likelihood (analytic gradient; L-BFGS-B in
 log-space within the bounds, warm-started at the current values; at most ``refit_max_iter``
-iterations). With a full window of 30 and 2-3 features one refit takes about 2 ms (6 ms at
+iterations, ``refit_max_evaluations`` evaluations checked when an iteration ends and
+``refit_max_line_search`` steps per line search: SciPy's maxiter, maxfun and maxls).
+With a full window of 30 and 2-3 features one refit takes about 2 ms (6 ms at
 most measured), well inside the 20 ms control period -- except the first L-BFGS-B call of a
 process, which loads code lazily (~1 s; warm up before a run); ``refit_every`` schedules it
-inside :meth:`SlidingWindowGP.update` (0: only on request), ``refit_time_limit`` caps it.
+inside :meth:`SlidingWindowGP.update` (0: only on request; ``hold=True`` leaves a due refit
+to the caller, as the learners' per-step budget does), ``refit_time_limit`` caps it.
 
 Modules: :mod:`.window` (:class:`SlidingWindowGP`: the window, the Gram matrix update, the
 Cholesky factorization and prediction), :mod:`.kernel` (the kernel, the jittered Cholesky

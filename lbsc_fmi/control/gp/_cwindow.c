@@ -237,20 +237,23 @@ static PyObject *Window_load(Window *s, PyObject *args) {
     return res;
 }
 
-/* refit(bounds, max_iter, time_limit) -> (improved, lml_start, lml_end, nit, nfev, status):
+/* refit(bounds, max_iter, time_limit, max_evaluations, max_line_search)
+ *   -> (improved, lml_start, lml_end, nit, nfev, status):
  * the reference's refit (WindowParams._optimized_theta, then set_hyperparameters) in C
  * (lbsc_window_refit). bounds: (s2 low, s2 high, length-scale low, high, noise low, high);
  * time_limit <= 0: none. A window of fewer than 2 points is only factorized (improved False,
  * the counts 0). */
 static PyObject *Window_refit(Window *s, PyObject *args) {
     double b[6], time_limit;
-    int max_iter;
+    lbsc_refit_limits limits;
     if (!ready(s) ||
-        !PyArg_ParseTuple(args, "(dddddd)id", &b[0], &b[1], &b[2], &b[3], &b[4], &b[5],
-                          &max_iter, &time_limit))
+        !PyArg_ParseTuple(args, "(dddddd)idii", &b[0], &b[1], &b[2], &b[3], &b[4], &b[5],
+                          &limits.max_iter, &time_limit, &limits.max_evaluations,
+                          &limits.max_line_search))
         return NULL;
+    limits.time_limit = time_limit;
     lbsc_refit_info info = {0.0, 0.0, 0, 0, 0, 0};
-    int r = lbsc_window_refit(&s->w, b, max_iter, time_limit, &info);
+    int r = lbsc_window_refit(&s->w, b, &limits, &info);
     if (r < 0) return set_error(r);
     return Py_BuildValue("(Nddiii)", PyBool_FromLong(info.improved), info.lml_start,
                          info.lml_end, info.nit, info.nfev, info.status);

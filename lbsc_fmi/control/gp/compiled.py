@@ -124,14 +124,21 @@ class CompiledWindowGP(WindowParams):
             self.refit()
         return self
 
-    def update_predict(self, x: Sequence[float] | FloatArray, y: float) -> tuple[float, float]:
+    def update_predict(
+        self, x: Sequence[float] | FloatArray, y: float, *, hold: bool = False
+    ) -> tuple[float, float]:
         """:meth:`update` with ``(x, y)``, then :meth:`predict` at the same ``x`` (the kernel
-        row of ``x`` is the Gram row just written)."""
+        row of ``x`` is the Gram row just written). ``hold``: a due scheduled refit is not
+        run; the window is factorized with the current values and :attr:`refit_due` stays
+        True for the caller."""
         if not self._ready:
             self.reset()
         out: tuple[float, float] | None = self.core_.update_predict(x, y)
         if out is None:  # the refit schedule is due: refit, then predict with the new values
-            self.refit()
+            if hold:
+                self.hold_refit()
+            else:
+                self.refit()
             return self.core_.predict(x)  # type: ignore[no-any-return,unused-ignore]
         return out
 
@@ -184,7 +191,13 @@ class CompiledWindowGP(WindowParams):
             *self.noise_variance_bounds,
         )
         limit = self.refit_time_limit or 0.0
-        self.last_refit_ = core.refit(bounds, int(self.refit_max_iter), float(limit))
+        self.last_refit_ = core.refit(
+            bounds,
+            int(self.refit_max_iter),
+            float(limit),
+            int(self.refit_max_evaluations),
+            int(self.refit_max_line_search),
+        )
         if self.last_refit_[0]:
             self.signal_variance_ = float(core.s2)
             self.length_scales_ = np.array(core.length_scales, dtype=float)
@@ -192,9 +205,19 @@ class CompiledWindowGP(WindowParams):
         self.last_refit_seconds_ = time.perf_counter() - t0
         return self
 
-    def _maybe_refit(self) -> bool:
+    @property
+    def refit_due(self) -> bool:
+        """Whether the ``refit_every`` schedule asks for a refit now."""
         core = self.core_
-        if 0 < self.refit_every <= core.since_refit and core.n_obs >= self.refit_min_points:
+        return 0 < self.refit_every <= core.since_refit and core.n_obs >= self.refit_min_points
+
+    def hold_refit(self) -> None:
+        """Factorize the window with the current values where an update left it for a due
+        refit (the schedule stays due)."""
+        self.core_.factorize()
+
+    def _maybe_refit(self) -> bool:
+        if self.refit_due:
             self.refit()
             return True
         return False

@@ -7,12 +7,23 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from scipy.optimize import minimize
 
 from lbsc_fmi.control.gp.kernel import FloatArray, lml, sq_differences
+
+
+class RefitLimits(NamedTuple):
+    """How far one refit may go: L-BFGS-B iterations, objective evaluations (checked, as
+    SciPy does, when an iteration ends) and line-search steps per iteration (a longer line
+    search ends the refit at the last iterate). The last two bound a refit's worst case;
+    SciPy's defaults are 15000 and 20."""
+
+    max_iter: int
+    max_evaluations: int = 15000
+    max_line_search: int = 20
 
 
 def log_bounds(
@@ -46,7 +57,7 @@ def maximize_lml(
     yc: FloatArray,
     theta: FloatArray,
     bounds: tuple[FloatArray, FloatArray],
-    max_iter: int,
+    limits: RefitLimits,
     t0: float,
     time_limit: float | None,
 ) -> FloatArray | None:
@@ -71,7 +82,11 @@ def maximize_lml(
         jac=True,
         method="L-BFGS-B",
         bounds=list(zip(lo, hi, strict=True)),
-        options={"maxiter": max_iter},
+        options={
+            "maxiter": limits.max_iter,
+            "maxfun": limits.max_evaluations,
+            "maxls": limits.max_line_search,
+        },
         callback=_deadline(t0, time_limit),
     )
     if np.isfinite(res.x).all() and float(res.fun) < start:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from lbsc_fmi.control.gp.fit import log_bounds, maximize_lml
+from lbsc_fmi.control.gp.fit import RefitLimits, log_bounds, maximize_lml
 from lbsc_fmi.control.gp.kernel import FloatArray, lml, sq_differences
 from lbsc_fmi.errors import ConfigError
 
@@ -75,6 +75,8 @@ def checked_params(gp: WindowParams) -> tuple[int, int, float, FloatArray, float
             raise ConfigError(f"{name}={value!r} does not contain the initial value(s) {current}")
     _int_at_least("refit_every", gp.refit_every, 0)
     _int_at_least("refit_max_iter", gp.refit_max_iter, 1)
+    _int_at_least("refit_max_evaluations", gp.refit_max_evaluations, 1)
+    _int_at_least("refit_max_line_search", gp.refit_max_line_search, 1)
     if gp.refit_time_limit is not None:
         _positive("refit_time_limit", gp.refit_time_limit)
     _int_at_least("refit_min_points", gp.refit_min_points, 2)
@@ -107,6 +109,8 @@ class WindowParams:
         refit_max_iter: int = 30,
         refit_time_limit: float | None = None,
         refit_min_points: int = 10,
+        refit_max_evaluations: int = 15000,
+        refit_max_line_search: int = 20,
     ) -> None:
         self.n_features = n_features
         self.window = window
@@ -120,6 +124,8 @@ class WindowParams:
         self.refit_max_iter = refit_max_iter
         self.refit_time_limit = refit_time_limit
         self.refit_min_points = refit_min_points
+        self.refit_max_evaluations = refit_max_evaluations
+        self.refit_max_line_search = refit_max_line_search
         self._validated()
 
     _PARAMS = (
@@ -135,6 +141,8 @@ class WindowParams:
         "refit_max_iter",
         "refit_time_limit",
         "refit_min_points",
+        "refit_max_evaluations",
+        "refit_max_line_search",
     )
 
     def get_params(self) -> dict[str, Any]:
@@ -187,6 +195,7 @@ class WindowParams:
             self.noise_variance_bounds,
         )
         self.n_refits_ += 1
-        return maximize_lml(
-            X, yc, self.theta_, bounds, self.refit_max_iter, t0, self.refit_time_limit
+        limits = RefitLimits(
+            self.refit_max_iter, self.refit_max_evaluations, self.refit_max_line_search
         )
+        return maximize_lml(X, yc, self.theta_, bounds, limits, t0, self.refit_time_limit)

@@ -40,6 +40,10 @@ class SlidingWindowGP(WindowParams):
         :meth:`refit` forces one).
     refit_max_iter:
         Maximum L-BFGS-B iterations of one refit.
+    refit_max_evaluations, refit_max_line_search:
+        Objective evaluations after which a refit stops when its iteration ends, and
+        line-search steps per iteration (SciPy's ``maxfun`` and ``maxls``): with
+        ``refit_max_iter`` they bound a refit's cost, deterministically.
     refit_time_limit:
         Wall-clock seconds after which a refit stops at its best iterate so far (None: no
         limit); keeps a refit inside a real-time budget on a loaded machine.
@@ -143,9 +147,11 @@ class SlidingWindowGP(WindowParams):
             self._factorize()
         return self
 
-    def update(self, x: npt.ArrayLike, y: float) -> SlidingWindowGP:
+    def update(self, x: npt.ArrayLike, y: float, *, hold: bool = False) -> SlidingWindowGP:
         """Add the observation ``(x, y)``, dropping the oldest one when the window is full.
 
+        ``hold``: a due scheduled refit is not run; the window is factorized with the current
+        hyper-parameters and the schedule stays due (:attr:`refit_due`) for the caller.
         A non-finite ``x`` or ``y`` (a faulty sensor) is skipped and counted in
         ``n_rejected_``; a wrongly shaped ``x`` is a programming error (ConfigError).
         """
@@ -173,18 +179,25 @@ class SlidingWindowGP(WindowParams):
         self._head = j + 1 if j + 1 < self.window else 0
         self.n_seen_ += 1
         self._since_refit += 1
-        if not (self._since_refit >= self.refit_every > 0 and self._maybe_refit()):
+        if hold or not (self._since_refit >= self.refit_every > 0 and self._maybe_refit()):
             self._factorize()
         return self
 
-    def update_predict(self, x: npt.ArrayLike, y: float) -> tuple[float, float]:
-        """:meth:`update` with ``(x, y)``, then :meth:`predict` at the same ``x``.
+    @property
+    def refit_due(self) -> bool:
+        """Whether the ``refit_every`` schedule asks for a refit now."""
+        return 0 < self.refit_every <= self._since_refit and self.n_obs_ >= self.refit_min_points
+
+    def update_predict(
+        self, x: npt.ArrayLike, y: float, *, hold: bool = False
+    ) -> tuple[float, float]:
+        """:meth:`update` with ``(x, y)`` (and ``hold``), then :meth:`predict` at the same ``x``.
 
         The controller's per-step call: the kernel row of ``x`` is the Gram row just written,
         so it is not computed twice.
         """
         seen = self.n_seen_ if self._ready else -1
-        self.update(x, y)
+        self.update(x, y, hold=hold)
         if self.n_seen_ == seen:  # rejected (non-finite): predict says what that means
             return self.predict(x)
         n = self.n_obs_
@@ -292,7 +305,7 @@ class SlidingWindowGP(WindowParams):
         return self
 
     def _maybe_refit(self) -> bool:
-        if 0 < self.refit_every <= self._since_refit and self.n_obs_ >= self.refit_min_points:
+        if self.refit_due:
             self.refit()
             return True
         return False
