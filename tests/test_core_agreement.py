@@ -128,13 +128,16 @@ def test_compiled_and_reference_episodes_agree(problem, controller):
 def test_a_campaign_gives_the_same_verdicts_and_margins_on_both_cores(tmp_path, monkeypatch):
     """The same statistical campaign (8 scenarios of the default space, 20 s each) with the
     compiled and the reference core: every scenario's verdicts equal, every margin within
-    1e-4 of its scale, every requirement's verdict and counts equal. Timing margins
+    3e-3 of its scale, every requirement's verdict and counts equal. Timing margins
     (RT-BUDGET) are measurements and differ by nature. The margins' gap is the refits'
     rounding carried through the closed loop: a refit stopped by its caps (10 iterations,
-    20 evaluations) keeps the 1e-6 by which the cores' iterates differ at that point on a flat
-    likelihood (measured, 2026-12-24: at most 8.6e-5, scenario 5's INP-BOUNDS, 1114.24 N
-    against 1114.15 N, its car-3 refits within 2.4e-6 in log-space and 3e-11 in likelihood;
-    1.8e-8 before the caps and the one-refit-per-step budget)."""
+    20 evaluations) on a flat likelihood keeps the 1e-6 by which two runs' iterates differ
+    there, whether the two are the cores or the reference on two CPUs. Measured (2026-12-24):
+    the reference's own spread under six CPU emulations (tests/data/make_paper_pins.py's) is
+    3.2e-4 of the scale at most (scenario 5's INP-BOUNDS: 1113.79-1114.15 N), the compiled
+    core's largest gap to any of them 4.0e-4 (1114.24 N); the tolerance is ten times that
+    spread, as the paper pins' are. (1.8e-8 before the refit caps and the one-refit budget.)
+    """
     import lbsc_fmi.verification.campaign.run as campaign_module
     from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
     from lbsc_fmi.verification.campaign.executors import InlineExecutor
@@ -166,7 +169,7 @@ def test_a_campaign_gives_the_same_verdicts_and_margins_on_both_cores(tmp_path, 
             if rid in timing or margin is None or other is None:
                 assert (margin is None) == (other is None)
                 continue
-            assert abs(margin - other) <= 1e-4 * max(1.0, abs(other)), (a.name, rid)
+            assert abs(margin - other) <= 3e-3 * max(1.0, abs(other)), (a.name, rid)
     for ra, rb in zip(fast.requirements, ref.requirements, strict=True):
         assert ra.id == rb.id
         if ra.id not in timing:

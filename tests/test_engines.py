@@ -174,3 +174,20 @@ def test_two_exported_controllers_in_one_libcosim_execution(tmp_path: Any) -> No
         alone = _native(CCC, scenario, controller, LIBCOSIM)
         np.testing.assert_allclose(inputs[controller], alone.trajectory["u4"], rtol=1e-9, atol=0)
     assert not np.allclose(inputs["lbsc"], inputs["cbf-clf-qp"])
+
+
+def test_the_fmpy_fmu_loop_decides_as_fmpys_ssp_runner(tmp_path: Any) -> None:
+    """bench engines' FMPy loop (lbsc_fmi.bench.fmpy_loop: one setReal / getReal per FMU and
+    step) runs the SSP runner's step semantics: the native controller's input over 6 s, GP
+    refits included (the first full window at step 29), equals the runner's bit for bit."""
+    from lbsc_fmi.bench.engines import _fmpy_ssp
+    from lbsc_fmi.bench.fmpy_loop import fmpy_fmu_loop
+    from lbsc_fmi.export.loop import export_loop
+
+    scenario = CCC.load_scenario().replace(coupling="jacobi", duration=6.0)
+    n, h, u = scenario.n_steps, scenario.control_period, CCC.input_names[0]
+    ssp = export_loop(CCC, "lbsc", tmp_path / "loop.ssp", scenario=scenario, runtime="native").path
+    _, _, runner = _fmpy_ssp(ssp, n, h, u)
+    _, looped = fmpy_fmu_loop(ssp, n, h, ("controller", u))
+    assert len(looped) == n and np.ptp(looped) > 0.0
+    np.testing.assert_array_equal(looped, runner)

@@ -9,15 +9,21 @@ back to back:
 * ``libcosim``: the exported SSP loop in libcosim, ``simulate_until`` (the engine's own loop,
   as a C++ program runs it); ``libcosim-recorded``: stepped from Python with every plant
   output and controller diagnostic read each step (how ``verify --engine libcosim`` records);
-* ``fmpy-ssp``: the loop in FMPy's SSP runner (pure Python: one ctypes call per connection
-  and step), with the share spent inside the FMUs' ``doStep`` (``fmpy-ssp_in_fmus``);
+* ``fmpy-ssp``: the loop in FMPy's SSP runner (pure Python: one ctypes call per connector
+  and step, 67 for CCC's loop), with the share spent inside the FMUs' ``doStep``
+  (``fmpy-ssp_in_fmus``);
+* ``fmpy-fmus``: the same loop, the same step semantics, stepped through FMPy's FMU classes
+  with one ``setReal`` and one ``getReal`` per FMU and step (:mod:`lbsc_fmi.bench.fmpy_loop`);
+  its controller outputs equal the runner's (``fmpy-fmus_max_input_difference``);
 * ``fmpy``: FMPy's ``simulate_fmu`` on the controller FMU alone, replaying the measurements
   the native master recorded (an input table of every measurement);
 * ``fmusim`` (the Reference FMUs' simulator, when ``$LBSC_FMI_FMUSIM`` or ``fmusim`` on the
   PATH names it): the same replay from a CSV file, in a process with no Python environment
   variables, per step beyond a one-step run (its start-up and unzipping apart), and on the
-  start values without an input table (``fmusim-no-table``: fmusim's table lookup, linear in
-  the table's length per step, is its own).
+  start values without an input table (``fmusim-no-table``), and replaying the table's first
+  fifth (``fmusim-fifth``): fmusim looks each input up from the table's first row every step
+  (``FMIApplyInput``), so its cost per step grows with the table's length; the FMU's does
+  not.
 
 The replays' inputs agree with the native master's decisions (``*_max_input_difference``).
 Figures: the median over repeats with the range, and each over the native master's.
@@ -59,8 +65,9 @@ def _libcosim(ssp: Path, n: int, h: float) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
-def _fmpy_ssp(ssp: Path, n: int, h: float) -> tuple[float, float]:
-    """(per step, of which inside the FMUs' doStep), microseconds."""
+def _fmpy_ssp(ssp: Path, n: int, h: float, u_name: str) -> tuple[float, float, Any]:
+    """(per step, of which inside the FMUs' doStep (microseconds), the controller's
+    ``u_name`` after each step)."""
     from fmpy.fmi2 import FMU2Slave
     from fmpy.ssp.simulation import simulate_ssp
 
@@ -77,19 +84,19 @@ def _fmpy_ssp(ssp: Path, n: int, h: float) -> tuple[float, float]:
     FMU2Slave.doStep = timed
     try:
         t0 = time.perf_counter()
-        simulate_ssp(str(ssp), stop_time=(n - 0.5) * h, step_size=h)
+        rows = simulate_ssp(str(ssp), stop_time=(n - 0.5) * h, step_size=h)
         total = time.perf_counter() - t0
     finally:
         FMU2Slave.doStep = original
-    return total / n * 1e6, inside[0] / n * 1e6
+    return total / n * 1e6, inside[0] / n * 1e6, rows[f"controller.{u_name}"][:n].astype(float)
 
 
-def _replay_table(binding: Any, record: Any, h: float, path: Path) -> None:
+def _replay_table(binding: Any, record: Any, h: float, path: Path, rows: int | None = None) -> None:
     names = list(binding.measurement_names)
     with path.open("w", newline="") as handle:
         writer = csv.writer(handle)
         writer.writerow(["time", *names])
-        for k in range(record.n):
+        for k in range(record.n if rows is None else rows):
             writer.writerow([repr(k * h), *(repr(float(record[m][k])) for m in names)])
 
 
@@ -130,6 +137,7 @@ def _summary(figures: dict[str, Any], name: str, values: list[float]) -> None:
 def bench_engines(
     repeats: int = 3, problem: str | None = None, controller: str = "lbsc"
 ) -> dict[str, Any]:
+    from lbsc_fmi.bench.fmpy_loop import fmpy_fmu_loop
     from lbsc_fmi.binding import load_problem
     from lbsc_fmi.control.registry import make_controller
     from lbsc_fmi.engines import run_in_engine
@@ -144,11 +152,11 @@ def bench_engines(
     u_name = binding.input_names[0]
     fmusim = fmusim_command()
     per_step: dict[str, list[float]] = {
-        k: [] for k in ("native", "libcosim", "libcosim-recorded", "fmpy-ssp", "fmpy")
+        k: [] for k in ("native", "libcosim", "libcosim-recorded", "fmpy-ssp", "fmpy-fmus", "fmpy")
     }
     per_step["fmpy-ssp_in_fmus"] = []
     if fmusim:
-        per_step["fmusim"], per_step["fmusim-no-table"] = [], []
+        per_step["fmusim"], per_step["fmusim-no-table"], per_step["fmusim-fifth"] = [], [], []
     differences: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -158,8 +166,9 @@ def bench_engines(
             binding, controller, work / "c.fmu", scenario=base, runtime="native"
         )
         record = run_episode(base, make_controller(controller, base), problem=binding).trajectory
-        table = work / "measurements.csv"
+        table, fifth = work / "measurements.csv", work / "fifth.csv"
         _replay_table(binding, record, h, table)
+        _replay_table(binding, record, h, fifth, rows=n // 5)
         decided = np.asarray(record[u_name][:n], dtype=float)
         for _ in range(repeats):
             native = run_episode(scenario, make_controller(controller, scenario), problem=binding)
@@ -167,9 +176,12 @@ def bench_engines(
             per_step["libcosim"].append(_libcosim(ssp, n, h))
             run = run_in_engine(scenario, controller, engine="libcosim", problem=binding)
             per_step["libcosim-recorded"].append(run.wall_time / n * 1e6)
-            total, inside = _fmpy_ssp(ssp, n, h)
+            total, inside, runner_u = _fmpy_ssp(ssp, n, h, u_name)
             per_step["fmpy-ssp"].append(total)
             per_step["fmpy-ssp_in_fmus"].append(inside)
+            cost, loop_u = fmpy_fmu_loop(ssp, n, h, ("controller", u_name))
+            per_step["fmpy-fmus"].append(cost)
+            differences["fmpy-fmus"] = float(np.max(np.abs(loop_u - runner_u)))
             cost, replayed = _fmpy_replay(fmu, table, n, h, u_name)
             per_step["fmpy"].append(cost)
             differences["fmpy"] = float(np.max(np.abs(replayed - decided)))
@@ -181,6 +193,9 @@ def bench_engines(
                 long, _ = _fmusim(fmusim, fmu, None, n, h, u_name, work / "o.csv")
                 short, _ = _fmusim(fmusim, fmu, None, 1, h, u_name, work / "s.csv")
                 per_step["fmusim-no-table"].append((long - short) / (n - 1) * 1e6)
+                long, _ = _fmusim(fmusim, fmu, fifth, n // 5, h, u_name, work / "o.csv")
+                short, _ = _fmusim(fmusim, fmu, fifth, 1, h, u_name, work / "s.csv")
+                per_step["fmusim-fifth"].append((long - short) / (n // 5 - 1) * 1e6)
     figures: dict[str, Any] = {
         "problem": binding.name,
         "controller": f"{controller} (native FMU)",
