@@ -135,8 +135,8 @@ def test_a_campaign_gives_the_same_verdicts_and_margins_on_both_cores(tmp_path, 
     there, whether the two are the cores or the reference on two CPUs. Measured (2026-12-24):
     the reference's own spread under six CPU emulations (tests/data/make_paper_pins.py's) is
     3.2e-4 of the scale at most (scenario 5's INP-BOUNDS: 1113.79-1114.15 N), the compiled
-    core's largest gap to any of them 4.0e-4 (1114.24 N); the tolerance is ten times that
-    spread, as the paper pins' are. (1.8e-8 before the refit caps and the one-refit budget.)
+    core's largest gap to any of them 4.0e-4 (1114.24 N); the tolerance, 3e-3, is about ten
+    times that spread, as the paper pins' are. (1.8e-8 before the refit caps and the one-refit budget.)
     """
     import lbsc_fmi.verification.campaign.run as campaign_module
     from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign

@@ -25,17 +25,20 @@ class RefitBudget:
     def __init__(self, n_channels: int, per_step: int) -> None:
         self.per_step = per_step
         self._owed = [False] * n_channels
+        self._n_owed = 0
         self._reserved: set[int] = set()
-        self._free = 0
+        self._free = per_step
         self.n_deferred = 0
 
     @property
     def any_owed(self) -> bool:
-        return any(self._owed)
+        return self._n_owed > 0
 
     def start_step(self) -> None:
-        """Reserve this step's tokens for the owed channels (lowest first), the rest free."""
-        if not self.per_step:
+        """Reserve this step's tokens for the owed channels (lowest first), the rest free.
+        (Called every control step: nothing but two assignments when no channel is owed.)"""
+        if not self._n_owed:
+            self._free = self.per_step
             return
         owed = [j for j, o in enumerate(self._owed) if o][: self.per_step]
         self._reserved = set(owed)
@@ -55,8 +58,12 @@ class RefitBudget:
         elif self._free > 0:
             self._free -= 1
         else:
-            self.n_deferred += not self._owed[channel]
-            self._owed[channel] = True
+            if not self._owed[channel]:
+                self._owed[channel] = True
+                self._n_owed += 1
+                self.n_deferred += 1
             return False
-        self._owed[channel] = False
+        if self._owed[channel]:
+            self._owed[channel] = False
+            self._n_owed -= 1
         return True
