@@ -7,6 +7,15 @@ draws them), on the compiled core.
 Printed: per built-in run the p100 (median and range over the repeats), p99 and p50; over the
 campaign the p100 and where it was (scenario, step); and how many times the worst step fits
 in the budget (``budget_over_worst``: 20 means the worst step takes a twentieth of it).
+
+A step's CPU time on a shared machine has outliers that are not the step's: a step with no
+refit at all measured 0.40 ms once against its usual 0.02 ms (a busy hyperthread sibling, an
+interrupt). So, as RT-BUDGET judges a step (README, "Verification"), each step is also judged
+by its least measured cost, since noise only adds time and the runs are bit-identical:
+``*_least_of_runs``. The built-in scenario's steps take their least over the repeats; over
+the campaign, the ``RERUN`` scenarios with the largest worst steps are run twice more, and
+the figure is the largest of their least-of-three worst steps and the next scenario's single
+measurement (which bounds every scenario not run again).
 """
 
 from __future__ import annotations
@@ -21,6 +30,8 @@ import numpy as np
 from lbsc_fmi.errors import ConfigError
 
 __all__ = ["bench_worst_step"]
+
+RERUN = 10
 
 
 def _cpu(run: Any) -> np.ndarray:
@@ -50,8 +61,10 @@ def bench_worst_step(
     worst: list[float] = []
     p99: list[float] = []
     p50: list[float] = []
+    least: np.ndarray | None = None
     for _ in range(repeats):
         cpu = _cpu(run_episode(scenario, make_controller("lbsc", scenario), problem=binding))
+        least = cpu if least is None else np.minimum(least, cpu)
         worst.append(float(cpu.max()))
         p99.append(float(np.percentile(cpu, 99)))
         p50.append(float(np.percentile(cpu, 50)))
@@ -65,22 +78,44 @@ def bench_worst_step(
         "builtin_step_cpu_us_p99_median": statistics.median(p99),
         "builtin_step_cpu_us_p50_median": statistics.median(p50),
         "builtin_budget_over_worst": budget_us / max(worst),
+        "builtin_step_cpu_us_p100_least_of_runs": float(least.max()) if least is not None else 0.0,
     }
     with tempfile.TemporaryDirectory() as out:
         settings = RunSettings(problem=binding.name if binding.ref is None else binding.ref)
         plan = resolve_plan(CampaignOptions(controller="lbsc", out=Path(out), settings=settings))
-    top, where, steps = 0.0, (0, 0), 0
-    for i in range(n_scenarios):
+
+    def campaign_run(i: int) -> np.ndarray:
         drawn = sample_scenario(plan.binding.generator, plan.space, plan.base, plan.seed, i)
-        cpu = _cpu(run_episode(drawn, make_controller("lbsc", drawn), problem=plan.binding))
+        return _cpu(run_episode(drawn, make_controller("lbsc", drawn), problem=plan.binding))
+
+    top, where, steps = 0.0, (0, 0), 0
+    maxima = np.zeros(n_scenarios)
+    first: list[np.ndarray] = []
+    for i in range(n_scenarios):
+        cpu = campaign_run(i)
+        first.append(cpu)
         steps += len(cpu)
-        if len(cpu) and cpu.max() > top:
-            top, where = float(cpu.max()), (i, int(cpu.argmax()))
+        maxima[i] = cpu.max() if len(cpu) else 0.0
+        if maxima[i] > top:
+            top, where = float(maxima[i]), (i, int(cpu.argmax()))
+    order = np.argsort(maxima)[::-1]
+    again = order[:RERUN]
+    bound = float(maxima[order[RERUN]]) if n_scenarios > RERUN else 0.0
+    least_top, least_where = bound, "a scenario not run again"
+    for i in again:
+        least = np.minimum.reduce([first[i], campaign_run(int(i)), campaign_run(int(i))])
+        if least.max() > least_top:
+            least_top, least_where = float(least.max()), f"scenario {i}, step {int(least.argmax())}"
     figures |= {
         "campaign_scenarios": n_scenarios,
         "campaign_steps": steps,
         "campaign_step_cpu_us_p100": top,
         "campaign_worst_at": f"scenario {where[0]}, step {where[1]}",
         "campaign_budget_over_worst": budget_us / top if top else float("inf"),
+        "campaign_step_cpu_us_p100_least_of_runs": least_top,
+        "campaign_least_of_runs_at": least_where,
+        "campaign_budget_over_worst_least_of_runs": budget_us / least_top
+        if least_top
+        else float("inf"),
     }
     return figures

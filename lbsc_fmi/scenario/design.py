@@ -47,7 +47,10 @@ class GpDesign:
         "(L-BFGS-B's maxfun): with refit_max_line_search, a refit's worst case",
     )
     refit_max_line_search: int = spec(
-        5, ge=1, doc="line-search steps per refit iteration (L-BFGS-B's maxls)"
+        20,
+        ge=1,
+        doc="line-search steps per refit iteration (L-BFGS-B's maxls; a longer one "
+        "ends the refit at its last iterate)",
     )
     refits_per_step: int = spec(
         1,
