@@ -81,9 +81,14 @@ def test_libcosim_runs_the_paper_loop_like_the_native_jacobi_master(
 def test_the_nanosecond_clock_explains_the_remaining_difference(
     paper_libcosim: RunResult,
 ) -> None:
+    """libcosim equals the native master on libcosim's nanosecond clock (previous test); on
+    the exact clock the same master differs by more than that test's 1e-9 (measured 3.2e-8:
+    the time feature's nanosecond rounding carried through the GP refits; 1e-6 before the
+    refits' evaluation cap), while the nominal controller, which has no GP, agrees within
+    1e-12 on either clock."""
     scenario = CCC.load_scenario()
     exact = _native(CCC, scenario, "lbsc")  # h exactly, every step
-    assert _relative(_signals(CCC, paper_libcosim), _signals(CCC, exact)) > 1e-6
+    assert _relative(_signals(CCC, paper_libcosim), _signals(CCC, exact)) > 1e-9
     short = scenario.replace(duration=20.0, phases=())
     cbf = run_in_engine(short, "cbf-clf-qp", engine="libcosim", problem=CCC)
     assert _relative(_signals(CCC, cbf), _signals(CCC, _native(CCC, short, "cbf-clf-qp"))) < 1e-12
