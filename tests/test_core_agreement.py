@@ -130,13 +130,15 @@ def test_a_campaign_gives_the_same_verdicts_and_margins_on_both_cores(tmp_path, 
     compiled and the reference core: every scenario's verdicts equal, every margin within
     3e-3 of its scale, every requirement's verdict and counts equal. Timing margins
     (RT-BUDGET) are measurements and differ by nature. The margins' gap is the refits'
-    rounding carried through the closed loop: a refit stopped by its caps (10 iterations,
-    20 evaluations) on a flat likelihood keeps the 1e-6 by which two runs' iterates differ
-    there, whether the two are the cores or the reference on two CPUs. Measured (2026-12-24):
-    the reference's own spread under six CPU emulations (tests/data/make_paper_pins.py's) is
+    rounding carried through the closed loop, whether the two runs are the cores or the
+    reference on two CPUs; how far it carries depends on the path. Measured (2026-12-24): the
+    reference's own spread under six CPU emulations (tests/data/make_paper_pins.py's) is
     3.2e-4 of the scale at most (scenario 5's INP-BOUNDS: 1113.79-1114.15 N), the compiled
     core's largest gap to any of them 4.0e-4 (1114.24 N); the tolerance, 3e-3, is about ten
-    times that spread, as the paper pins' are. (1.8e-8 before the refit caps and the one-refit budget.)
+    times that spread, as the paper pins' are. With every refit served at once
+    (refits_per_step 0) the gap is 1.0e-7; the budget moves refits to other windows, and
+    scenario 5's loop then carries their rounding further. Replayed open loop, its 1000
+    steps refit at the same steps on both cores.
     """
     import lbsc_fmi.verification.campaign.run as campaign_module
     from lbsc_fmi.verification.campaign import CampaignOptions, run_campaign
