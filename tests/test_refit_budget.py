@@ -5,11 +5,11 @@ worst control step, the same on both cores."""
 from __future__ import annotations
 
 import dataclasses
-import math
 from typing import Any
 
 import numpy as np
 import pytest
+from test_gp_compiled import ccc_sequence  # CCC's two channels, the errors jumping twice
 
 from lbsc_fmi._blas import blas_limited
 from lbsc_fmi.control.refit_budget import RefitBudget
@@ -43,24 +43,6 @@ def test_budget_zero_serves_every_request() -> None:
     assert not budget.any_owed and budget.n_deferred == 0
 
 
-def ccc_steps(n: int, seed: int = 1) -> list[tuple[tuple[tuple[float, ...], ...], tuple]]:
-    """(features, errors) per 50 Hz step for the CCC problem's two channels (car 4: (t, v4),
-    car 3: (t, v3, v2 - v3)); the errors jump twice, so both channels are surprised."""
-    rng = np.random.default_rng(seed)
-    v3 = v4 = 20.0
-    out = []
-    for i in range(n):
-        t = 0.02 * i
-        v2 = 20.0 + 3.0 * math.sin(0.3 * t)
-        v3 += 0.02 * (v2 - v3) + 0.01 * rng.normal()
-        v4 += 0.02 * (v3 - v4) + 0.01 * rng.normal()
-        shift = 0.6 * (t > 12.0) - 0.9 * (t > 30.0)
-        e4 = 0.3 * math.sin(0.5 * t) + shift + 0.01 * rng.normal()
-        e3 = -0.2 * math.cos(0.4 * t) - shift + 0.01 * rng.normal()
-        out.append((((t, v4), (t, v3, v2 - v3)), (e4, e3)))
-    return out
-
-
 def learners(design: GpDesign, core: str) -> Any:
     from lbsc_fmi.binding import load_problem
     from lbsc_fmi.control.learning import ChannelLearners
@@ -90,7 +72,7 @@ def refits_per_step(design: GpDesign, core: str, steps: list[Any]) -> list[list[
 
 @pytest.fixture(scope="module")
 def steps() -> list[Any]:
-    return ccc_steps(2500)
+    return ccc_sequence(2500)
 
 
 @pytest.mark.parametrize("core", CORES)
