@@ -73,7 +73,7 @@ def run(target: str, repeats: int = 5, problem: str | None = None) -> dict[str, 
     if target == "engines":
         from lbsc_fmi.bench.engines import bench_engines
 
-        return bench_engines(min(repeats, 3), problem)
+        return bench_engines(repeats, problem)
     if target == "stl":
         from lbsc_fmi.bench.stl import bench_stl
 

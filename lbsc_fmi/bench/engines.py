@@ -21,9 +21,18 @@ back to back:
   PATH names it): the same replay from a CSV file, in a process with no Python environment
   variables, per step beyond a one-step run (its start-up and unzipping apart), and on the
   start values without an input table (``fmusim-no-table``), and replaying the table's first
-  fifth (``fmusim-fifth``): fmusim looks each input up from the table's first row every step
-  (``FMIApplyInput``), so its cost per step grows with the table's length; the FMU's does
-  not.
+  fifth (``fmusim-fifth``): at every step fmusim searches its whole table for the next input
+  event (``FMINextInputEvent``) and each input's row from the first row (``FMIApplyInput``),
+  so its cost per step grows with the table's length; the FMU's does not.
+
+Each engine also runs its floor (``<engine>-floor``): the same loop or replay with the
+controller FMU's model description over a binary that computes nothing
+(:mod:`lbsc_fmi.bench.engine_floor`), so the engine makes the same calls and the FMU's share
+is nil (in the loop, the plant then steps on the floor's inputs, 0). No controller FMU with
+this interface steps faster in that engine.
+``<engine>_above_floor_over_native`` is what the controller adds to its floor there (the
+median over repeats of the engine's step less its floor's, run right after it), over the
+native master's step.
 
 The replays' inputs agree with the native master's decisions (``*_max_input_difference``).
 Figures: the median over repeats with the range, and each over the native master's.
@@ -129,6 +138,15 @@ def _fmusim(
     return elapsed, np.array(values[:steps])
 
 
+def _fmusim_step(
+    command: str, fmu: Path, table: Path | None, steps: int, h: float, u_name: str, work: Path
+) -> tuple[float, Any]:
+    """fmusim's cost per step beyond a one-step run (microseconds), and its outputs."""
+    long, replayed = _fmusim(command, fmu, table, steps, h, u_name, work / "o.csv")
+    short, _ = _fmusim(command, fmu, table, 1, h, u_name, work / "s.csv")
+    return (long - short) / (steps - 1) * 1e6, replayed
+
+
 def _summary(figures: dict[str, Any], name: str, values: list[float]) -> None:
     figures[f"{name}_step_us_median"] = statistics.median(values)
     figures[f"{name}_step_us_range"] = f"{min(values):.1f}-{max(values):.1f}"
@@ -137,6 +155,7 @@ def _summary(figures: dict[str, Any], name: str, values: list[float]) -> None:
 def bench_engines(
     repeats: int = 3, problem: str | None = None, controller: str = "lbsc"
 ) -> dict[str, Any]:
+    from lbsc_fmi.bench.engine_floor import floor_fmu, floor_ssp
     from lbsc_fmi.bench.fmpy_loop import fmpy_fmu_loop
     from lbsc_fmi.binding import load_problem
     from lbsc_fmi.control.registry import make_controller
@@ -157,6 +176,8 @@ def bench_engines(
     per_step["fmpy-ssp_in_fmus"] = []
     if fmusim:
         per_step["fmusim"], per_step["fmusim-no-table"], per_step["fmusim-fifth"] = [], [], []
+    floors = [e for e in ("libcosim", "fmpy-ssp", "fmpy-fmus", "fmpy", "fmusim") if e in per_step]
+    per_step.update({f"{e}-floor": [] for e in floors})
     differences: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -169,33 +190,40 @@ def bench_engines(
         table, fifth = work / "measurements.csv", work / "fifth.csv"
         _replay_table(binding, record, h, table)
         _replay_table(binding, record, h, fifth, rows=n // 5)
+        floor = floor_fmu(fmu, work / "floor.fmu")
+        floor_loop = floor_ssp(ssp, "controller", work / "floor.ssp")
         decided = np.asarray(record[u_name][:n], dtype=float)
         for _ in range(repeats):
             native = run_episode(scenario, make_controller(controller, scenario), problem=binding)
             per_step["native"].append(native.wall_time / n * 1e6)
+            # each engine, then at once its floor (the pairs' differences are figures)
             per_step["libcosim"].append(_libcosim(ssp, n, h))
+            per_step["libcosim-floor"].append(_libcosim(floor_loop, n, h))
             run = run_in_engine(scenario, controller, engine="libcosim", problem=binding)
             per_step["libcosim-recorded"].append(run.wall_time / n * 1e6)
             total, inside, runner_u = _fmpy_ssp(ssp, n, h, u_name)
             per_step["fmpy-ssp"].append(total)
             per_step["fmpy-ssp_in_fmus"].append(inside)
+            per_step["fmpy-ssp-floor"].append(_fmpy_ssp(floor_loop, n, h, u_name)[0])
             cost, loop_u = fmpy_fmu_loop(ssp, n, h, ("controller", u_name))
             per_step["fmpy-fmus"].append(cost)
             differences["fmpy-fmus"] = float(np.max(np.abs(loop_u - runner_u)))
+            cost, _ = fmpy_fmu_loop(floor_loop, n, h, ("controller", u_name))
+            per_step["fmpy-fmus-floor"].append(cost)
             cost, replayed = _fmpy_replay(fmu, table, n, h, u_name)
             per_step["fmpy"].append(cost)
             differences["fmpy"] = float(np.max(np.abs(replayed - decided)))
+            per_step["fmpy-floor"].append(_fmpy_replay(floor, table, n, h, u_name)[0])
             if fmusim:
-                long, replayed = _fmusim(fmusim, fmu, table, n, h, u_name, work / "o.csv")
-                short, _ = _fmusim(fmusim, fmu, table, 1, h, u_name, work / "s.csv")
-                per_step["fmusim"].append((long - short) / (n - 1) * 1e6)
+                cost, replayed = _fmusim_step(fmusim, fmu, table, n, h, u_name, work)
+                per_step["fmusim"].append(cost)
                 differences["fmusim"] = float(np.max(np.abs(replayed - decided)))
-                long, _ = _fmusim(fmusim, fmu, None, n, h, u_name, work / "o.csv")
-                short, _ = _fmusim(fmusim, fmu, None, 1, h, u_name, work / "s.csv")
-                per_step["fmusim-no-table"].append((long - short) / (n - 1) * 1e6)
-                long, _ = _fmusim(fmusim, fmu, fifth, n // 5, h, u_name, work / "o.csv")
-                short, _ = _fmusim(fmusim, fmu, fifth, 1, h, u_name, work / "s.csv")
-                per_step["fmusim-fifth"].append((long - short) / (n // 5 - 1) * 1e6)
+                cost, _ = _fmusim_step(fmusim, floor, table, n, h, u_name, work)
+                per_step["fmusim-floor"].append(cost)
+                cost, _ = _fmusim_step(fmusim, fmu, None, n, h, u_name, work)
+                per_step["fmusim-no-table"].append(cost)
+                cost, _ = _fmusim_step(fmusim, fmu, fifth, n // 5, h, u_name, work)
+                per_step["fmusim-fifth"].append(cost)
     figures: dict[str, Any] = {
         "problem": binding.name,
         "controller": f"{controller} (native FMU)",
@@ -209,6 +237,9 @@ def bench_engines(
     for name in per_step:
         if name != "native":
             figures[f"{name}_over_native"] = figures[f"{name}_step_us_median"] / native_median
+    for name in floors:
+        above = [a - b for a, b in zip(per_step[name], per_step[f"{name}-floor"], strict=True)]
+        figures[f"{name}_above_floor_over_native"] = statistics.median(above) / native_median
     for name, value in differences.items():
         figures[f"{name}_max_input_difference"] = value
     return figures
