@@ -81,7 +81,7 @@ def run(target: str, repeats: int = 5, problem: str | None = None) -> dict[str, 
     if target == "symbolic":
         from lbsc_fmi.bench.symbolic import bench_symbolic
 
-        return bench_symbolic(repeats)
+        return bench_symbolic(repeats, problem)
     if target == "worst-step":
         from lbsc_fmi.bench.worst import bench_worst_step
 

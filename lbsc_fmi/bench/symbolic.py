@@ -1,9 +1,10 @@
 """``lbsc-fmi bench symbolic``: a problem written symbolically against the same problem written
-by hand, on the compiled core, in the same run: ACC (``lbsc_fmi/problems/acc/symbolic.py``,
-its C generated from SymPy, against the built-in kernel). Per repeat, interleaved (which goes
-first alternates), one warm 100-s LBSC episode each: the controller's median and p99 step
-time (the record's ``step_time_us``) and the episode's wall time per step. The decisions'
-largest relative difference is printed too (the two are the same problem).
+by hand, on the compiled core, in the same run: ACC and CCC (``lbsc_fmi/problems/*/symbolic.py``,
+their C generated from SymPy, against the built-in kernels; ``--problem`` picks one). Per
+repeat, interleaved (which goes first alternates), one warm LBSC episode of the problem's
+scenario each: the controller's median and p99 step time (the record's ``step_time_us``) and
+the episode's wall time per step. The decisions' largest relative difference is printed too
+(the two are the same problem).
 """
 
 from __future__ import annotations
@@ -17,14 +18,38 @@ import numpy as np
 __all__ = ["bench_symbolic"]
 
 
-def bench_symbolic(repeats: int = 5) -> dict[str, Any]:
+def bench_symbolic(repeats: int = 5, problem: str | None = None) -> dict[str, Any]:
+    from lbsc_fmi.errors import ConfigError
+
+    names = ("acc", "ccc") if problem is None else (problem,)
+    unknown = [n for n in names if n not in ("acc", "ccc")]
+    if unknown:
+        raise ConfigError(f"bench symbolic: --problem {unknown[0]!r} is not one of acc, ccc")
+    figures: dict[str, Any] = {"controller": "lbsc (compiled core)", "repeats": repeats}
+    for name in names:
+        for key, value in _compare(name, repeats).items():
+            figures[f"{name}_{key}"] = value
+    return figures
+
+
+def _symbolic_form(problem: str) -> Any:
+    if problem == "acc":
+        from lbsc_fmi.problems.acc.symbolic import symbolic_acc_problem
+
+        return symbolic_acc_problem
+    from lbsc_fmi.problems.ccc.symbolic import symbolic_ccc_problem
+
+    return symbolic_ccc_problem
+
+
+def _compare(problem: str, repeats: int) -> dict[str, Any]:
     from lbsc_fmi.binding import load_problem
     from lbsc_fmi.control.registry import make_controller
     from lbsc_fmi.master.cosim import run_episode
-    from lbsc_fmi.problems.acc.symbolic import symbolic_acc_problem
 
-    builtin = load_problem("acc")
-    symbolic = dataclasses.replace(builtin, control_problem=symbolic_acc_problem)
+    builtin = load_problem(problem)
+    symbolic = dataclasses.replace(builtin, control_problem=_symbolic_form(problem))
+    u_name = builtin.input_names[0]
     scenario = builtin.load_scenario()
     variants = {"builtin": builtin, "symbolic": symbolic}
     step: dict[str, list[float]] = {k: [] for k in variants}
@@ -43,12 +68,8 @@ def bench_symbolic(repeats: int = 5) -> dict[str, Any]:
             step[name].append(float(np.median(times)))
             p99[name].append(float(np.percentile(times, 99)))
             wall[name].append(run.wall_time / trajectory.n * 1e6)
-            inputs[name] = np.asarray(trajectory["F_w"][: trajectory.n], dtype=float)
-    figures: dict[str, Any] = {
-        "problem": "acc",
-        "controller": "lbsc (compiled core)",
-        "repeats": repeats,
-    }
+            inputs[name] = np.asarray(trajectory[u_name][: trajectory.n], dtype=float)
+    figures: dict[str, Any] = {"steps": scenario.n_steps}
     for name in variants:
         figures[f"{name}_step_us_median"] = statistics.median(step[name])
         figures[f"{name}_step_us_range"] = f"{min(step[name]):.1f}-{max(step[name]):.1f}"

@@ -20,7 +20,9 @@ write it in closed form where you have it. ``reference_inputs`` (name -> ``u_ref
 reference inputs a scenario may name for the QP's input cost ``1/2 (u - u_ref)' H (u - u_ref)``
 (:mod:`lbsc_fmi.scenario.reference`). A problem with bounded exogenous disturbances
 ``D w``, ``|w_i| <= w_max_i`` (known bounds, made robust against by every row) sets
-``disturbance_basis`` (D, n x r) and ``disturbance_bound`` (w_max). :meth:`model` and
+``disturbance_basis`` (D, n x r) and ``disturbance_bound`` (w_max); one whose sensors state
+their noise sets ``measurement_noise`` (a standard deviation per output, for a noise-aware GP:
+``sensor_noise_aware``). :meth:`model` and
 :meth:`rollout` are provided, and :meth:`model_error_batch` (the record's model errors in
 one vectorized pass). :meth:`step_kernel` returns None: the controller assembles this
 problem's rows in Python (a subclass with a compiled assembly overrides it, as ACC does).
@@ -58,6 +60,7 @@ class ControlAffineProblem:
     error_basis: FloatArray  # (n, q)
     disturbance_basis: FloatArray | None = None  # (n, r)
     disturbance_bound: FloatArray | None = None  # (r,)
+    measurement_noise: FloatArray | None = None  # (n_y,): per output, for a noise-aware GP
     # reference inputs a scenario may name (``[reference_input] kind = "problem"``):
     # name -> u_ref(t, y), from the measurements
     reference_inputs: Mapping[str, Callable[[float, FloatArray], Any]] = {}
